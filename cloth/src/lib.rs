@@ -1,0 +1,1 @@
+//! Verlet cloth on the GPU (lands with the cloth issue).

@@ -1,0 +1,40 @@
+//! # gpgpu-core: a small stream-computing layer on wgpu compute
+//!
+//! Five nouns do the plumbing so that kernels stay short:
+//!
+//! - [`Gpu`]: the headless device, chosen by a fixed rule (discrete > integrated > virtual > CPU,
+//!   Vulkan first; `GPGPU_ADAPTER` and `WGPU_BACKEND` override it), opened with the adapter's own
+//!   limits and every optional feature it has that the layer can use.
+//! - [`Buffer<T>`]: a typed storage buffer; upload from slices or ndarrays, read back blocking or as
+//!   a future. Sizes past the adapter's limits are refused with an error naming the limit.
+//! - [`Kernel`]: a WGSL compute entry point compiled once per (source, entry, constants), with a
+//!   bind-group layout reflected from every binding the module declares, `override` constants, and
+//!   `#include "name"` for shared helpers.
+//! - [`PingPong<T>`]: two buffers and both parities' bind groups, built once.
+//! - [`Recorder`]: many dispatches and copies in one submit, named timing scopes from GPU
+//!   timestamps (or wall time where the adapter has none, and it says so), and 1D dispatches
+//!   folded into 2D/3D grids past the per-dimension limit.
+//!
+//! Errors are values ([`Error`]): validation and out-of-memory errors are caught with wgpu error
+//! scopes, and wgpu's panicking default handler is replaced.
+
+mod buffer;
+mod error;
+mod gpu;
+mod include;
+mod kernel;
+mod pingpong;
+mod recorder;
+mod texture;
+
+pub use buffer::{Buffer, ReadFuture};
+pub use error::{Error, Result, SourceLocation};
+pub use gpu::{AdapterSummary, Gpu, GpuInfo, GpuOptions, parse_backends};
+pub use include::{Expanded, expand as expand_includes};
+pub use kernel::{Binding, Kernel, KernelDesc};
+pub use pingpong::{PingPong, PingPongBindings};
+pub use recorder::{Recorder, ScopeTime, Submission, TimingSource, Timings, fold_groups};
+pub use texture::{SamplerDesc, TexFormat, Texture};
+
+pub use bytemuck;
+pub use wgpu;

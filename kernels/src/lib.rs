@@ -1,0 +1,1 @@
+//! GPU primitives with CPU twins (land with the primitives issue).
