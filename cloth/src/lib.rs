@@ -1,1 +1,90 @@
-//! Verlet cloth on the GPU (lands with the cloth issue).
+//! Verlet cloth after Zeller (2005): a particle grid, position Verlet, distance constraints on a
+//! fixed 12-neighbour stencil, collisions, pins and tearing. This crate holds the scene format,
+//! the built state, the CPU twin solver, metrics and export; the GPU solver mirrors the CPU one
+//! pass for pass and uploads [`Cloth`]'s buffers as they are.
+//!
+//! ```no_run
+//! let scene = cloth::Scene::builtin("drape")?;
+//! let mut solver = cloth::CpuSolver::new(&scene)?;
+//! for _ in 0..120 {
+//!     let m = solver.step_frame()?;
+//!     println!("{} {:.3}", m.frame, m.max_strain());
+//! }
+//! cloth::Mesh::from_cloth(solver.cloth()).write_obj("last.obj")?;
+//! # Ok::<(), cloth::Error>(())
+//! ```
+//!
+//! # Buffers
+//!
+//! N = W x H particles, particle `i = y * W + x`, row `y = 0` on top. All positions are f32
+//! *relative to* `Cloth::origin` (f64, world): f32 has ~1 mm resolution at 1e4 m, less than one
+//! substep's fall under gravity, so world-space f32 Verlet would stall or jitter far from the
+//! origin; relative coordinates keep the same precision anywhere. Colliders and pin paths are
+//! kept in f64 and converted to local f32 on the host each substep.
+//!
+//! | buffer          | element      | meaning                                                     |
+//! |-----------------|--------------|-------------------------------------------------------------|
+//! | `pos`           | `vec4<f32>`  | xyz local position; w inverse mass now (0 = pinned)         |
+//! | `prev`          | `vec4<f32>`  | xyz position at the start of the substep; w reserved (0)    |
+//! | `rest`          | `vec4<f32>`  | xyz local rest position; w inverse mass when free           |
+//! | `alive`         | `u32`        | bit d: constraint to `OFFSETS[d]` alive (12 bits, symmetric) |
+//! | `pin_group`     | `u32`        | pin group index or `NONE` (`u32::MAX`)                      |
+//! | `tether_anchor` | `u32`        | nearest permanent pin or `NONE`                             |
+//! | `tether_length` | `f32`        | rest distance to that pin, m                                |
+//! | `lambda`        | `f32` x 12   | XPBD multiplier of (i, d) at `i * 12 + d`, equal at both ends (only with XPBD; a pinned end's slot is not updated) |
+//! | cell forces     | `vec4<f32>` x 4 per cell | wind force on the 4 corners of cell (x, y), `(W-1)(H-1)` cells |
+//!
+//! Directions (bit d, offset): 0 (+1,0) 1 (-1,0) 2 (0,+1) 3 (0,-1) structural; 4 (+1,+1)
+//! 5 (-1,-1) 6 (+1,-1) 7 (-1,+1) shear; 8 (+2,0) 9 (-2,0) 10 (0,+2) 11 (0,-2) bending. `d ^ 1`
+//! is the opposite direction; even bits are the owner ends. Rest lengths are per type:
+//! spacing x (1, sqrt 2, 2). Per substep the host makes a [`SimParams`] uniform (192 bytes),
+//! the colliders at the substep's end time ([`GpuCollider`], 112 bytes each, with their
+//! displacement over the substep) and the pin offsets (`vec4`: offset, w = 1 while held), all via
+//! [`Cloth::substep_inputs`]. At build time free particles get `prev = pos + g h^2 / 2` (a
+//! second-order start: free fall is then exact, not lagging by `g h t / 2`).
+//!
+//! # Pass order per substep (h = dt / substeps)
+//!
+//! 1. `wind_cells` (only with wind): per cell, drag and lift of its two triangles from the
+//!    velocities `(pos - prev) / h`, thirds to the corners.
+//! 2. `integrate` (in place): free particles `x' = x + (x - prev)(1 - damping) + (g + w F) h^2`,
+//!    `prev = x`; pinned ones go to `rest + offset(t_end)` with w = 0, released ones get
+//!    `rest.w` back. `lambda` is zeroed.
+//! 3. Relaxation, `iterations` times, with the correction of [`cpu::kernels::correction`]:
+//!    - `jacobi`: one pass, `pos -> pos_b`, swap. Each particle gathers all its alive
+//!      constraints against the previous iterate, solved with mass splitting (a particle in K
+//!      stiffness-weighted constraints counts as K copies of mass m / K, i.e. the corrections
+//!      are averaged) and over-relaxed by `omega` (1.5 by default). Preceded once per substep
+//!      by `split_counts`, the K of every particle, into a scratch `f32` x N.
+//!    - `colored`: 12 batches in [`cpu::kernels::BATCHES`] order, each `pos -> pos_b`, swap;
+//!      each constraint of a batch gets its full correction (no averaging, `omega` = 1).
+//! 4. `stretch_clamp` (only with a stretch limit, `pos -> pos_b`, swap).
+//! 5. `tethers_and_collisions` (only with tethers or colliders, `pos -> pos_b`, swap): tether
+//!    clamp, then each collider in order: push out to `thickness`, Coulomb friction.
+//! 6. `tear_mark` then `tear_apply` (only with tearing, `alive -> marks -> alive`): a
+//!    structural or shear constraint past the threshold breaks when it is the most strained one
+//!    at both its ends; bending constraints go with the links they span.
+//!
+//! After the last substep of a frame: metrics ([`metrics`]), the non-finite check (roll back and
+//! fail), and the sleep counter.
+//!
+//! [`SimParams`]: model::SimParams
+//! [`GpuCollider`]: model::GpuCollider
+
+pub mod cpu;
+pub mod error;
+pub mod export;
+pub mod gpu;
+pub mod metrics;
+pub mod model;
+pub mod scene;
+pub mod solver;
+
+pub use cpu::CpuSolver;
+pub use error::{Error, Result};
+pub use export::{Mesh, MeshFormat, StatsWriter, write_stats_csv};
+pub use gpu::GpuSolver;
+pub use metrics::{FrameMetrics, StrainStats};
+pub use model::Cloth;
+pub use scene::{Scene, SolverMethod};
+pub use solver::Solver;

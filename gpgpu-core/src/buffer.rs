@@ -48,9 +48,7 @@ impl<T: Pod> Buffer<T> {
     /// Largest element count one buffer of `T` may hold on this Gpu (one storage binding).
     pub fn max_len(gpu: &Gpu) -> usize {
         let l = gpu.limits();
-        let bytes = l
-            .max_buffer_size
-            .min(l.max_storage_buffer_binding_size);
+        let bytes = l.max_buffer_size.min(l.max_storage_buffer_binding_size);
         (bytes / size_of::<T>().max(1) as u64) as usize
     }
 
@@ -167,6 +165,22 @@ impl<T: Pod> Buffer<T> {
             )));
         }
         let size = padded_bytes(((end - start) * size_of::<T>()) as u64);
+        Ok(Binding::Buffer(wgpu::BufferBinding {
+            buffer: &self.raw,
+            offset,
+            size: wgpu::BufferSize::new(size),
+        }))
+    }
+
+    /// Binds a window of `size` bytes at byte `offset`, for dynamic-offset bindings (where each
+    /// dispatch adds its own offset) and byte-addressed slots.
+    pub fn binding_bytes(&self, offset: u64, size: u64) -> Result<Binding<'_>> {
+        if size == 0 || offset + size > self.raw.size() {
+            return Err(Error::invalid(format!(
+                "binding window {offset}+{size} bytes outside a buffer of {} bytes",
+                self.raw.size()
+            )));
+        }
         Ok(Binding::Buffer(wgpu::BufferBinding {
             buffer: &self.raw,
             offset,

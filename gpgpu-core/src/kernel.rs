@@ -38,6 +38,7 @@ pub(crate) struct KernelKey {
     source: String,
     entry: String,
     constants: Vec<(String, u64)>,
+    dynamic: Vec<(u32, u32)>,
 }
 
 struct KernelInner {
@@ -47,6 +48,8 @@ struct KernelInner {
     groups: Vec<wgpu::BindGroupLayout>,
     entries: Vec<Vec<wgpu::BindGroupLayoutEntry>>,
     workgroup_size: [u32; 3],
+    /// Dynamic-offset bindings per group, in binding order (the offsets a dispatch passes).
+    dynamic_per_group: Vec<usize>,
     device: wgpu::Device,
 }
 
@@ -83,6 +86,13 @@ impl Gpu {
     /// Compiles (or fetches from the cache) a kernel with `override` constants.
     pub fn kernel_with(&self, desc: &KernelDesc<'_>) -> Result<Kernel> {
         Kernel::new(self, desc)
+    }
+
+    /// Like [`Gpu::kernel_with`], with the buffer bindings `(group, binding)` in `dynamic` taking
+    /// a dynamic offset at each dispatch ([`crate::Recorder::dispatch_with_offsets`]): one bind
+    /// group then serves many slots of a buffer (per-substep parameters, say).
+    pub fn kernel_dynamic(&self, desc: &KernelDesc<'_>, dynamic: &[(u32, u32)]) -> Result<Kernel> {
+        Kernel::build(self, desc, dynamic)
     }
 }
 
@@ -336,6 +346,10 @@ impl Kernel {
     /// Compiles `desc` on `gpu`, or returns the cached kernel compiled from the same
     /// (expanded source, entry, constants).
     pub fn new(gpu: &Gpu, desc: &KernelDesc<'_>) -> Result<Kernel> {
+        Self::build(gpu, desc, &[])
+    }
+
+    fn build(gpu: &Gpu, desc: &KernelDesc<'_>, dynamic: &[(u32, u32)]) -> Result<Kernel> {
         let lib = gpu
             .inner
             .includes
@@ -351,16 +365,22 @@ impl Kernel {
                 .iter()
                 .map(|(k, v)| (k.to_string(), v.to_bits()))
                 .collect(),
+            dynamic: dynamic.to_vec(),
         };
         if let Some(k) = gpu.cached_kernel(&key) {
             return Ok(k);
         }
-        let k = Self::compile(gpu, desc, &exp)?;
+        let k = Self::compile(gpu, desc, &exp, dynamic)?;
         gpu.cache_kernel(key, k.clone());
         Ok(k)
     }
 
-    fn compile(gpu: &Gpu, desc: &KernelDesc<'_>, exp: &Expanded) -> Result<Kernel> {
+    fn compile(
+        gpu: &Gpu,
+        desc: &KernelDesc<'_>,
+        exp: &Expanded,
+        dynamic: &[(u32, u32)],
+    ) -> Result<Kernel> {
         let label = desc.label;
         // Parse and validate with naga first: its errors carry spans we can map to the user's lines.
         let module = naga::front::wgsl::parse_str(&exp.source).map_err(|e| {
@@ -454,10 +474,23 @@ impl Kernel {
         let mut entries: Vec<Vec<wgpu::BindGroupLayoutEntry>> = Vec::new();
         for (_, var) in module.global_variables.iter() {
             let Some(rb) = &var.binding else { continue };
-            let ty = binding_type(&module, var).map_err(|m| Error::ShaderInvalid {
+            let mut ty = binding_type(&module, var).map_err(|m| Error::ShaderInvalid {
                 label: label.into(),
                 message: format!("@group({}) @binding({}): {m}", rb.group, rb.binding),
             })?;
+            if dynamic.contains(&(rb.group, rb.binding)) {
+                match &mut ty {
+                    wgpu::BindingType::Buffer {
+                        has_dynamic_offset, ..
+                    } => *has_dynamic_offset = true,
+                    _ => {
+                        return Err(Error::invalid(format!(
+                            "{label}: @group({}) @binding({}) is not a buffer and cannot take a dynamic offset",
+                            rb.group, rb.binding
+                        )));
+                    }
+                }
+            }
             let g = rb.group as usize;
             if g >= l.max_bind_groups as usize {
                 return Err(Error::LimitExceeded {
@@ -480,6 +513,32 @@ impl Kernel {
         for e in &mut entries {
             e.sort_by_key(|b| b.binding);
         }
+        for &(g, b) in dynamic {
+            if !entries
+                .get(g as usize)
+                .is_some_and(|e| e.iter().any(|x| x.binding == b))
+            {
+                return Err(Error::invalid(format!(
+                    "{label}: no @group({g}) @binding({b}) to make dynamic"
+                )));
+            }
+        }
+        let dynamic_per_group = entries
+            .iter()
+            .map(|e| {
+                e.iter()
+                    .filter(|x| {
+                        matches!(
+                            x.ty,
+                            wgpu::BindingType::Buffer {
+                                has_dynamic_offset: true,
+                                ..
+                            }
+                        )
+                    })
+                    .count()
+            })
+            .collect();
 
         let device = gpu.device();
         let (groups, pipeline) = gpu.scoped(|| {
@@ -524,6 +583,7 @@ impl Kernel {
                 groups,
                 entries,
                 workgroup_size: wg,
+                dynamic_per_group,
                 device: device.clone(),
             }),
         })
@@ -549,6 +609,10 @@ impl Kernel {
     /// Number of bind groups the shader declares.
     pub fn group_count(&self) -> usize {
         self.inner.groups.len()
+    }
+    /// Dynamic-offset bindings in each group (what a dispatch must pass, group by group).
+    pub fn dynamic_offsets_per_group(&self) -> &[usize] {
+        &self.inner.dynamic_per_group
     }
 
     /// Bind group 0 from `bindings`, given in the shader's binding order.

@@ -295,6 +295,54 @@ impl Recorder {
         bind_groups: &[&wgpu::BindGroup],
         groups: [u32; 3],
     ) -> Result<()> {
+        self.dispatch_with_offsets(kernel, bind_groups, &[], groups)
+    }
+
+    /// Checks and sets the pipeline and bind groups, handing `offsets` to the groups' dynamic
+    /// bindings in order.
+    fn bind(
+        &mut self,
+        kernel: &Kernel,
+        bind_groups: &[&wgpu::BindGroup],
+        offsets: &[u32],
+    ) -> Result<()> {
+        if bind_groups.len() != kernel.group_count() {
+            return Err(Error::invalid(format!(
+                "{}: the shader declares {} bind groups, {} given",
+                kernel.label(),
+                kernel.group_count(),
+                bind_groups.len()
+            )));
+        }
+        let per_group = kernel.dynamic_offsets_per_group();
+        let want: usize = per_group.iter().sum();
+        if offsets.len() != want {
+            return Err(Error::invalid(format!(
+                "{}: the shader has {want} dynamic-offset bindings, {} offsets given",
+                kernel.label(),
+                offsets.len()
+            )));
+        }
+        let p = self.pass();
+        p.set_pipeline(kernel.pipeline());
+        let mut at = 0;
+        for (i, bg) in bind_groups.iter().enumerate() {
+            let n = per_group[i];
+            p.set_bind_group(i as u32, Some(*bg), &offsets[at..at + n]);
+            at += n;
+        }
+        Ok(())
+    }
+
+    /// Dispatches `groups` workgroups with dynamic offsets (bytes) for the kernel's dynamic
+    /// bindings, group by group in binding order (see [`Gpu::kernel_dynamic`]).
+    pub fn dispatch_with_offsets(
+        &mut self,
+        kernel: &Kernel,
+        bind_groups: &[&wgpu::BindGroup],
+        offsets: &[u32],
+        groups: [u32; 3],
+    ) -> Result<()> {
         let max = self.gpu.limits().max_compute_workgroups_per_dimension;
         for (d, g) in groups.iter().enumerate() {
             if *g > max {
@@ -306,23 +354,13 @@ impl Recorder {
                 });
             }
         }
-        if bind_groups.len() != kernel.group_count() {
-            return Err(Error::invalid(format!(
-                "{}: the shader declares {} bind groups, {} given",
-                kernel.label(),
-                kernel.group_count(),
-                bind_groups.len()
-            )));
-        }
         if groups.contains(&0) {
             return Ok(());
         }
-        let p = self.pass();
-        p.set_pipeline(kernel.pipeline());
-        for (i, bg) in bind_groups.iter().enumerate() {
-            p.set_bind_group(i as u32, Some(*bg), &[]);
+        self.bind(kernel, bind_groups, offsets)?;
+        if let Some(p) = self.pass.as_mut() {
+            p.dispatch_workgroups(groups[0], groups[1], groups[2]);
         }
-        p.dispatch_workgroups(groups[0], groups[1], groups[2]);
         self.dispatches += 1;
         Ok(())
     }
@@ -374,6 +412,18 @@ impl Recorder {
         args: &Buffer<u32>,
         offset: usize,
     ) -> Result<()> {
+        self.dispatch_indirect_with_offsets(kernel, bind_groups, &[], args, offset)
+    }
+
+    /// [`Recorder::dispatch_indirect`] with dynamic offsets, as in [`Recorder::dispatch_with_offsets`].
+    pub fn dispatch_indirect_with_offsets(
+        &mut self,
+        kernel: &Kernel,
+        bind_groups: &[&wgpu::BindGroup],
+        offsets: &[u32],
+        args: &Buffer<u32>,
+        offset: usize,
+    ) -> Result<()> {
         if offset + 3 > args.len() {
             return Err(Error::invalid(format!(
                 "indirect args at {offset}..{} past a buffer of {}",
@@ -381,20 +431,10 @@ impl Recorder {
                 args.len()
             )));
         }
-        if bind_groups.len() != kernel.group_count() {
-            return Err(Error::invalid(format!(
-                "{}: the shader declares {} bind groups, {} given",
-                kernel.label(),
-                kernel.group_count(),
-                bind_groups.len()
-            )));
+        self.bind(kernel, bind_groups, offsets)?;
+        if let Some(p) = self.pass.as_mut() {
+            p.dispatch_workgroups_indirect(args.raw(), (offset * 4) as u64);
         }
-        let p = self.pass();
-        p.set_pipeline(kernel.pipeline());
-        for (i, bg) in bind_groups.iter().enumerate() {
-            p.set_bind_group(i as u32, Some(*bg), &[]);
-        }
-        p.dispatch_workgroups_indirect(args.raw(), (offset * 4) as u64);
         self.dispatches += 1;
         Ok(())
     }

@@ -1,0 +1,316 @@
+//! Mesh frames (OBJ, binary PLY) and `stats.csv`.
+//!
+//! Every file is written under a temporary name in the same folder and renamed into place, so a
+//! crash or Ctrl-C never leaves a half-written file under the real name (the rename is atomic
+//! on one file system). There is no fsync: this guards against the process dying, not the
+//! machine losing power.
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use glam::DVec3;
+
+use crate::error::{Error, Result};
+use crate::metrics::FrameMetrics;
+use crate::model::Cloth;
+
+/// A triangle mesh of the cloth in world space.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Mesh {
+    /// World positions (local + origin, f64).
+    pub positions: Vec<[f64; 3]>,
+    /// Unit per-vertex normals: area-weighted sums of the surviving triangles' normals.
+    pub normals: Vec<[f32; 3]>,
+    /// `(x / (W - 1), y / (H - 1))`; 0 along a side of one particle.
+    pub uvs: Vec<[f32; 2]>,
+    /// Counter-clockwise seen from the normal; two per grid cell, dropped when torn.
+    pub triangles: Vec<[u32; 3]>,
+    /// Polyline segments for ropes (W or H = 1), which have no triangles.
+    pub lines: Vec<[u32; 2]>,
+}
+
+/// Mesh file formats.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MeshFormat {
+    Obj,
+    Ply,
+}
+
+impl MeshFormat {
+    pub fn extension(self) -> &'static str {
+        match self {
+            MeshFormat::Obj => "obj",
+            MeshFormat::Ply => "ply",
+        }
+    }
+}
+
+impl Mesh {
+    /// Triangulate the grid: cell (x, y) gives (00, 10, 11) and (00, 11, 01), the same split the
+    /// wind pass uses. A triangle is dropped when any of its three edges is broken.
+    pub fn from_cloth(cloth: &Cloth) -> Mesh {
+        let (w, h) = (cloth.width as usize, cloth.height as usize);
+        let positions = cloth.positions_world();
+        let uvs = (0..h)
+            .flat_map(|y| {
+                (0..w).map(move |x| {
+                    [
+                        if w > 1 {
+                            x as f32 / (w - 1) as f32
+                        } else {
+                            0.0
+                        },
+                        if h > 1 {
+                            y as f32 / (h - 1) as f32
+                        } else {
+                            0.0
+                        },
+                    ]
+                })
+            })
+            .collect();
+        let alive = &cloth.alive;
+        let mut triangles = Vec::new();
+        let mut lines = Vec::new();
+        if w >= 2 && h >= 2 {
+            for y in 0..h - 1 {
+                for x in 0..w - 1 {
+                    let i00 = y * w + x;
+                    let (i10, i01, i11) = (i00 + 1, i00 + w, i00 + w + 1);
+                    let diag = alive[i00] & (1 << 4) != 0;
+                    if diag && alive[i00] & 1 != 0 && alive[i10] & (1 << 2) != 0 {
+                        triangles.push([i00 as u32, i10 as u32, i11 as u32]);
+                    }
+                    if diag && alive[i11] & (1 << 1) != 0 && alive[i01] & (1 << 3) != 0 {
+                        triangles.push([i00 as u32, i11 as u32, i01 as u32]);
+                    }
+                }
+            }
+        } else {
+            let (bit, step) = if w >= 2 { (0, 1) } else { (2, w) };
+            for (i, m) in alive.iter().enumerate().take(w * h - 1) {
+                if m & (1 << bit) != 0 {
+                    lines.push([i as u32, (i + step) as u32]);
+                }
+            }
+        }
+        // Normals from local positions (f32 precision is plenty for a direction, and local
+        // coordinates keep it at 1e4 m too).
+        let local: Vec<DVec3> = cloth
+            .pos
+            .iter()
+            .map(|p| DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64))
+            .collect();
+        let mut acc = vec![DVec3::ZERO; w * h];
+        for t in &triangles {
+            let [a, b, c] = t.map(|i| i as usize);
+            let n = (local[b] - local[a]).cross(local[c] - local[a]);
+            if n.is_finite() {
+                acc[a] += n;
+                acc[b] += n;
+                acc[c] += n;
+            }
+        }
+        let fallback = match cloth.scene().cloth.plane {
+            crate::scene::Plane::Horizontal => [0.0, -1.0, 0.0],
+            crate::scene::Plane::Vertical => [0.0, 0.0, 1.0],
+        };
+        let normals = acc
+            .iter()
+            .map(|n| {
+                let l = n.length();
+                if l > 1e-30 && l.is_finite() {
+                    [(n.x / l) as f32, (n.y / l) as f32, (n.z / l) as f32]
+                } else {
+                    fallback
+                }
+            })
+            .collect();
+        Mesh {
+            positions,
+            normals,
+            uvs,
+            triangles,
+            lines,
+        }
+    }
+
+    /// Write as Wavefront OBJ (text; positions with 17 significant digits).
+    pub fn write_obj(&self, path: impl AsRef<Path>) -> Result<()> {
+        atomic_write(path.as_ref(), |f| {
+            writeln!(f, "# gpgpu cloth frame")?;
+            for p in &self.positions {
+                writeln!(f, "v {:.17e} {:.17e} {:.17e}", p[0], p[1], p[2])?;
+            }
+            for t in &self.uvs {
+                writeln!(f, "vt {} {}", t[0], t[1])?;
+            }
+            for n in &self.normals {
+                writeln!(f, "vn {} {} {}", n[0], n[1], n[2])?;
+            }
+            for t in &self.triangles {
+                let [a, b, c] = t.map(|i| i + 1);
+                writeln!(f, "f {a}/{a}/{a} {b}/{b}/{b} {c}/{c}/{c}")?;
+            }
+            for l in &self.lines {
+                writeln!(f, "l {} {}", l[0] + 1, l[1] + 1)?;
+            }
+            Ok(())
+        })
+    }
+
+    /// Write as binary little-endian PLY: double x y z, float nx ny nz s t, int faces (and
+    /// edges for ropes).
+    pub fn write_ply(&self, path: impl AsRef<Path>) -> Result<()> {
+        atomic_write(path.as_ref(), |f| {
+            writeln!(f, "ply")?;
+            writeln!(f, "format binary_little_endian 1.0")?;
+            writeln!(f, "comment gpgpu cloth frame")?;
+            writeln!(f, "element vertex {}", self.positions.len())?;
+            for p in ["x", "y", "z"] {
+                writeln!(f, "property double {p}")?;
+            }
+            for p in ["nx", "ny", "nz", "s", "t"] {
+                writeln!(f, "property float {p}")?;
+            }
+            writeln!(f, "element face {}", self.triangles.len())?;
+            writeln!(f, "property list uchar int vertex_indices")?;
+            if !self.lines.is_empty() {
+                writeln!(f, "element edge {}", self.lines.len())?;
+                writeln!(f, "property int vertex1")?;
+                writeln!(f, "property int vertex2")?;
+            }
+            writeln!(f, "end_header")?;
+            for i in 0..self.positions.len() {
+                for v in self.positions[i] {
+                    f.write_all(&v.to_le_bytes())?;
+                }
+                let n = self.normals.get(i).copied().unwrap_or([0.0; 3]);
+                let uv = self.uvs.get(i).copied().unwrap_or([0.0; 2]);
+                for v in n.iter().chain(uv.iter()) {
+                    f.write_all(&v.to_le_bytes())?;
+                }
+            }
+            for t in &self.triangles {
+                f.write_all(&[3u8])?;
+                for i in t {
+                    f.write_all(&(*i as i32).to_le_bytes())?;
+                }
+            }
+            for l in &self.lines {
+                for i in l {
+                    f.write_all(&(*i as i32).to_le_bytes())?;
+                }
+            }
+            Ok(())
+        })
+    }
+
+    pub fn write(&self, path: impl AsRef<Path>, format: MeshFormat) -> Result<()> {
+        match format {
+            MeshFormat::Obj => self.write_obj(path),
+            MeshFormat::Ply => self.write_ply(path),
+        }
+    }
+}
+
+/// Writes `stats.csv` (or any name): a header, then one row per [`FrameMetrics`]. Rows go to a
+/// temporary file; [`StatsWriter::finish`] renames it into place. Dropped without `finish`, the
+/// temporary file is removed and the real name is left as it was.
+pub struct StatsWriter {
+    path: PathBuf,
+    tmp: PathBuf,
+    out: Option<BufWriter<File>>,
+}
+
+impl StatsWriter {
+    pub fn create(path: impl AsRef<Path>) -> Result<StatsWriter> {
+        let path = path.as_ref().to_path_buf();
+        let tmp = tmp_name(&path);
+        let file = File::create(&tmp).map_err(|e| io_err(&tmp, e))?;
+        let mut out = BufWriter::new(file);
+        writeln!(out, "{}", FrameMetrics::CSV_HEADER).map_err(|e| io_err(&tmp, e))?;
+        Ok(StatsWriter {
+            path,
+            tmp,
+            out: Some(out),
+        })
+    }
+
+    pub fn push(&mut self, m: &FrameMetrics) -> Result<()> {
+        match &mut self.out {
+            Some(out) => writeln!(out, "{}", m.csv_row()).map_err(|e| io_err(&self.tmp, e)),
+            None => Ok(()),
+        }
+    }
+
+    /// Flush and rename into place.
+    pub fn finish(mut self) -> Result<()> {
+        if let Some(out) = self.out.take() {
+            let file = out
+                .into_inner()
+                .map_err(|e| io_err(&self.tmp, e.into_error()))?;
+            drop(file);
+            std::fs::rename(&self.tmp, &self.path).map_err(|e| io_err(&self.path, e))?;
+        }
+        Ok(())
+    }
+}
+
+impl Drop for StatsWriter {
+    fn drop(&mut self) {
+        if self.out.take().is_some() {
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+    }
+}
+
+/// Write a whole stats table at once (atomically).
+pub fn write_stats_csv(path: impl AsRef<Path>, rows: &[FrameMetrics]) -> Result<()> {
+    atomic_write(path.as_ref(), |f| {
+        writeln!(f, "{}", FrameMetrics::CSV_HEADER)?;
+        for m in rows {
+            writeln!(f, "{}", m.csv_row())?;
+        }
+        Ok(())
+    })
+}
+
+fn tmp_name(path: &Path) -> PathBuf {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
+    path.with_file_name(format!(".{name}.tmp-{}", std::process::id()))
+}
+
+fn io_err(path: &Path, source: std::io::Error) -> Error {
+    Error::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+/// Write through `body` to a temporary file next to `path`, then rename it over `path`.
+fn atomic_write(
+    path: &Path,
+    body: impl FnOnce(&mut BufWriter<File>) -> std::io::Result<()>,
+) -> Result<()> {
+    let tmp = tmp_name(path);
+    let result = (|| {
+        let file = File::create(&tmp)?;
+        let mut w = BufWriter::new(file);
+        body(&mut w)?;
+        w.flush()?;
+        Ok(())
+    })();
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(io_err(&tmp, e));
+    }
+    std::fs::rename(&tmp, path).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        io_err(path, e)
+    })
+}

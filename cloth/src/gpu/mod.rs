@@ -1,0 +1,775 @@
+//! The GPU solver: the CPU twin's passes as WGSL compute kernels on gpgpu-core.
+//!
+//! Everything a frame needs runs on the GPU without a readback: a one-invocation gate decides
+//! whether the frame runs (sleeping, or halted after a non-finite frame) and writes the indirect
+//! dispatch arguments of every pass; the state is saved so a bad frame can be undone; the
+//! substeps run with their small inputs (parameters, colliders, pins) picked from per-substep
+//! slots by dynamic offsets; the metrics are reduced on the GPU and update the sleep counter.
+//! Many frames go into one submit, and their metrics come back together.
+//!
+//! Passes a scene does not use are neither dispatched nor compiled: wind, turbulence, pins,
+//! XPBD, tethers and colliders are WGSL `override` switches.
+
+use gpgpu_core::{Buffer, Gpu, Kernel, KernelDesc, Recorder, fold_groups};
+
+use crate::cpu::likely_cause;
+use crate::error::{Error, Result};
+use crate::metrics::{FrameMetrics, StrainStats, measure};
+use crate::model::{Cloth, DIRS, GpuCollider, SimParams, flags};
+use crate::scene::{Scene, SolverMethod};
+use crate::solver::Solver;
+
+const TYPES: &str = include_str!("wgsl/types.wgsl");
+const INPUTS: &str = include_str!("wgsl/inputs.wgsl");
+const CONTROL: &str = include_str!("wgsl/control.wgsl");
+const STEP: &str = include_str!("wgsl/step.wgsl");
+const FRAME: &str = include_str!("wgsl/frame.wgsl");
+const GATE: &str = include_str!("wgsl/gate.wgsl");
+
+/// Invocations per workgroup of the per-particle passes.
+const WG: u32 = 64;
+/// Workgroup of the metric reductions (fixed in frame.wgsl).
+const MWG: usize = 256;
+/// Floats per metrics slot (layout in frame.wgsl).
+const SLOT: usize = 16;
+/// Frames recorded into one submit at most.
+pub const MAX_FRAMES_PER_SUBMIT: u32 = 32;
+
+/// Indirect-argument triples in `args`.
+const ARG_PARTICLES: usize = 0;
+const ARG_CELLS: usize = 3;
+const ARG_PARTIALS: usize = 6;
+const ARG_ONE: usize = 9;
+
+const FLAG_AWAKE: u32 = 1;
+const FLAG_SCRIPTED: u32 = 2;
+const ST_SLOT: usize = 0;
+const ST_FAILED: usize = 3;
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+struct Control {
+    n_partials: u32,
+    sleep_enabled: u32,
+    sleep_frames: u32,
+    sleep_speed: f32,
+    last_slot: u32,
+    _pad: [u32; 3],
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+struct BatchParams {
+    dir: u32,
+    class: u32,
+}
+
+struct Kernels {
+    wind: Option<Kernel>,
+    integrate: Kernel,
+    split: Kernel,
+    jacobi: Kernel,
+    colored: Kernel,
+    stretch: Kernel,
+    constrain: Kernel,
+    tear_mark: Kernel,
+    tear_apply: Kernel,
+    copy_back: Kernel,
+    save: Kernel,
+    partial: Kernel,
+    final_: Kernel,
+    gate: Kernel,
+}
+
+struct Buffers {
+    pos: [Buffer<[f32; 4]>; 2],
+    prev: Buffer<[f32; 4]>,
+    alive: Buffer<u32>,
+    backup_pos: Buffer<[f32; 4]>,
+    backup_prev: Buffer<[f32; 4]>,
+    backup_alive: Buffer<u32>,
+    params: Buffer<u32>,
+    colliders: Buffer<u32>,
+    pins: Buffer<u32>,
+    ring: Buffer<f32>,
+    state: Buffer<u32>,
+    frame_flags: Buffer<u32>,
+    args: Buffer<u32>,
+    // Bound only through the bind groups, kept alive here.
+    _rest: Vec<Buffer<[f32; 4]>>,
+    _u32s: Vec<Buffer<u32>>,
+    _f32s: Vec<Buffer<f32>>,
+    _uniforms: Vec<Buffer<BatchParams>>,
+    _ctl: Buffer<Control>,
+}
+
+/// Byte strides of the per-substep slots (multiples of the dynamic-offset alignment).
+#[derive(Clone, Copy)]
+struct Strides {
+    params: u64,
+    colliders: u64,
+    pins: u64,
+}
+
+/// Steps a [`Cloth`] on the GPU; the [`Solver`] the CPU twin is compared against.
+pub struct GpuSolver {
+    gpu: Gpu,
+    cloth: Cloth,
+    synced: bool,
+    k: Kernels,
+    b: Buffers,
+    step_groups: [wgpu::BindGroup; 2],
+    input_group: wgpu::BindGroup,
+    batch_groups: Vec<wgpu::BindGroup>,
+    frame_group: wgpu::BindGroup,
+    gate_group: wgpu::BindGroup,
+    strides: Strides,
+    cap: u32,
+    frame: u64,
+    skipped: u64,
+    sleeping: bool,
+    wake_requested: bool,
+    initial_constraints: u64,
+    last: FrameMetrics,
+}
+
+use gpgpu_core::wgpu;
+
+fn gerr(e: gpgpu_core::Error) -> Error {
+    Error::Gpu(e.to_string())
+}
+
+fn align_up(v: u64, a: u64) -> u64 {
+    v.div_ceil(a) * a
+}
+
+impl GpuSolver {
+    /// Validates the scene, builds the cloth and uploads it.
+    pub fn new(gpu: &Gpu, scene: &Scene) -> Result<GpuSolver> {
+        Self::from_cloth(gpu, Cloth::build(scene)?)
+    }
+
+    /// Uploads an already built cloth (so CPU and GPU can start from the same state).
+    pub fn from_cloth(gpu: &Gpu, cloth: Cloth) -> Result<GpuSolver> {
+        Self::build(gpu, cloth).map_err(gerr)
+    }
+
+    fn build(gpu: &Gpu, cloth: Cloth) -> gpgpu_core::Result<GpuSolver> {
+        cloth
+            .check_buffers()
+            .map_err(|e| gpgpu_core::Error::invalid(e.to_string()))?;
+        gpu.register_include("cloth/types.wgsl", TYPES);
+        gpu.register_include("cloth/inputs.wgsl", INPUTS);
+        gpu.register_include("cloth/control.wgsl", CONTROL);
+        let f = cloth.flags();
+        let on = |bit: u32| if f & bit != 0 { 1.0 } else { 0.0 };
+        let step_consts = [
+            ("WG", WG as f64),
+            ("WIND", on(flags::WIND)),
+            ("TURBULENCE", on(flags::TURBULENCE)),
+            ("PINS", on(flags::PINS)),
+            ("XPBD", on(flags::XPBD)),
+            ("TETHERS", on(flags::TETHERS)),
+            ("COLLIDERS", on(flags::COLLIDERS)),
+        ];
+        let frame_consts = [("WG", WG as f64), ("COLLIDERS", on(flags::COLLIDERS))];
+        let dynamic = [(1, 0), (1, 1), (1, 2)];
+        let step = |entry: &str| {
+            gpu.kernel_dynamic(
+                &KernelDesc {
+                    label: "cloth/step.wgsl",
+                    source: STEP,
+                    entry,
+                    constants: &step_consts,
+                },
+                &dynamic,
+            )
+        };
+        let frame = |entry: &str| {
+            gpu.kernel_dynamic(
+                &KernelDesc {
+                    label: "cloth/frame.wgsl",
+                    source: FRAME,
+                    entry,
+                    constants: &frame_consts,
+                },
+                &dynamic,
+            )
+        };
+        let k = Kernels {
+            wind: if f & flags::WIND != 0 {
+                Some(step("wind_cells")?)
+            } else {
+                None
+            },
+            integrate: step("integrate")?,
+            split: step("split_counts")?,
+            jacobi: step("jacobi")?,
+            colored: step("colored")?,
+            stretch: step("stretch_clamp")?,
+            constrain: step("constrain")?,
+            tear_mark: step("tear_mark")?,
+            tear_apply: step("tear_apply")?,
+            copy_back: step("copy_back")?,
+            save: frame("save")?,
+            partial: frame("metrics_partial")?,
+            final_: frame("metrics_final")?,
+            gate: gpu.kernel("cloth/gate.wgsl", GATE, "gate")?,
+        };
+
+        let n = cloth.len();
+        let (w, h) = (cloth.width as usize, cloth.height as usize);
+        let cells = if w >= 2 && h >= 2 {
+            (w - 1) * (h - 1)
+        } else {
+            0
+        };
+        let substeps = cloth.scene().solver.substeps as u64;
+        let cap = MAX_FRAMES_PER_SUBMIT;
+        let slots = cap as u64 * substeps;
+        let l = gpu.limits();
+        let align = (l
+            .min_uniform_buffer_offset_alignment
+            .max(l.min_storage_buffer_offset_alignment) as u64)
+            .max(16);
+        let strides = Strides {
+            params: align_up(size_of::<SimParams>() as u64, align),
+            colliders: align_up(
+                (cloth.colliders.len().max(1) * size_of::<GpuCollider>()) as u64,
+                align,
+            ),
+            pins: align_up((cloth.pins.len().max(1) * 16) as u64, align),
+        };
+        let words = |stride: u64| (stride * slots / 4) as usize;
+        let partials = n.div_ceil(MWG);
+
+        let pos_a = Buffer::from_slice(gpu, &cloth.pos)?;
+        let pos_b = Buffer::from_slice(gpu, &cloth.pos)?;
+        let prev = Buffer::from_slice(gpu, &cloth.prev)?;
+        let rest = Buffer::from_slice(gpu, &cloth.rest)?;
+        let alive = Buffer::from_slice(gpu, &cloth.alive)?;
+        let marks = Buffer::<u32>::zeroed(gpu, n)?;
+        let pin_group = Buffer::from_slice(gpu, &cloth.pin_group)?;
+        let tether_anchor = Buffer::from_slice(gpu, &cloth.tether_anchor)?;
+        let tether_length = Buffer::from_slice(gpu, &cloth.tether_length)?;
+        // Unused buffers still need one element to be bindable.
+        let lambda = Buffer::<f32>::zeroed(gpu, if f & flags::XPBD != 0 { n * DIRS } else { 1 })?;
+        let cell_force = Buffer::<[f32; 4]>::zeroed(
+            gpu,
+            if f & flags::WIND != 0 {
+                (cells * 4).max(1)
+            } else {
+                1
+            },
+        )?;
+        let split = Buffer::<f32>::from_slice(gpu, &vec![1.0; n])?;
+        let params = Buffer::<u32>::zeroed(gpu, words(strides.params))?;
+        let colliders = Buffer::<u32>::zeroed(gpu, words(strides.colliders))?;
+        let pins = Buffer::<u32>::zeroed(gpu, words(strides.pins))?;
+        let backup_pos = Buffer::from_slice(gpu, &cloth.pos)?;
+        let backup_prev = Buffer::from_slice(gpu, &cloth.prev)?;
+        let backup_alive = Buffer::from_slice(gpu, &cloth.alive)?;
+        let partial_buf = Buffer::<f32>::zeroed(gpu, partials * SLOT)?;
+        let ring = Buffer::<f32>::zeroed(gpu, (cap as usize + 1) * SLOT)?;
+        let state = Buffer::<u32>::zeroed(gpu, 8)?;
+        let frame_flags = Buffer::<u32>::zeroed(gpu, cap as usize)?;
+        let sleep = cloth.scene().sleep.clone();
+        let ctl = Buffer::from_slice(
+            gpu,
+            &[Control {
+                n_partials: partials as u32,
+                sleep_enabled: sleep.is_some() as u32,
+                sleep_frames: sleep.as_ref().map_or(u32::MAX, |s| s.frames),
+                sleep_speed: sleep.as_ref().map_or(0.0, |s| s.speed),
+                last_slot: cap,
+                _pad: [0; 3],
+            }],
+        )?;
+        let max_dim = l.max_compute_workgroups_per_dimension;
+        let fold = |groups: u64| {
+            fold_groups(groups, max_dim).ok_or_else(|| gpgpu_core::Error::LimitExceeded {
+                limit: "max_compute_workgroups_per_dimension",
+                what: format!("cloth of {w} x {h} particles"),
+                requested: groups,
+                max: (max_dim as u64).pow(3),
+            })
+        };
+        let mut real = Vec::with_capacity(12);
+        real.extend(fold((n as u64).div_ceil(WG as u64))?);
+        real.extend(fold((cells as u64).div_ceil(WG as u64))?);
+        real.extend(fold(partials as u64)?);
+        real.extend([1, 1, 1]);
+        let args_real = Buffer::from_slice(gpu, &real)?;
+        let args = Buffer::<u32>::zeroed(gpu, real.len())?;
+        let batch_bufs: Vec<Buffer<BatchParams>> = crate::cpu::kernels::BATCHES
+            .iter()
+            .map(|&(d, class)| {
+                Buffer::from_slice(
+                    gpu,
+                    &[BatchParams {
+                        dir: d as u32,
+                        class,
+                    }],
+                )
+            })
+            .collect::<gpgpu_core::Result<_>>()?;
+
+        let step_group = |a: &Buffer<[f32; 4]>, b: &Buffer<[f32; 4]>| {
+            k.integrate.bind(&[
+                a.binding(),
+                b.binding(),
+                prev.binding(),
+                rest.binding(),
+                alive.binding(),
+                marks.binding(),
+                pin_group.binding(),
+                tether_anchor.binding(),
+                tether_length.binding(),
+                lambda.binding(),
+                cell_force.binding(),
+                split.binding(),
+            ])
+        };
+        let step_groups = [step_group(&pos_a, &pos_b)?, step_group(&pos_b, &pos_a)?];
+        let input_group = k.integrate.bind_group(
+            1,
+            &[
+                params.binding_bytes(0, size_of::<SimParams>() as u64)?,
+                colliders.binding_bytes(0, strides.colliders)?,
+                pins.binding_bytes(0, strides.pins)?,
+            ],
+        )?;
+        let batch_groups = batch_bufs
+            .iter()
+            .map(|b| k.colored.bind_group(2, &[b.binding()]))
+            .collect::<gpgpu_core::Result<Vec<_>>>()?;
+        let frame_group = k.save.bind(&[
+            pos_a.binding(),
+            prev.binding(),
+            alive.binding(),
+            backup_pos.binding(),
+            backup_prev.binding(),
+            backup_alive.binding(),
+            partial_buf.binding(),
+            ring.binding(),
+            state.binding(),
+            frame_flags.binding(),
+            ctl.binding(),
+        ])?;
+        let gate_group = k.gate.bind(&[
+            state.binding(),
+            args.binding(),
+            args_real.binding(),
+            frame_flags.binding(),
+            ring.binding(),
+            ctl.binding(),
+        ])?;
+
+        // The initial metrics seed the slot a sleeping frame repeats.
+        let h_sub = cloth.substep_len();
+        let last = measure(&cloth, &cloth.colliders_at(0.0, h_sub), h_sub);
+        ring.write(
+            cap as usize * SLOT,
+            &metrics_slot(&last, cloth.alive_count().iter().sum()),
+        )?;
+
+        let initial_constraints = cloth.alive_count().iter().sum();
+        let mut solver = GpuSolver {
+            gpu: gpu.clone(),
+            cloth,
+            synced: true,
+            k,
+            b: Buffers {
+                pos: [pos_a, pos_b],
+                prev,
+                alive,
+                backup_pos,
+                backup_prev,
+                backup_alive,
+                params,
+                colliders,
+                pins,
+                ring,
+                state,
+                frame_flags,
+                args,
+                _rest: vec![rest, cell_force],
+                _u32s: vec![marks, pin_group, tether_anchor, args_real],
+                _f32s: vec![tether_length, lambda, split, partial_buf],
+                _uniforms: batch_bufs,
+                _ctl: ctl,
+            },
+            step_groups,
+            input_group,
+            batch_groups,
+            frame_group,
+            gate_group,
+            strides,
+            cap,
+            frame: 0,
+            skipped: 0,
+            sleeping: false,
+            wake_requested: false,
+            initial_constraints,
+            last,
+        };
+        if f & flags::TEARING == 0 && solver.cloth.method() == SolverMethod::Jacobi {
+            // Without tearing the topology never changes: the split counts are made once.
+            solver.write_inputs(0, 1)?;
+            let mut rec = gpu.recorder();
+            let off = solver.offsets(0);
+            let direct = fold((n as u64).div_ceil(WG as u64))?;
+            rec.dispatch_with_offsets(
+                &solver.k.split,
+                &[
+                    &solver.step_groups[0],
+                    &solver.input_group,
+                    &solver.batch_groups[0],
+                ],
+                &off,
+                direct,
+            )?;
+            rec.run()?;
+        }
+        Ok(solver)
+    }
+
+    /// Dynamic offsets (bytes) of substep slot `slot`.
+    fn offsets(&self, slot: u64) -> [u32; 3] {
+        let s = &self.strides;
+        [
+            (slot * s.params) as u32,
+            (slot * s.colliders) as u32,
+            (slot * s.pins) as u32,
+        ]
+    }
+
+    /// Writes the substep inputs of `frames` frames starting at the current frame.
+    fn write_inputs(&mut self, first_frame: u64, frames: u32) -> gpgpu_core::Result<()> {
+        let substeps = self.cloth.scene().solver.substeps;
+        let dt = self.cloth.scene().solver.dt;
+        let s = self.strides;
+        let slots = (frames * substeps) as usize;
+        let mut params = vec![0u8; slots * s.params as usize];
+        let mut colliders = vec![0u8; slots * s.colliders as usize];
+        let mut pins = vec![0u8; slots * s.pins as usize];
+        for f in 0..frames {
+            let t = (first_frame + f as u64) as f64 * dt;
+            for sub in 0..substeps {
+                let slot = (f * substeps + sub) as usize;
+                let inp = self.cloth.substep_inputs(t, sub);
+                let at = slot * s.params as usize;
+                params[at..at + size_of::<SimParams>()]
+                    .copy_from_slice(bytemuck::bytes_of(&inp.params));
+                let cb: &[u8] = bytemuck::cast_slice(&inp.colliders);
+                let at = slot * s.colliders as usize;
+                colliders[at..at + cb.len()].copy_from_slice(cb);
+                let pb: &[u8] = bytemuck::cast_slice(&inp.pin_offsets);
+                let at = slot * s.pins as usize;
+                pins[at..at + pb.len()].copy_from_slice(pb);
+            }
+        }
+        self.b.params.write(0, bytemuck::cast_slice(&params))?;
+        self.b
+            .colliders
+            .write(0, bytemuck::cast_slice(&colliders))?;
+        self.b.pins.write(0, bytemuck::cast_slice(&pins))?;
+        Ok(())
+    }
+
+    /// Records `frames` frames (inputs already written) into `rec`.
+    fn record(&self, rec: &mut Recorder, frames: u32) -> gpgpu_core::Result<()> {
+        let sc = self.cloth.scene();
+        let substeps = sc.solver.substeps;
+        let iterations = sc.solver.iterations;
+        let f = self.cloth.flags();
+        let args = &self.b.args;
+        for fr in 0..frames {
+            rec.dispatch(&self.k.gate, &[&self.gate_group], [1, 1, 1])?;
+            let first = self.offsets((fr * substeps) as u64);
+            let frame_groups = [&self.frame_group, &self.input_group];
+            rec.dispatch_indirect_with_offsets(
+                &self.k.save,
+                &frame_groups,
+                &first,
+                args,
+                ARG_PARTICLES,
+            )?;
+            let mut par = 0usize;
+            for sub in 0..substeps {
+                let off = self.offsets((fr * substeps + sub) as u64);
+                let run = |rec: &mut Recorder, k: &Kernel, par: usize, batch: usize, arg: usize| {
+                    rec.dispatch_indirect_with_offsets(
+                        k,
+                        &[
+                            &self.step_groups[par],
+                            &self.input_group,
+                            &self.batch_groups[batch],
+                        ],
+                        &off,
+                        args,
+                        arg,
+                    )
+                };
+                if let Some(wk) = &self.k.wind {
+                    run(rec, wk, par, 0, ARG_CELLS)?;
+                }
+                run(rec, &self.k.integrate, par, 0, ARG_PARTICLES)?;
+                match sc.solver.method {
+                    SolverMethod::Jacobi => {
+                        if f & flags::TEARING != 0 {
+                            run(rec, &self.k.split, par, 0, ARG_PARTICLES)?;
+                        }
+                        for _ in 0..iterations {
+                            run(rec, &self.k.jacobi, par, 0, ARG_PARTICLES)?;
+                            par ^= 1;
+                        }
+                    }
+                    SolverMethod::Colored => {
+                        for _ in 0..iterations {
+                            for b in 0..self.batch_groups.len() {
+                                run(rec, &self.k.colored, par, b, ARG_PARTICLES)?;
+                                par ^= 1;
+                            }
+                        }
+                    }
+                }
+                if f & flags::STRETCH_LIMIT != 0 {
+                    run(rec, &self.k.stretch, par, 0, ARG_PARTICLES)?;
+                    par ^= 1;
+                }
+                if f & (flags::TETHERS | flags::COLLIDERS) != 0 {
+                    run(rec, &self.k.constrain, par, 0, ARG_PARTICLES)?;
+                    par ^= 1;
+                }
+                if f & flags::TEARING != 0 {
+                    run(rec, &self.k.tear_mark, par, 0, ARG_PARTICLES)?;
+                    run(rec, &self.k.tear_apply, par, 0, ARG_PARTICLES)?;
+                }
+                if sub + 1 == substeps && par == 1 {
+                    // Frames start and end with the state in the first buffer, so a skipped
+                    // frame leaves the parity as it was.
+                    run(rec, &self.k.copy_back, 1, 0, ARG_PARTICLES)?;
+                    par = 0;
+                }
+            }
+            let last = self.offsets((fr * substeps + substeps - 1) as u64);
+            rec.dispatch_indirect_with_offsets(
+                &self.k.partial,
+                &frame_groups,
+                &last,
+                args,
+                ARG_PARTIALS,
+            )?;
+            rec.dispatch_indirect_with_offsets(
+                &self.k.final_,
+                &frame_groups,
+                &last,
+                args,
+                ARG_ONE,
+            )?;
+        }
+        Ok(())
+    }
+
+    /// Records `frames` frames into a caller's recorder without reading anything back (for
+    /// benchmarks: the metrics stay on the GPU). Call [`GpuSolver::prepare`] first.
+    pub fn record_frames(&mut self, rec: &mut Recorder, frames: u32) -> Result<()> {
+        if frames > self.cap {
+            return Err(Error::InvalidArgument(format!(
+                "at most {} frames per submit",
+                self.cap
+            )));
+        }
+        self.record(rec, frames).map_err(gerr)
+    }
+
+    /// Writes the inputs of the next `frames` frames and resets the per-submit slot counter.
+    pub fn prepare(&mut self, frames: u32) -> Result<()> {
+        let first = self.frame;
+        self.prepare_at(first, frames).map_err(gerr)
+    }
+
+    fn prepare_at(&mut self, first: u64, frames: u32) -> gpgpu_core::Result<()> {
+        self.write_inputs(first, frames)?;
+        let dt = self.cloth.scene().solver.dt;
+        let mut ff = vec![0u32; frames as usize];
+        for (k, fl) in ff.iter_mut().enumerate() {
+            let t0 = (first + k as u64) as f64 * dt;
+            if self.cloth.scripted_activity(t0, t0 + dt) {
+                *fl |= FLAG_SCRIPTED | FLAG_AWAKE;
+            }
+        }
+        if self.wake_requested {
+            if let Some(f0) = ff.first_mut() {
+                *f0 |= FLAG_AWAKE;
+            }
+            self.wake_requested = false;
+        }
+        self.b.frame_flags.write(0, &ff)?;
+        self.b.state.write(ST_SLOT, &[0])?;
+        Ok(())
+    }
+
+    fn batch(&mut self, frames: u32, out: &mut Vec<FrameMetrics>) -> Result<()> {
+        self.prepare_at(self.frame, frames).map_err(gerr)?;
+        let mut rec = self.gpu.recorder();
+        self.record(&mut rec, frames).map_err(gerr)?;
+        rec.run().map_err(gerr)?;
+        self.synced = false;
+        let ring = self.b.ring.read_blocking().map_err(gerr)?;
+        let state = self.b.state.read_blocking().map_err(gerr)?;
+        let dt = self.cloth.scene().solver.dt;
+        for k in 0..frames as usize {
+            let s = &ring[k * SLOT..(k + 1) * SLOT];
+            let frame = self.frame + 1;
+            let stepped = s[14] > 0.5;
+            let nan = s[12] as u64;
+            if stepped && nan > 0 {
+                self.restore().map_err(gerr)?;
+                return Err(Error::NonFinite {
+                    frame,
+                    time: frame as f64 * dt,
+                    count: nan,
+                    cause: likely_cause(self.cloth.scene()),
+                });
+            }
+            let m = slot_metrics(s, frame, frame as f64 * dt, self.initial_constraints);
+            if m.sleeping {
+                self.skipped += 1;
+            }
+            self.frame = frame;
+            self.last = m.clone();
+            out.push(m);
+        }
+        self.sleeping = state[2] != 0;
+        Ok(())
+    }
+
+    /// Puts back the state saved at the start of the failed frame and clears the halt.
+    fn restore(&mut self) -> gpgpu_core::Result<()> {
+        let mut rec = self.gpu.recorder();
+        rec.copy(&self.b.backup_pos, &self.b.pos[0])?;
+        rec.copy(&self.b.backup_prev, &self.b.prev)?;
+        rec.copy(&self.b.backup_alive, &self.b.alive)?;
+        rec.run()?;
+        self.b.state.write(ST_FAILED, &[0])?;
+        self.synced = false;
+        Ok(())
+    }
+
+    /// The Gpu this solver runs on.
+    pub fn gpu(&self) -> &Gpu {
+        &self.gpu
+    }
+}
+
+/// A metrics slot for `m` (what the GPU writes), to seed the slot sleeping frames repeat.
+fn metrics_slot(m: &FrameMetrics, alive: u64) -> [f32; SLOT] {
+    let mut s = [0.0; SLOT];
+    for t in 0..3 {
+        s[t] = m.strain[t].max;
+        // Means are carried as sum / count; a count of one keeps the mean.
+        s[3 + t] = m.strain[t].mean;
+        s[6 + t] = 1.0;
+    }
+    s[9] = m.kinetic_energy as f32;
+    s[10] = m.max_speed;
+    s[11] = m.max_penetration;
+    s[12] = m.nan_count as f32;
+    s[15] = alive as f32;
+    s
+}
+
+fn slot_metrics(s: &[f32], frame: u64, time: f64, initial: u64) -> FrameMetrics {
+    let mut strain = [StrainStats::default(); 3];
+    for (t, st) in strain.iter_mut().enumerate() {
+        *st = StrainStats {
+            max: s[t],
+            mean: if s[6 + t] > 0.0 {
+                s[3 + t] / s[6 + t]
+            } else {
+                0.0
+            },
+        };
+    }
+    FrameMetrics {
+        frame,
+        time,
+        strain,
+        kinetic_energy: s[9] as f64,
+        max_speed: s[10],
+        max_penetration: s[11],
+        nan_count: s[12] as u64,
+        broken: initial.saturating_sub(s[15] as u64),
+        sleeping: s[13] > 0.5,
+    }
+}
+
+impl Solver for GpuSolver {
+    fn device(&self) -> String {
+        let i = self.gpu.info();
+        format!("{} ({})", i.name, i.backend)
+    }
+
+    fn step_frames(&mut self, n: u32, out: &mut Vec<FrameMetrics>) -> Result<()> {
+        let mut left = n;
+        while left > 0 {
+            let k = left.min(self.cap);
+            self.batch(k, out)?;
+            left -= k;
+        }
+        Ok(())
+    }
+
+    fn sync(&mut self) -> Result<&Cloth> {
+        if !self.synced {
+            self.cloth.pos = self.b.pos[0].read_blocking().map_err(gerr)?;
+            self.cloth.prev = self.b.prev.read_blocking().map_err(gerr)?;
+            self.cloth.alive = self.b.alive.read_blocking().map_err(gerr)?;
+            self.synced = true;
+        }
+        Ok(&self.cloth)
+    }
+
+    fn frame(&self) -> u64 {
+        self.frame
+    }
+    fn time(&self) -> f64 {
+        self.frame as f64 * self.cloth.scene().solver.dt
+    }
+    fn is_sleeping(&self) -> bool {
+        self.sleeping
+    }
+    fn skipped_frames(&self) -> u64 {
+        self.skipped
+    }
+    fn wake(&mut self) {
+        self.wake_requested = true;
+    }
+
+    fn set_wind(&mut self, velocity: [f32; 3]) -> Result<()> {
+        if velocity.iter().any(|v| !v.is_finite()) {
+            return Err(Error::InvalidArgument(format!(
+                "wind velocity {velocity:?} is not finite"
+            )));
+        }
+        if let Some(w) = &mut self.cloth.wind {
+            // Substep inputs are made on the host each frame: the new wind takes effect at once.
+            w.velocity = velocity;
+            self.wake();
+            return Ok(());
+        }
+        // No wind compiled in: rebuild the pipelines with it, keeping the state and counters.
+        let mut cpu = crate::CpuSolver::from_cloth(self.sync()?.clone())?;
+        cpu.set_wind(velocity)?;
+        let mut next = GpuSolver::from_cloth(&self.gpu, cpu.cloth().clone())?;
+        next.frame = self.frame;
+        next.skipped = self.skipped;
+        next.initial_constraints = self.initial_constraints;
+        next.last = self.last.clone();
+        next.wake_requested = true;
+        *self = next;
+        Ok(())
+    }
+}

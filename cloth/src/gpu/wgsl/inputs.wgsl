@@ -1,0 +1,6 @@
+// Per-substep inputs, one slot per substep, chosen by dynamic offsets at each dispatch.
+#include "cloth/types.wgsl"
+
+@group(1) @binding(0) var<uniform> p: SimParams;
+@group(1) @binding(1) var<storage, read> colliders: array<Collider>;
+@group(1) @binding(2) var<storage, read> pins: array<vec4<f32>>;

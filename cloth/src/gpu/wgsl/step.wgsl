@@ -1,0 +1,385 @@
+// The passes of one substep, one invocation per particle (or per cell), ported line by line from
+// cloth::cpu::kernels. Feature switches are overrides, so a scene compiles only what it uses.
+#include "gpgpu/index.wgsl"
+#include "cloth/inputs.wgsl"
+
+override WG: u32 = 64;
+override WIND: bool = false;
+override TURBULENCE: bool = false;
+override PINS: bool = false;
+override XPBD: bool = false;
+override TETHERS: bool = false;
+override COLLIDERS: bool = false;
+
+@group(0) @binding(0) var<storage, read_write> pos_in: array<vec4<f32>>;
+@group(0) @binding(1) var<storage, read_write> pos_out: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read_write> prev: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read> rest: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read_write> alive: array<u32>;
+@group(0) @binding(5) var<storage, read_write> marks: array<u32>;
+@group(0) @binding(6) var<storage, read> pin_group: array<u32>;
+@group(0) @binding(7) var<storage, read> tether_anchor: array<u32>;
+@group(0) @binding(8) var<storage, read> tether_length: array<f32>;
+@group(0) @binding(9) var<storage, read_write> lambda: array<f32>;
+@group(0) @binding(10) var<storage, read_write> cell_force: array<vec4<f32>>;
+@group(0) @binding(11) var<storage, read_write> split: array<f32>;
+
+// Coloured Gauss-Seidel batch: owner direction and class.
+struct Batch { dir: u32, cls: u32 }
+@group(2) @binding(0) var<uniform> batch: Batch;
+
+fn particle(wid: vec3<u32>, nwg: vec3<u32>, li: u32) -> u32 {
+    let i = gpgpu_linear_index(wid, nwg, li, WG);
+    if i >= p.width * p.height { return NONE; }
+    return i;
+}
+
+@compute @workgroup_size(WG)
+fn wind_cells(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>,
+              @builtin(local_invocation_index) li: u32) {
+    let w = p.width;
+    let cw = w - 1u;
+    let cell = gpgpu_linear_index(wid, nwg, li, WG);
+    if p.width < 2u || p.height < 2u || cell >= cw * (p.height - 1u) { return; }
+    let cx = cell % cw;
+    let cy = cell / cw;
+    let i00 = cy * w + cx;
+    let i10 = i00 + 1u;
+    let i01 = i00 + w;
+    let i11 = i00 + w + 1u;
+    let m00 = alive[i00];
+    let diag = (m00 & (1u << 4u)) != 0u;
+    let t1 = diag && (m00 & 1u) != 0u && (alive[i10] & (1u << 2u)) != 0u;
+    let t2 = diag && (alive[i11] & (1u << 1u)) != 0u && (alive[i01] & (1u << 3u)) != 0u;
+    var wv = p.wind.xyz;
+    if TURBULENCE {
+        let sp = p.rest_length.w;
+        let u = (f32(cx) + 0.5) * sp;
+        let v = (f32(cy) + 0.5) * sp;
+        let amp = p.aero.z;
+        wv += amp * sin(p.turb_phase.xyz + p.turb_kx.xyz * u + p.turb_ky.xyz * v);
+    }
+    let inv_h = 1.0 / p.h;
+    let x00 = pos_in[i00].xyz; let x10 = pos_in[i10].xyz; let x01 = pos_in[i01].xyz; let x11 = pos_in[i11].xyz;
+    let v00 = (x00 - prev[i00].xyz) * inv_h;
+    let v10 = (x10 - prev[i10].xyz) * inv_h;
+    let v01 = (x01 - prev[i01].xyz) * inv_h;
+    let v11 = (x11 - prev[i11].xyz) * inv_h;
+    var f1 = vec3<f32>(0.0);
+    var f2 = vec3<f32>(0.0);
+    if t1 { f1 = aero(x00, x10, x11, (v00 + v10 + v11) / 3.0, wv); }
+    if t2 { f2 = aero(x00, x11, x01, (v00 + v11 + v01) / 3.0, wv); }
+    let third = 1.0 / 3.0;
+    cell_force[cell * 4u] = vec4<f32>((f1 + f2) * third, 0.0);
+    cell_force[cell * 4u + 1u] = vec4<f32>(f1 * third, 0.0);
+    cell_force[cell * 4u + 2u] = vec4<f32>(f2 * third, 0.0);
+    cell_force[cell * 4u + 3u] = vec4<f32>((f1 + f2) * third, 0.0);
+}
+
+fn aero(a: vec3<f32>, b: vec3<f32>, c: vec3<f32>, vel: vec3<f32>, wind: vec3<f32>) -> vec3<f32> {
+    let cr = cross(b - a, c - a);
+    let area2 = length(cr);
+    if !(area2 > 1e-20) { return vec3<f32>(0.0); }
+    let n = cr / area2;
+    let area = 0.5 * area2;
+    let u = vel - wind;
+    let u2 = dot(u, u);
+    if !(u2 > 1e-20) { return vec3<f32>(0.0); }
+    let un = dot(u, n);
+    let f_drag = u * (-p.aero.x * area * abs(un));
+    let f_lift = (n - u * (un / u2)) * (p.aero.y * area * sqrt(u2) * -un);
+    return f_drag + f_lift;
+}
+
+@compute @workgroup_size(WG)
+fn integrate(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>,
+             @builtin(local_invocation_index) li: u32) {
+    let i = particle(wid, nwg, li);
+    if i == NONE { return; }
+    if XPBD {
+        for (var d = 0u; d < DIRS; d++) { lambda[i * DIRS + d] = 0.0; }
+    }
+    let r = rest[i];
+    let old = pos_in[i].xyz;
+    if PINS {
+        let g = pin_group[i];
+        if g != NONE && g < arrayLength(&pins) {
+            let o = pins[g];
+            if o.w > 0.0 {
+                pos_in[i] = vec4<f32>(r.xyz + o.xyz, 0.0);
+                prev[i] = vec4<f32>(old, 0.0);
+                return;
+            }
+        }
+    }
+    let wi = r.w;
+    var f = vec3<f32>(0.0);
+    let w = p.width;
+    let hh = p.height;
+    if WIND && w >= 2u && hh >= 2u {
+        let x = i % w;
+        let y = i / w;
+        let cw = w - 1u;
+        if x < cw && y < hh - 1u { f += cell_force[(y * cw + x) * 4u].xyz; }
+        if x > 0u && y < hh - 1u { f += cell_force[(y * cw + x - 1u) * 4u + 1u].xyz; }
+        if x < cw && y > 0u { f += cell_force[((y - 1u) * cw + x) * 4u + 2u].xyz; }
+        if x > 0u && y > 0u { f += cell_force[((y - 1u) * cw + x - 1u) * 4u + 3u].xyz; }
+    }
+    let a = p.gravity.xyz + f * wi;
+    let v = old - prev[i].xyz;
+    let h2 = p.h * p.h;
+    let nw = old + (v * (1.0 - p.damping) + a * h2);
+    pos_in[i] = vec4<f32>(nw, wi);
+    prev[i] = vec4<f32>(old, 0.0);
+}
+
+fn split_count(m: u32) -> f32 {
+    var k = 0.0;
+    for (var t = 0u; t < 3u; t++) {
+        let n = f32(countOneBits(m & (0xfu << (4u * t))));
+        k += n * select(p.stiffness[t], 1.0, p.alpha[t] >= 0.0);
+    }
+    return max(k, 1.0);
+}
+
+@compute @workgroup_size(WG)
+fn split_counts(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>,
+                @builtin(local_invocation_index) li: u32) {
+    let i = particle(wid, nwg, li);
+    if i == NONE { return; }
+    split[i] = split_count(alive[i]);
+}
+
+@compute @workgroup_size(WG)
+fn jacobi(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>,
+          @builtin(local_invocation_index) li: u32) {
+    let i = particle(wid, nwg, li);
+    if i == NONE { return; }
+    let pi = pos_in[i];
+    let wi = pi.w;
+    if wi == 0.0 {
+        pos_out[i] = pi;
+        return;
+    }
+    let w = p.width;
+    let x = i % w;
+    let y = i / w;
+    let m = alive[i];
+    let ki = split[i];
+    var sum = vec3<f32>(0.0);
+    for (var d = 0u; d < DIRS; d++) {
+        if (m & (1u << d)) == 0u { continue; }
+        let j = neighbour(x, y, d, w, p.height);
+        if j == NONE { continue; }
+        let pj = pos_in[j];
+        let t = d >> 2u;
+        var lam = 0.0;
+        if XPBD { lam = lambda[i * DIRS + d]; }
+        let c = correction(pi.xyz, wi, ki, pj.xyz, pj.w, split[j], p.rest_length[t], p.stiffness[t],
+                           p.alpha[t], lam, p.limits.x, p.omega);
+        if XPBD && p.alpha[t] >= 0.0 { lambda[i * DIRS + d] = lam + c.w; }
+        sum += c.xyz;
+    }
+    pos_out[i] = vec4<f32>(pi.xyz + sum, wi);
+}
+
+fn batch_class(x: u32, y: u32, d: u32) -> u32 {
+    switch d {
+        case 0u, 4u, 6u: { return x & 1u; }
+        case 2u: { return y & 1u; }
+        case 8u: { return (x >> 1u) & 1u; }
+        default: { return (y >> 1u) & 1u; }
+    }
+}
+
+@compute @workgroup_size(WG)
+fn colored(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>,
+           @builtin(local_invocation_index) li: u32) {
+    let i = particle(wid, nwg, li);
+    if i == NONE { return; }
+    let pi = pos_in[i];
+    pos_out[i] = pi;
+    let wi = pi.w;
+    if wi == 0.0 { return; }
+    let w = p.width;
+    let hh = p.height;
+    let x = i % w;
+    let y = i / w;
+    let d = batch.dir;
+    let cls = batch.cls;
+    let m = alive[i];
+    var j = NONE;
+    var dir = 0u;
+    if (m & (1u << d)) != 0u && batch_class(x, y, d) == cls {
+        j = neighbour(x, y, d, w, hh);
+        dir = d;
+    }
+    if j == NONE && (m & (1u << (d ^ 1u))) != 0u {
+        let o = dir_offset(d);
+        let ox = i32(x) - o.x;
+        let oy = i32(y) - o.y;
+        if ox >= 0 && oy >= 0 && ox < i32(w) && oy < i32(hh) && batch_class(u32(ox), u32(oy), d) == cls {
+            j = u32(oy) * w + u32(ox);
+            dir = d ^ 1u;
+        }
+    }
+    if j == NONE { return; }
+    let pj = pos_in[j];
+    let t = d >> 2u;
+    var lam = 0.0;
+    if XPBD { lam = lambda[i * DIRS + dir]; }
+    let c = correction(pi.xyz, wi, 1.0, pj.xyz, pj.w, 1.0, p.rest_length[t], p.stiffness[t], p.alpha[t],
+                       lam, p.limits.x, 1.0);
+    if XPBD && p.alpha[t] >= 0.0 { lambda[i * DIRS + dir] = lam + c.w; }
+    pos_out[i] = vec4<f32>(pi.xyz + c.xyz, wi);
+}
+
+@compute @workgroup_size(WG)
+fn stretch_clamp(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>,
+                 @builtin(local_invocation_index) li: u32) {
+    let i = particle(wid, nwg, li);
+    if i == NONE { return; }
+    let pi = pos_in[i];
+    pos_out[i] = pi;
+    let wi = pi.w;
+    let limit = p.limits.x;
+    if wi == 0.0 || limit < 0.0 { return; }
+    let w = p.width;
+    let x = i % w;
+    let y = i / w;
+    let m = alive[i];
+    var sum = vec3<f32>(0.0);
+    var count = 0u;
+    for (var d = 0u; d < DIRS; d++) {
+        if (m & (1u << d)) == 0u { continue; }
+        let j = neighbour(x, y, d, w, p.height);
+        if j == NONE { continue; }
+        let pj = pos_in[j];
+        let wsum = wi + pj.w;
+        let dv = pj.xyz - pi.xyz;
+        let len = length(dv);
+        let max_len = p.rest_length[d >> 2u] * (1.0 + limit);
+        if wsum > 0.0 && len > max_len && len > EPS_LEN {
+            sum += dv * (wi * (len - max_len) / (wsum * len));
+            count += 1u;
+        }
+    }
+    if count > 0u { pos_out[i] = vec4<f32>(pi.xyz + sum / f32(count), wi); }
+}
+
+@compute @workgroup_size(WG)
+fn constrain(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>,
+             @builtin(local_invocation_index) li: u32) {
+    let i = particle(wid, nwg, li);
+    if i == NONE { return; }
+    let pi = pos_in[i];
+    if pi.w == 0.0 {
+        pos_out[i] = pi;
+        return;
+    }
+    var xi = pi.xyz;
+    if TETHERS {
+        let a = tether_anchor[i];
+        if a != NONE && a < p.width * p.height {
+            let anchor = pos_in[a].xyz;
+            let len = tether_length[i] * p.limits.z;
+            let dv = xi - anchor;
+            let l = length(dv);
+            if l > len && l > EPS_LEN { xi = anchor + dv * (len / l); }
+        }
+    }
+    if COLLIDERS {
+        let pv = prev[i].xyz;
+        for (var k = 0u; k < p.collider_count; k++) {
+            let c = colliders[k];
+            let s = collider_sdf(c, xi);
+            if s.w < p.thickness {
+                let pen = p.thickness - s.w;
+                let n = s.xyz;
+                xi += n * pen;
+                if c.friction > 0.0 {
+                    let rel = (xi - pv) - c.delta.xyz;
+                    let tan = rel - n * dot(rel, n);
+                    let tl = length(tan);
+                    if tl > EPS_LEN { xi -= tan * min(c.friction * pen / tl, 1.0); }
+                }
+            }
+        }
+    }
+    pos_out[i] = vec4<f32>(xi, pi.w);
+}
+
+const NO_DIR: u32 = 0xfu;
+
+@compute @workgroup_size(WG)
+fn tear_mark(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>,
+             @builtin(local_invocation_index) li: u32) {
+    let i = particle(wid, nwg, li);
+    if i == NONE { return; }
+    let w = p.width;
+    let x = i % w;
+    let y = i / w;
+    let m = alive[i] & 0xfffu;
+    var best = NO_DIR;
+    var best_strain = p.limits.y;
+    let xi = pos_in[i].xyz;
+    for (var d = 0u; d < 8u; d++) {
+        if (m & (1u << d)) == 0u { continue; }
+        let j = neighbour(x, y, d, w, p.height);
+        if j == NONE { continue; }
+        let r = p.rest_length[d >> 2u];
+        if r <= 0.0 { continue; }
+        let strain = (length(pos_in[j].xyz - xi) - r) / r;
+        if strain > best_strain {
+            best_strain = strain;
+            best = d;
+        }
+    }
+    marks[i] = m | (best << 16u);
+}
+
+fn mark_of(i: u32) -> u32 { return marks[i] >> 16u; }
+
+fn breaks(x: u32, y: u32, d: u32) -> bool {
+    let w = p.width;
+    let i = y * w + x;
+    if mark_of(i) != d { return false; }
+    let j = neighbour(x, y, d, w, p.height);
+    return j != NONE && mark_of(j) == (d ^ 1u);
+}
+
+fn link(x: u32, y: u32, s: u32) -> bool {
+    return (marks[y * p.width + x] & (1u << s)) != 0u && !breaks(x, y, s);
+}
+
+@compute @workgroup_size(WG)
+fn tear_apply(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>,
+              @builtin(local_invocation_index) li: u32) {
+    let i = particle(wid, nwg, li);
+    if i == NONE { return; }
+    let w = p.width;
+    let x = i % w;
+    let y = i / w;
+    var m = marks[i] & 0xfffu;
+    let md = mark_of(i);
+    if md < 8u && breaks(x, y, md) { m &= ~(1u << md); }
+    for (var d = 8u; d < 12u; d++) {
+        if (m & (1u << d)) == 0u { continue; }
+        let s = d - 8u;
+        var ok = link(x, y, s);
+        if ok {
+            let j = neighbour(x, y, s, w, p.height);
+            ok = j != NONE && link(j % w, j / w, s);
+        }
+        if !ok { m &= ~(1u << d); }
+    }
+    alive[i] = m;
+}
+
+@compute @workgroup_size(WG)
+fn copy_back(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>,
+             @builtin(local_invocation_index) li: u32) {
+    let i = particle(wid, nwg, li);
+    if i == NONE { return; }
+    pos_out[i] = pos_in[i];
+}

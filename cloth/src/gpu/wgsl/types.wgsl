@@ -1,0 +1,127 @@
+// Cloth types and helpers shared by the solver's modules; mirrors cloth::model and
+// cloth::cpu::kernels (see those for the why of each formula).
+
+struct SimParams {
+    width: u32, height: u32, flags: u32, collider_count: u32,
+    h: f32, damping: f32, omega: f32, thickness: f32,
+    gravity: vec4<f32>,
+    stiffness: vec4<f32>,
+    alpha: vec4<f32>,
+    rest_length: vec4<f32>,
+    wind: vec4<f32>,
+    aero: vec4<f32>,
+    turb_phase: vec4<f32>,
+    turb_kx: vec4<f32>,
+    turb_ky: vec4<f32>,
+    limits: vec4<f32>,
+}
+
+struct Collider {
+    kind: u32, friction: f32, radius: f32, pad: u32,
+    center: vec4<f32>,
+    axis: vec4<f32>,
+    rot0: vec4<f32>,
+    rot1: vec4<f32>,
+    rot2: vec4<f32>,
+    delta: vec4<f32>,
+}
+
+const NONE: u32 = 0xffffffffu;
+const EPS_LEN: f32 = 1e-12;
+const DIRS: u32 = 12u;
+
+// Grid offset of direction d: 0-3 structural (+-1,0),(0,+-1); 4-7 shear (+1,+1),(-1,-1),
+// (+1,-1),(-1,+1); 8-11 bending, twice the structural ones.
+fn dir_offset(d: u32) -> vec2<i32> {
+    let k = d & 3u;
+    let t = d >> 2u;
+    let s = select(1, -1, (k & 1u) == 1u);
+    if t == 1u {
+        if k < 2u { return vec2<i32>(s, s); }
+        return vec2<i32>(s, -s);
+    }
+    let m = select(1, 2, t == 2u) * s;
+    if k < 2u { return vec2<i32>(m, 0); }
+    return vec2<i32>(0, m);
+}
+
+// Neighbour index in direction d, or NONE outside the grid.
+fn neighbour(x: u32, y: u32, d: u32, w: u32, h: u32) -> u32 {
+    let o = dir_offset(d);
+    let nx = i32(x) + o.x;
+    let ny = i32(y) + o.y;
+    if nx < 0 || ny < 0 || nx >= i32(w) || ny >= i32(h) { return NONE; }
+    return u32(ny) * w + u32(nx);
+}
+
+// Correction of particle i from its constraint to j (xyz) and the XPBD multiplier change (w).
+fn correction(xi: vec3<f32>, wi: f32, ki: f32, xj: vec3<f32>, wj: f32, kj: f32, rest: f32,
+              stiffness: f32, alpha: f32, lambda: f32, stretch_limit: f32, omega: f32) -> vec4<f32> {
+    let wsum = ki * wi + kj * wj;
+    let dv = xj - xi;
+    let len = length(dv);
+    if wsum <= 0.0 || !(len > EPS_LEN) { return vec4<f32>(0.0); }
+    let n = dv / len;
+    let c = len - rest;
+    var s: f32;
+    var dl = 0.0;
+    if alpha < 0.0 {
+        s = omega * stiffness * c / wsum;
+    } else {
+        let om = 1.0 + (omega - 1.0) * wsum / (wsum + alpha);
+        s = om * (c + alpha * lambda) / (wsum + alpha);
+        dl = -s;
+    }
+    if stretch_limit >= 0.0 {
+        let excess = len - rest * (1.0 + stretch_limit);
+        if excess > 0.0 { s = max(s, excess / wsum); }
+    }
+    return vec4<f32>(n * (wi * s), dl);
+}
+
+fn round_sdf(d: vec3<f32>, r: f32) -> vec4<f32> {
+    let l = length(d);
+    if !(l > EPS_LEN) { return vec4<f32>(0.0, 1.0, 0.0, -r); }
+    return vec4<f32>(d / l, l - r);
+}
+
+// Box at the origin with half extents e: exact outside, nearest face inside. xyz normal, w distance.
+fn box_sdf(q: vec3<f32>, e: vec3<f32>) -> vec4<f32> {
+    let a = abs(q) - e;
+    let sg = select(vec3<f32>(1.0), vec3<f32>(-1.0), q < vec3<f32>(0.0));
+    if a.x > 0.0 || a.y > 0.0 || a.z > 0.0 {
+        let m = max(a, vec3<f32>(0.0));
+        let l = length(m);
+        if !(l > EPS_LEN) { return vec4<f32>(0.0, 1.0, 0.0, 0.0); }
+        return vec4<f32>(sg * m / l, l);
+    }
+    if a.x >= a.y && a.x >= a.z { return vec4<f32>(sg.x, 0.0, 0.0, a.x); }
+    if a.y >= a.z { return vec4<f32>(0.0, sg.y, 0.0, a.y); }
+    return vec4<f32>(0.0, 0.0, sg.z, a.z);
+}
+
+// Signed distance (w) and outward normal (xyz) of a collider at x.
+fn collider_sdf(c: Collider, x: vec3<f32>) -> vec4<f32> {
+    switch c.kind {
+        case 0u: { return round_sdf(x - c.center.xyz, c.radius); }
+        case 1u: {
+            let a = c.center.xyz;
+            let ab = c.axis.xyz - a;
+            let l2 = dot(ab, ab);
+            var t = 0.0;
+            if l2 > 1e-20 { t = clamp(dot(x - a, ab) / l2, 0.0, 1.0); }
+            return round_sdf(x - (a + ab * t), c.radius);
+        }
+        case 2u: {
+            let n = c.axis.xyz;
+            return vec4<f32>(n, dot(x - c.center.xyz, n));
+        }
+        case 3u: { return box_sdf(x - c.center.xyz, c.axis.xyz); }
+        case 4u: {
+            let q = x - c.center.xyz;
+            let r = box_sdf(vec3<f32>(dot(c.rot0.xyz, q), dot(c.rot1.xyz, q), dot(c.rot2.xyz, q)), c.axis.xyz);
+            return vec4<f32>(c.rot0.xyz * r.x + c.rot1.xyz * r.y + c.rot2.xyz * r.z, r.w);
+        }
+        default: { return vec4<f32>(0.0, 1.0, 0.0, 3.0e38); }
+    }
+}

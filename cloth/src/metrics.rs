@@ -1,0 +1,184 @@
+//! Per-frame measurements: what the GPU solver reduces on the device and the CPU twin reduces
+//! here, with the same definitions.
+//!
+//! - strain of a constraint: its stretch `max(0, len - rest) / rest`, over alive constraints with
+//!   `rest > 0`, each counted once. Compression is left out on purpose: a draped or folded sheet
+//!   must compress where it wrinkles below the grid's resolution, which is not solver error;
+//!   stretch is (and is what the tear threshold and the stretch limit bound);
+//! - kinetic energy: `sum 1/2 m |v|^2` over free particles, `v = (x - x_prev) / h` of the last
+//!   substep (pinned particles have infinite mass and are left out);
+//! - penetration: deepest `max(0, -sdf)` over free particles and colliders (into the surface
+//!   itself, not the thickness shell), colliders placed at the frame's end time;
+//! - non-finite count: NaN or infinite components among `pos` and `prev` xyz.
+
+use rayon::prelude::*;
+
+use crate::cpu::kernels::{collider_sdf, neighbour, v3};
+use crate::model::{Cloth, DIRS, GpuCollider, dir_type};
+
+/// Strain of one constraint type.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StrainStats {
+    pub max: f32,
+    pub mean: f32,
+}
+
+/// One frame's measurements.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FrameMetrics {
+    /// Frames completed, counting this one (the first frame is 1).
+    pub frame: u64,
+    /// Simulation time at the end of the frame, s.
+    pub time: f64,
+    /// Per type: structural, shear, bending.
+    pub strain: [StrainStats; 3],
+    /// J.
+    pub kinetic_energy: f64,
+    /// Largest particle speed, m/s (what sleeping watches).
+    pub max_speed: f32,
+    /// m.
+    pub max_penetration: f32,
+    pub nan_count: u64,
+    /// Constraints broken so far (all types).
+    pub broken: u64,
+    /// True when this frame was skipped because the solver sleeps.
+    pub sleeping: bool,
+}
+
+impl FrameMetrics {
+    /// The largest strain over all types.
+    pub fn max_strain(&self) -> f32 {
+        self.strain.iter().map(|s| s.max).fold(0.0, f32::max)
+    }
+
+    /// Column names of [`FrameMetrics::csv_row`].
+    pub const CSV_HEADER: &'static str = "frame,time,max_strain_structural,mean_strain_structural,\
+max_strain_shear,mean_strain_shear,max_strain_bending,mean_strain_bending,kinetic_energy,\
+max_speed,max_penetration,nan_count,broken,sleeping";
+
+    /// One CSV line (no newline).
+    pub fn csv_row(&self) -> String {
+        let s = &self.strain;
+        format!(
+            "{},{:.6},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{},{},{}",
+            self.frame,
+            self.time,
+            s[0].max,
+            s[0].mean,
+            s[1].max,
+            s[1].mean,
+            s[2].max,
+            s[2].mean,
+            self.kinetic_energy,
+            self.max_speed,
+            self.max_penetration,
+            self.nan_count,
+            self.broken,
+            u8::from(self.sleeping)
+        )
+    }
+}
+
+#[derive(Clone, Copy, Default)]
+struct RowAcc {
+    max: [f32; 3],
+    sum: [f64; 3],
+    count: [u64; 3],
+    ke: f64,
+    speed: f32,
+    pen: f32,
+    nan: u64,
+}
+
+/// Measure the cloth's current state. `h` is the substep length, `colliders` the colliders at
+/// the current time (as from [`Cloth::colliders_at`]).
+pub fn measure(cloth: &Cloth, colliders: &[GpuCollider], h: f64) -> FrameMetrics {
+    let (w, hh) = (cloth.width as usize, cloth.height as usize);
+    let rest = [
+        cloth.spacing,
+        cloth.spacing * std::f32::consts::SQRT_2,
+        cloth.spacing * 2.0,
+    ];
+    let inv_h = 1.0 / h;
+    let row = |y: usize| {
+        let mut a = RowAcc::default();
+        for x in 0..w {
+            let i = y * w + x;
+            let p = cloth.pos[i];
+            let q = cloth.prev[i];
+            a.nan += p[..3]
+                .iter()
+                .chain(q[..3].iter())
+                .filter(|v| !v.is_finite())
+                .count() as u64;
+            let xi = v3(p);
+            let m = cloth.alive[i];
+            for d in (0..DIRS).step_by(2) {
+                if m & (1 << d) == 0 {
+                    continue;
+                }
+                let t = dir_type(d);
+                if rest[t] <= 0.0 {
+                    continue;
+                }
+                let Some(j) = neighbour(x, y, d, w, hh) else {
+                    continue;
+                };
+                let len = (v3(cloth.pos[j]) - xi).length();
+                let strain = (len - rest[t]).max(0.0) / rest[t];
+                a.max[t] = a.max[t].max(strain);
+                a.sum[t] += strain as f64;
+                a.count[t] += 1;
+            }
+            let wi = p[3];
+            if wi > 0.0 {
+                let v = ((xi - v3(q)).as_dvec3()) * inv_h;
+                let v2 = v.length_squared();
+                a.ke += 0.5 * v2 / wi as f64;
+                a.speed = a.speed.max(v2.sqrt() as f32);
+                for c in colliders {
+                    let (sd, _) = collider_sdf(c, xi);
+                    a.pen = a.pen.max(-sd);
+                }
+            }
+        }
+        a
+    };
+    // Per-row partials, summed in row order: the result does not depend on the thread count.
+    let parts: Vec<RowAcc> = if cloth.len() >= 1 << 14 {
+        (0..hh).into_par_iter().map(row).collect()
+    } else {
+        (0..hh).map(row).collect()
+    };
+    let mut tot = RowAcc::default();
+    for a in &parts {
+        for t in 0..3 {
+            tot.max[t] = tot.max[t].max(a.max[t]);
+            tot.sum[t] += a.sum[t];
+            tot.count[t] += a.count[t];
+        }
+        tot.ke += a.ke;
+        tot.speed = tot.speed.max(a.speed);
+        tot.pen = tot.pen.max(a.pen);
+        tot.nan += a.nan;
+    }
+    let mut strain = [StrainStats::default(); 3];
+    for (t, st) in strain.iter_mut().enumerate() {
+        *st = StrainStats {
+            max: tot.max[t],
+            mean: if tot.count[t] > 0 {
+                (tot.sum[t] / tot.count[t] as f64) as f32
+            } else {
+                0.0
+            },
+        };
+    }
+    FrameMetrics {
+        strain,
+        kinetic_energy: tot.ke,
+        max_speed: tot.speed,
+        max_penetration: tot.pen.max(0.0),
+        nan_count: tot.nan,
+        ..FrameMetrics::default()
+    }
+}

@@ -1,0 +1,213 @@
+//! The GPU solver against its CPU twin, scene feature by scene feature, on whatever adapter is
+//! present (lavapipe in CI, llvmpipe with WGPU_BACKEND=gl).
+
+use std::sync::OnceLock;
+
+use cloth::{CpuSolver, FrameMetrics, GpuSolver, Scene, Solver};
+use gpgpu_core::Gpu;
+
+fn gpu() -> &'static Gpu {
+    static G: OnceLock<Gpu> = OnceLock::new();
+    G.get_or_init(|| Gpu::new().unwrap_or_else(|e| panic!("tests need a GPU adapter: {e}")))
+}
+
+struct Compared {
+    max_diff: f64,
+    cpu: Vec<FrameMetrics>,
+    gpu: Vec<FrameMetrics>,
+}
+
+fn compare(scene: &Scene, frames: u32) -> Compared {
+    let mut c = CpuSolver::new(scene).unwrap();
+    let mut g = GpuSolver::new(gpu(), scene).unwrap();
+    let (mut cm, mut gm) = (Vec::new(), Vec::new());
+    c.step_frames(frames, &mut cm).unwrap();
+    g.step_frames(frames, &mut gm).unwrap();
+    let a = c.positions_world();
+    let b = g.sync().unwrap().positions_world();
+    let max_diff = a
+        .iter()
+        .zip(&b)
+        .map(|(p, q)| (0..3).map(|k| (p[k] - q[k]).abs()).fold(0.0, f64::max))
+        .fold(0.0, f64::max);
+    Compared {
+        max_diff,
+        cpu: cm,
+        gpu: gm,
+    }
+}
+
+fn small(name: &str, w: u32, h: u32) -> Scene {
+    let mut s = Scene::builtin(name).unwrap();
+    s.resize(w, h);
+    s
+}
+
+/// Frames that hold at least `steps` substeps.
+fn frames_for(s: &Scene, steps: u32) -> u32 {
+    steps.div_ceil(s.solver.substeps)
+}
+
+// Tolerance over the first 100 substeps: f32 rounding differs (fused multiply-adds, sin, sqrt
+// and the order of sums on the GPU), about 1e-7 m per step; contact and wind amplify it later,
+// which is chaos, not a bug (see `divergence_is_rounding_then_chaos`).
+const TOL_100_STEPS: f64 = 1e-4;
+
+fn check(name: &str, s: &Scene) {
+    let frames = frames_for(s, 100);
+    let r = compare(s, frames);
+    eprintln!(
+        "{name}: {frames} frames, max |gpu - cpu| = {:.3e} m",
+        r.max_diff
+    );
+    assert!(r.max_diff < TOL_100_STEPS, "{name}: {} m", r.max_diff);
+    assert_eq!(r.cpu.len(), r.gpu.len());
+    for (a, b) in r.cpu.iter().zip(&r.gpu) {
+        assert_eq!(a.frame, b.frame);
+        assert_eq!(a.sleeping, b.sleeping, "{name} frame {}", a.frame);
+        assert_eq!(a.broken, b.broken, "{name} frame {}", a.frame);
+        assert_eq!(a.nan_count, b.nan_count);
+        for t in 0..3 {
+            assert!(
+                (a.strain[t].max - b.strain[t].max).abs() < 1e-3,
+                "{name} frame {}: {a:?} {b:?}",
+                a.frame
+            );
+            assert!(
+                (a.strain[t].mean - b.strain[t].mean).abs() < 1e-4,
+                "{name} frame {}: {a:?} {b:?}",
+                a.frame
+            );
+        }
+        // Velocities are position differences over one substep (about 1 ms): 1e-6 m of rounding
+        // in a position is 1e-3 m/s, so speeds and energies agree to about 1%.
+        let ke = a.kinetic_energy.abs().max(1e-9);
+        assert!(
+            (a.kinetic_energy - b.kinetic_energy).abs() / ke < 2e-2,
+            "{name} frame {}: {a:?} {b:?}",
+            a.frame
+        );
+        assert!(
+            (a.max_speed - b.max_speed).abs() < 1e-2 * a.max_speed.max(0.1),
+            "{name} frame {}: {a:?} {b:?}",
+            a.frame
+        );
+        assert!((a.max_penetration - b.max_penetration).abs() < 1e-4);
+    }
+}
+
+#[test]
+fn every_builtin_scene_matches_the_cpu_twin() {
+    // drape: sphere and plane colliders with friction; hang: pins; curtain: wind; flag: turbulent
+    // wind, coloured Gauss-Seidel, stretch limit; tear: moving pins and tearing.
+    for name in Scene::builtin_names() {
+        check(name, &small(name, 13, 11));
+    }
+}
+
+#[test]
+fn solver_variants_match_the_cpu_twin() {
+    for method in [cloth::SolverMethod::Jacobi, cloth::SolverMethod::Colored] {
+        let mut s = small("hang", 9, 14);
+        s.solver.method = method;
+        s.constraints.structural.compliance = Some(1e-6);
+        s.constraints.bending.compliance = Some(1e-3);
+        check(&format!("hang XPBD {method:?}"), &s);
+        let mut s = small("drape", 10, 7);
+        s.solver.method = method;
+        s.constraints.tethers = true;
+        s.constraints.stretch_limit = Some(0.1);
+        check(&format!("drape tethers + stretch limit {method:?}"), &s);
+    }
+}
+
+#[test]
+fn a_rope_and_a_grid_past_one_workgroup_match() {
+    let mut rope = small("hang", 1, 70);
+    rope.pins.truncate(1);
+    check("rope 1x70", &rope);
+    check("hang 37x29", &small("hang", 37, 29));
+}
+
+#[test]
+fn sleeping_is_decided_on_the_gpu_like_the_cpu() {
+    // hang comes to rest and sleeps; both solvers must skip exactly the same frames.
+    let mut s = small("hang", 8, 8);
+    s.physics.damping = 4.0;
+    let frames = 240;
+    let mut c = CpuSolver::new(&s).unwrap();
+    let mut g = GpuSolver::new(gpu(), &s).unwrap();
+    let (mut cm, mut gm) = (Vec::new(), Vec::new());
+    c.step_frames(frames, &mut cm).unwrap();
+    g.step_frames(frames, &mut gm).unwrap();
+    let cs: Vec<u64> = cm.iter().filter(|m| m.sleeping).map(|m| m.frame).collect();
+    let gs: Vec<u64> = gm.iter().filter(|m| m.sleeping).map(|m| m.frame).collect();
+    assert!(
+        !cs.is_empty(),
+        "the scene must come to rest within {frames} frames"
+    );
+    assert_eq!(cs, gs);
+    assert_eq!(Solver::skipped_frames(&c), g.skipped_frames());
+    assert!(g.is_sleeping());
+    // Changing the wind wakes it, on both.
+    c.set_wind([0.0, 0.0, 3.0]).unwrap();
+    g.set_wind([0.0, 0.0, 3.0]).unwrap();
+    let (mut cm, mut gm) = (Vec::new(), Vec::new());
+    c.step_frames(3, &mut cm).unwrap();
+    g.step_frames(3, &mut gm).unwrap();
+    assert!(cm.iter().all(|m| !m.sleeping) && gm.iter().all(|m| !m.sleeping));
+}
+
+#[test]
+fn a_non_finite_frame_is_an_error_and_the_last_good_state_is_kept() {
+    // As in the CPU test: explicit drag on a nearly massless sheet in a strong updraft blows up.
+    let mut scene = Scene::minimal(4, 4);
+    scene.cloth.mass = 1e-3;
+    scene.solver.dt = 0.1;
+    scene.solver.substeps = 1;
+    scene.wind = Some(cloth::scene::WindSpec {
+        velocity: [0.0, 100.0, 0.0],
+        drag: 100.0,
+        lift: 0.0,
+        turbulence: None,
+    });
+    let mut g = GpuSolver::new(gpu(), &scene).unwrap();
+    let mut c = CpuSolver::new(&scene).unwrap();
+    let mut out = Vec::new();
+    let ge = g.step_frames(1000, &mut out).unwrap_err();
+    let mut cout = Vec::new();
+    let ce = c.step_frames(1000, &mut cout).unwrap_err();
+    match (&ge, &ce) {
+        (cloth::Error::NonFinite { frame: gf, .. }, cloth::Error::NonFinite { frame: cf, .. }) => {
+            assert!(
+                gf.abs_diff(*cf) <= 2,
+                "GPU failed at frame {gf}, CPU at {cf}"
+            );
+            assert_eq!(*gf, g.frame() + 1);
+            assert_eq!(out.len() as u64, g.frame());
+        }
+        other => panic!("{other:?}"),
+    }
+    assert!(ge.to_string().contains("likely cause"), "{ge}");
+    let st = g.sync().unwrap();
+    assert!(
+        st.pos
+            .iter()
+            .chain(&st.prev)
+            .all(|p| p.iter().all(|v| v.is_finite())),
+        "state was not rolled back"
+    );
+}
+
+#[test]
+#[ignore]
+fn divergence_is_rounding_then_chaos() {
+    for name in Scene::builtin_names() {
+        let s = small(name, 13, 11);
+        let line: Vec<String> = [1, 2, 5, 10, 20, 50, 100]
+            .iter()
+            .map(|&f| format!("{f}:{:.1e}", compare(&s, f).max_diff))
+            .collect();
+        eprintln!("{name}: {}", line.join(" "));
+    }
+}
