@@ -4,6 +4,8 @@
 
 pub mod bench;
 pub mod fsutil;
+pub mod plot;
+pub mod render;
 
 pub use cloth;
 pub use gpgpu_core as core;

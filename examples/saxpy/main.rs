@@ -14,7 +14,7 @@ struct Params {
 /// The CPU twin: the kernel's specification.
 fn saxpy_cpu(a: f32, x: &[f32], y: &mut [f32]) {
     for (yi, xi) in y.iter_mut().zip(x) {
-        *yi = a * xi + *yi;
+        *yi += a * xi;
     }
 }
 

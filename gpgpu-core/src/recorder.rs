@@ -155,6 +155,11 @@ impl Recorder {
 
     fn encoder(&mut self) -> &mut wgpu::CommandEncoder {
         self.end_pass();
+        // A scope's begin stamp waits for its first compute pass; commands recorded on the
+        // encoder itself (copies, clears) come before that pass, so stamp now or they go untimed.
+        if let Some(b) = self.pending_begin.take() {
+            self.stamp(b);
+        }
         self.encoder.get_or_insert_with(|| {
             self.gpu
                 .device()

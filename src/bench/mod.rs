@@ -1,5 +1,8 @@
 //! Measurement code shared by `gpgpu bench` and the criterion benches.
 
+pub mod cloth;
+pub mod edt;
+pub mod kernels;
 pub mod overhead;
 pub mod report;
 pub mod stats;

@@ -10,7 +10,7 @@ use gpgpu_core::{Gpu, GpuOptions};
 use super::CliResult;
 
 /// Kernel families `--only` accepts.
-pub const FAMILIES: &[&str] = &["core"];
+pub const FAMILIES: &[&str] = &["core", "reduce", "scan", "stencil", "edt", "cloth"];
 
 /// Arguments of `gpgpu bench`.
 #[derive(Args)]
@@ -158,6 +158,30 @@ pub fn run(a: BenchArgs) -> CliResult {
     };
     if wanted("core") {
         report.rows.extend(core_rows(&gpu, mode)?);
+    }
+    for fam in ["reduce", "scan", "stencil"] {
+        if wanted(fam) {
+            report.rows.extend(gpgpu::bench::kernels::rows(
+                &gpu,
+                fam,
+                mode == Mode::Full,
+                mode == Mode::Quick,
+            )?);
+        }
+    }
+    if wanted("edt") {
+        report.rows.extend(gpgpu::bench::edt::rows(
+            &gpu,
+            mode == Mode::Full,
+            mode == Mode::Quick,
+        )?);
+    }
+    if wanted("cloth") {
+        report.rows.extend(gpgpu::bench::cloth::rows(
+            &gpu,
+            mode == Mode::Full,
+            mode == Mode::Quick,
+        )?);
     }
     println!(
         "adapter: {} ({}), CPU: {}, {}",

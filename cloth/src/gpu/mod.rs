@@ -125,6 +125,8 @@ pub struct GpuSolver {
     gate_group: wgpu::BindGroup,
     strides: Strides,
     cap: u32,
+    prepared: u32,
+    recorded: u32,
     frame: u64,
     skipped: u64,
     sleeping: bool,
@@ -406,6 +408,8 @@ impl GpuSolver {
             gate_group,
             strides,
             cap,
+            prepared: 0,
+            recorded: 0,
             frame: 0,
             skipped: 0,
             sleeping: false,
@@ -477,14 +481,14 @@ impl GpuSolver {
         Ok(())
     }
 
-    /// Records `frames` frames (inputs already written) into `rec`.
-    fn record(&self, rec: &mut Recorder, frames: u32) -> gpgpu_core::Result<()> {
+    /// Records frames `start..start + frames` of the prepared batch (inputs already written).
+    fn record(&self, rec: &mut Recorder, start: u32, frames: u32) -> gpgpu_core::Result<()> {
         let sc = self.cloth.scene();
         let substeps = sc.solver.substeps;
         let iterations = sc.solver.iterations;
         let f = self.cloth.flags();
         let args = &self.b.args;
-        for fr in 0..frames {
+        for fr in start..start + frames {
             rec.dispatch(&self.k.gate, &[&self.gate_group], [1, 1, 1])?;
             let first = self.offsets((fr * substeps) as u64);
             let frame_groups = [&self.frame_group, &self.input_group];
@@ -572,20 +576,31 @@ impl GpuSolver {
         Ok(())
     }
 
-    /// Records `frames` frames into a caller's recorder without reading anything back (for
-    /// benchmarks: the metrics stay on the GPU). Call [`GpuSolver::prepare`] first.
+    /// Records the next `frames` of the frames [`GpuSolver::prepare`]d into a caller's
+    /// recorder, reading nothing back (for benchmarks: the metrics stay on the GPU, and the
+    /// solver's frame counter does not move).
     pub fn record_frames(&mut self, rec: &mut Recorder, frames: u32) -> Result<()> {
+        if self.recorded + frames > self.prepared {
+            return Err(Error::InvalidArgument(format!(
+                "{} frames prepared, {} recorded, {frames} more asked",
+                self.prepared, self.recorded
+            )));
+        }
+        self.record(rec, self.recorded, frames).map_err(gerr)?;
+        self.recorded += frames;
+        self.synced = false;
+        Ok(())
+    }
+
+    /// Writes the inputs of the next `frames` frames (at most [`MAX_FRAMES_PER_SUBMIT`]) and
+    /// resets the per-submit slot counter, for [`GpuSolver::record_frames`].
+    pub fn prepare(&mut self, frames: u32) -> Result<()> {
         if frames > self.cap {
             return Err(Error::InvalidArgument(format!(
                 "at most {} frames per submit",
                 self.cap
             )));
         }
-        self.record(rec, frames).map_err(gerr)
-    }
-
-    /// Writes the inputs of the next `frames` frames and resets the per-submit slot counter.
-    pub fn prepare(&mut self, frames: u32) -> Result<()> {
         let first = self.frame;
         self.prepare_at(first, frames).map_err(gerr)
     }
@@ -608,13 +623,15 @@ impl GpuSolver {
         }
         self.b.frame_flags.write(0, &ff)?;
         self.b.state.write(ST_SLOT, &[0])?;
+        self.prepared = frames;
+        self.recorded = 0;
         Ok(())
     }
 
     fn batch(&mut self, frames: u32, out: &mut Vec<FrameMetrics>) -> Result<()> {
         self.prepare_at(self.frame, frames).map_err(gerr)?;
         let mut rec = self.gpu.recorder();
-        self.record(&mut rec, frames).map_err(gerr)?;
+        self.record(&mut rec, 0, frames).map_err(gerr)?;
         rec.run().map_err(gerr)?;
         self.synced = false;
         let ring = self.b.ring.read_blocking().map_err(gerr)?;

@@ -1,0 +1,614 @@
+//! The GPU transforms: plans of passes recorded into a [`Recorder`], and a timing helper.
+//!
+//! Exact: a nearest-seed scan along the first axis (z, else y, else x), then one lower-envelope
+//! pass per remaining axis, each a workgroup of K lines x TPL bands in workgroup memory (see
+//! `wgsl/envelope.wgsl`); lines too long for workgroup memory use the same code with values and
+//! stacks in global memory. Every pass moves one `u32` per element (the packed feature code),
+//! and only the last one writes distances. Jump flooding: one pass per step, the first reading
+//! the mask. Signed transforms run twice (seeds = zero, then nonzero elements).
+
+use std::time::Duration;
+
+use bytemuck::{Pod, Zeroable};
+use gpgpu_core::{Buffer, Error, Gpu, Kernel, Recorder, Result, TimingSource};
+
+use super::geo::Geo;
+use super::{Grid, JfaVariant, Mask, Method, Options, Transform, jfa_steps};
+
+const INCLUDES: &[(&str, &str)] = &[
+    ("edt/common.wgsl", include_str!("wgsl/common.wgsl")),
+    ("edt/nearest1d.wgsl", include_str!("wgsl/nearest1d.wgsl")),
+    ("edt/envelope.wgsl", include_str!("wgsl/envelope.wgsl")),
+    ("edt/env_shared.wgsl", include_str!("wgsl/env_shared.wgsl")),
+    ("edt/env_global.wgsl", include_str!("wgsl/env_global.wgsl")),
+    ("edt/jfa.wgsl", include_str!("wgsl/jfa.wgsl")),
+];
+
+const F_LAST: u32 = 1;
+const F_NEG: u32 = 2;
+const F_SEED_NZ: u32 = 4;
+const F_FROM_MASK: u32 = 8;
+const F_CLAMP: u32 = 16;
+
+/// Mirrors `Params` in `wgsl/common.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, Pod, Zeroable)]
+struct Params {
+    w: u32,
+    h: u32,
+    d: u32,
+    n: u32,
+    bx: u32,
+    by: u32,
+    bz: u32,
+    axis: u32,
+    stride: u32,
+    nlines: u32,
+    band: u32,
+    nbands: u32,
+    wrap: u32,
+    flags: u32,
+    step: u32,
+    leaves: u32,
+    l2: u32,
+    tx: u32,
+    ty: u32,
+    tz: u32,
+    scale: f32,
+    maxd: f32,
+    waxis: f32,
+    inf: f32,
+    taxis: u32,
+    pad: [u32; 3],
+}
+
+/// Knobs of the exact GPU transform (the defaults suit large grids; tests shrink the bands to
+/// exercise deep merge trees on small ones).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Tuning {
+    /// Target sites per envelope band (rounded to an even count; at most 256 bands a line).
+    pub band: u32,
+    /// Elements per band of the first pass's scan.
+    pub scan_band: u32,
+    /// Keep envelope values and stacks in global memory even where workgroup memory would do.
+    pub force_global: bool,
+}
+
+impl Default for Tuning {
+    fn default() -> Self {
+        Self {
+            band: 32,
+            scan_band: 32,
+            force_global: false,
+        }
+    }
+}
+
+/// Shape of one envelope pass's workgroups.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct EnvShape {
+    tpl: u32,
+    band: u32,
+    cap: u32,
+    k: u32,
+    global: bool,
+}
+
+impl EnvShape {
+    fn new(n: u32, tuning: &Tuning, shared_bytes: u32) -> Self {
+        let target = tuning.band.max(2);
+        let tpl = n.div_ceil(target).next_power_of_two().clamp(1, 256);
+        let band = n.div_ceil(tpl).max(2).next_multiple_of(2);
+        let cap = (tpl * band).next_power_of_two();
+        // sv (4 B) + stacks (2 B) per element, counts (4 B) and 4 * TPL tree nodes per line.
+        let per_line = 6 * cap + 20 * tpl;
+        if tuning.force_global || per_line > shared_bytes || n > u16::MAX as u32 {
+            // Only the counts and tree nodes (20 B per band) stay in workgroup memory.
+            let k = (256 / tpl).min(shared_bytes / (20 * tpl)).clamp(1, 64);
+            return Self {
+                tpl,
+                band,
+                cap,
+                k,
+                global: true,
+            };
+        }
+        let k = (256 / tpl).min(shared_bytes / per_line).clamp(1, 64);
+        Self {
+            tpl,
+            band,
+            cap,
+            k,
+            global: false,
+        }
+    }
+
+    fn workgroup(&self) -> u32 {
+        self.k * self.tpl
+    }
+}
+
+/// The GPU distance transforms on one [`Gpu`].
+#[derive(Clone)]
+pub struct Edt {
+    gpu: Gpu,
+    tuning: Tuning,
+}
+
+impl Edt {
+    /// Makes the transforms' shaders known to `gpu` (they compile on first use).
+    pub fn new(gpu: &Gpu) -> Result<Self> {
+        for (name, src) in INCLUDES {
+            gpu.register_include(name, src);
+        }
+        Ok(Self {
+            gpu: gpu.clone(),
+            tuning: Tuning::default(),
+        })
+    }
+
+    /// The same transforms with other knobs.
+    pub fn with_tuning(mut self, tuning: Tuning) -> Self {
+        self.tuning = tuning;
+        self
+    }
+
+    /// The Gpu.
+    pub fn gpu(&self) -> &Gpu {
+        &self.gpu
+    }
+
+    /// Runs `method` on `mask` and reads the result back (Danielsson is CPU only).
+    pub fn run(&self, mask: &Mask, method: Method, opts: &Options) -> Result<Transform> {
+        let plan = self.plan(mask.grid(), method, opts)?;
+        plan.upload(mask)?;
+        let mut rec = self.gpu.recorder();
+        plan.record(&mut rec)?;
+        rec.run()?;
+        let mut t = plan.read()?;
+        t.shape = mask.shape().to_vec();
+        Ok(t)
+    }
+
+    /// The exact EDT and feature transform.
+    pub fn exact(&self, mask: &Mask, opts: &Options) -> Result<Transform> {
+        self.run(mask, Method::Exact, opts)
+    }
+
+    /// Jump flooding.
+    pub fn jfa(&self, mask: &Mask, variant: JfaVariant, opts: &Options) -> Result<Transform> {
+        self.run(mask, Method::Jfa(variant), opts)
+    }
+
+    /// Allocates the buffers and bind groups of `method` on `grid`; record it as often as wanted.
+    pub fn plan(&self, grid: Grid, method: Method, opts: &Options) -> Result<EdtPlan> {
+        if method == Method::Danielsson {
+            return Err(Error::invalid(
+                "the Danielsson sweep is sequential and runs on the CPU only (kernels::edt::cpu::danielsson)",
+            ));
+        }
+        let geo = Geo::new(grid, opts)?;
+        EdtPlan::new(self, grid, geo, method, opts)
+    }
+
+    fn header(&self, float: bool) -> String {
+        format!("const FLOAT: bool = {float};\n")
+    }
+
+    fn kernel(&self, label: &str, source: &str, entry: &str) -> Result<Kernel> {
+        self.gpu.kernel(label, source, entry)
+    }
+
+    fn nearest_kernels(&self, float: bool) -> Result<(Kernel, Kernel)> {
+        let src = format!(
+            "{}#include \"gpgpu/index.wgsl\"\n#include \"edt/common.wgsl\"\n#include \"edt/nearest1d.wgsl\"\n",
+            self.header(float)
+        );
+        Ok((
+            self.kernel("edt/nearest1d", &src, "summarize")?,
+            self.kernel("edt/nearest1d", &src, "fill")?,
+        ))
+    }
+
+    fn envelope_kernel(&self, float: bool, s: &EnvShape) -> Result<Kernel> {
+        let src = format!(
+            "{}const K: u32 = {}u;\nconst TPL: u32 = {}u;\nconst CAP: u32 = {}u;\nconst NODES: u32 = {}u;\nconst WG: u32 = {}u;\n\
+             #include \"gpgpu/index.wgsl\"\n#include \"edt/common.wgsl\"\n#include \"edt/{}\"\n#include \"edt/envelope.wgsl\"\n",
+            self.header(float),
+            s.k,
+            s.tpl,
+            s.cap,
+            4 * s.tpl,
+            s.workgroup(),
+            if s.global {
+                "env_global.wgsl"
+            } else {
+                "env_shared.wgsl"
+            }
+        );
+        self.kernel("edt/envelope", &src, "envelope")
+    }
+
+    fn jfa_kernel(&self, float: bool) -> Result<Kernel> {
+        let src = format!(
+            "{}#include \"gpgpu/index.wgsl\"\n#include \"edt/common.wgsl\"\n#include \"edt/jfa.wgsl\"\n",
+            self.header(float)
+        );
+        self.kernel("edt/jfa", &src, "jfa_pass")
+    }
+}
+
+struct Step {
+    kernel: Kernel,
+    bind: gpgpu_core::wgpu::BindGroup,
+    invocations: u64,
+}
+
+/// Bindings 5 and 6 of each kind of pass.
+enum Bind {
+    Nearest {
+        summ: usize,
+    },
+    Envelope {
+        input: usize,
+        scratch: Option<usize>,
+    },
+    Jfa {
+        input: usize,
+    },
+}
+
+/// A pass before its bind group exists.
+struct Pending {
+    param: usize,
+    kernel: Kernel,
+    bind: Bind,
+    out: usize,
+    invocations: u64,
+}
+
+/// One transform on one grid, ready to record: buffers, bind groups and passes.
+pub struct EdtPlan {
+    gpu: Gpu,
+    grid: Grid,
+    mask: Buffer<u32>,
+    /// The ping-pong pair, and for signed transforms the buffer the two runs' results meet in.
+    feats: Vec<Buffer<u32>>,
+    result: usize,
+    dist: Buffer<f32>,
+    // Kept alive for the bind groups, and counted in `gpu_bytes`.
+    _scratch: Vec<Buffer<u32>>,
+    _tables: Buffer<f32>,
+    _params: Vec<Buffer<Params>>,
+    bytes: u64,
+    passes_per_run: usize,
+    steps: Vec<Step>,
+}
+
+impl EdtPlan {
+    fn new(edt: &Edt, grid: Grid, geo: Geo, method: Method, opts: &Options) -> Result<Self> {
+        let gpu = &edt.gpu;
+        let len = geo.len();
+        let mask = Buffer::<u32>::zeroed(gpu, len.div_ceil(4))?;
+        // A signed transform's second run must not overwrite the first run's result while it
+        // ping-pongs: both runs' last passes write a third buffer.
+        let feats = (0..if opts.signed { 3 } else { 2 })
+            .map(|_| Buffer::<u32>::zeroed(gpu, len))
+            .collect::<Result<Vec<_>>>()?;
+        let dist = Buffer::<f32>::zeroed(gpu, len)?;
+        let tables = if geo.float {
+            Buffer::from_slice(gpu, &geo.tables)?
+        } else {
+            Buffer::from_slice(gpu, &[0.0f32])?
+        };
+        let base = Params {
+            w: geo.n[0],
+            h: geo.n[1],
+            d: geo.n[2],
+            bx: geo.bits[0],
+            by: geo.bits[1],
+            bz: geo.bits[2],
+            wrap: (0..3).map(|a| (geo.wrap[a] as u32) << a).sum(),
+            tx: geo.toff[0],
+            ty: geo.toff[1],
+            tz: geo.toff[2],
+            scale: geo.scale,
+            maxd: geo.clamp.unwrap_or(f32::INFINITY),
+            waxis: 1.0,
+            inf: f32::INFINITY,
+            ..Default::default()
+        };
+        let clamp = if geo.clamp.is_some() { F_CLAMP } else { 0 };
+        let shared = gpu.limits().max_compute_workgroup_storage_size;
+
+        let mut params: Vec<Buffer<Params>> = Vec::new();
+        let mut scratch: Vec<Buffer<u32>> = Vec::new();
+        let mut pending: Vec<Pending> = Vec::new();
+        let mut passes_per_run = 0;
+        let runs: &[bool] = if opts.signed {
+            &[false, true]
+        } else {
+            &[false]
+        };
+        for &seed_nz in runs {
+            let run_flags = if seed_nz { F_SEED_NZ } else { 0 };
+            let last_flags = F_LAST | clamp | if seed_nz { F_NEG } else { 0 };
+            let out_of = |i: usize, last: bool| if last && opts.signed { 2 } else { i % 2 };
+            match method {
+                Method::Exact => {
+                    let axes = geo.passes();
+                    passes_per_run = axes.len();
+                    for (i, &a) in axes.iter().enumerate() {
+                        let last = i + 1 == axes.len();
+                        let n = geo.n[a];
+                        let stride = [1, geo.n[0], geo.n[0] * geo.n[1]][a];
+                        let nlines = len as u32 / n;
+                        let flags = run_flags | if last { last_flags } else { 0 };
+                        let waxis = if geo.float { geo.weight[a] } else { 1.0 };
+                        let p = Params {
+                            n,
+                            axis: a as u32,
+                            stride,
+                            nlines,
+                            flags,
+                            waxis,
+                            taxis: geo.toff[a],
+                            ..base
+                        };
+                        if i == 0 {
+                            let band = edt.tuning.scan_band.max(1);
+                            let nbands = n.div_ceil(band);
+                            scratch.push(Buffer::<u32>::zeroed(
+                                gpu,
+                                2 * nbands as usize * nlines as usize,
+                            )?);
+                            let summ = scratch.len() - 1;
+                            params.push(Buffer::from_slice(gpu, &[Params { band, nbands, ..p }])?);
+                            let (ks, kf) = edt.nearest_kernels(geo.float)?;
+                            for kernel in [ks, kf] {
+                                pending.push(Pending {
+                                    param: params.len() - 1,
+                                    kernel,
+                                    bind: Bind::Nearest { summ },
+                                    out: out_of(i, last),
+                                    invocations: nlines as u64 * nbands as u64,
+                                });
+                            }
+                        } else {
+                            let s = EnvShape::new(n, &edt.tuning, shared);
+                            let leaves = s.tpl * if geo.wrap[a] { 3 } else { 1 };
+                            let sc = if s.global {
+                                scratch.push(Buffer::<u32>::zeroed(gpu, len)?);
+                                Some(scratch.len() - 1)
+                            } else {
+                                None
+                            };
+                            params.push(Buffer::from_slice(
+                                gpu,
+                                &[Params {
+                                    band: s.band,
+                                    nbands: s.tpl,
+                                    leaves,
+                                    l2: leaves.next_power_of_two(),
+                                    ..p
+                                }],
+                            )?);
+                            pending.push(Pending {
+                                param: params.len() - 1,
+                                kernel: edt.envelope_kernel(geo.float, &s)?,
+                                bind: Bind::Envelope {
+                                    input: (i + 1) % 2,
+                                    scratch: sc,
+                                },
+                                out: out_of(i, last),
+                                invocations: nlines.div_ceil(s.k) as u64 * s.workgroup() as u64,
+                            });
+                        }
+                    }
+                }
+                Method::Jfa(variant) => {
+                    let ks = jfa_steps(grid, opts, variant);
+                    passes_per_run = ks.len();
+                    let kernel = edt.jfa_kernel(geo.float)?;
+                    for (i, &k) in ks.iter().enumerate() {
+                        let last = i + 1 == ks.len();
+                        let flags = run_flags
+                            | if i == 0 { F_FROM_MASK } else { 0 }
+                            | if last { last_flags } else { 0 };
+                        params.push(Buffer::from_slice(
+                            gpu,
+                            &[Params {
+                                step: k,
+                                flags,
+                                ..base
+                            }],
+                        )?);
+                        pending.push(Pending {
+                            param: params.len() - 1,
+                            kernel: kernel.clone(),
+                            // The first pass reads the mask; its input binding is a stand-in.
+                            bind: Bind::Jfa { input: (i + 1) % 2 },
+                            out: out_of(i, last),
+                            invocations: len as u64,
+                        });
+                    }
+                }
+                Method::Danielsson => {
+                    return Err(Error::invalid("the Danielsson sweep runs on the CPU only"));
+                }
+            }
+        }
+
+        let mut steps = Vec::with_capacity(pending.len());
+        for p in &pending {
+            let (b5, b6) = match p.bind {
+                // The scan stashes each element's next seed in the buffer the next pass writes.
+                Bind::Nearest { summ } => (scratch[summ].binding(), Some(feats[1].binding())),
+                Bind::Envelope { input, scratch: sc } => {
+                    (feats[input].binding(), sc.map(|s| scratch[s].binding()))
+                }
+                Bind::Jfa { input } => (feats[input].binding(), None),
+            };
+            let mut b = vec![
+                params[p.param].binding(),
+                mask.binding(),
+                tables.binding(),
+                feats[p.out].binding(),
+                dist.binding(),
+                b5,
+            ];
+            b.extend(b6);
+            steps.push(Step {
+                kernel: p.kernel.clone(),
+                bind: p.kernel.bind(&b)?,
+                invocations: p.invocations,
+            });
+        }
+        let result = pending.last().map_or(0, |p| p.out);
+        let bytes = mask.size_bytes()
+            + dist.size_bytes()
+            + tables.size_bytes()
+            + feats.iter().map(|b| b.size_bytes()).sum::<u64>()
+            + scratch.iter().map(|b| b.size_bytes()).sum::<u64>()
+            + params.iter().map(|b| b.size_bytes()).sum::<u64>();
+        Ok(Self {
+            gpu: gpu.clone(),
+            grid,
+            mask,
+            feats,
+            result,
+            dist,
+            _scratch: scratch,
+            _tables: tables,
+            _params: params,
+            bytes,
+            passes_per_run,
+            steps,
+        })
+    }
+
+    /// Uploads `mask` (which must be on the plan's grid).
+    pub fn upload(&self, mask: &Mask) -> Result<()> {
+        if mask.grid() != self.grid {
+            return Err(Error::invalid(format!(
+                "mask grid {:?} differs from the plan's {:?}",
+                mask.grid(),
+                self.grid
+            )));
+        }
+        self.mask.write(0, &mask.packed_words())
+    }
+
+    /// The mask buffer: element `i` is byte `i % 4` (little-endian) of word `i / 4`, nonzero =
+    /// foreground. Kernels may fill it directly instead of [`EdtPlan::upload`].
+    pub fn mask_buffer(&self) -> &Buffer<u32> {
+        &self.mask
+    }
+
+    /// Records the transform into `rec`.
+    pub fn record(&self, rec: &mut Recorder) -> Result<()> {
+        for s in &self.steps {
+            rec.dispatch_1d(&s.kernel, &[&s.bind], s.invocations)?;
+        }
+        Ok(())
+    }
+
+    /// Linear index of each element's nearest seed ([`super::NONE`] for none), after a recorded run.
+    pub fn features(&self) -> &Buffer<u32> {
+        &self.feats[self.result]
+    }
+
+    /// Distances, after a recorded run.
+    pub fn distances(&self) -> &Buffer<f32> {
+        &self.dist
+    }
+
+    /// Reads the result back.
+    pub fn read(&self) -> Result<Transform> {
+        let dist = self.dist.read_blocking()?;
+        let features = self.features().read_blocking()?;
+        Ok(Transform {
+            shape: self.grid.shape(),
+            grid: self.grid,
+            dist,
+            features,
+        })
+    }
+
+    /// The grid.
+    pub fn grid(&self) -> Grid {
+        self.grid
+    }
+    /// Passes of one run (axes of the exact transform, steps of jump flooding).
+    pub fn passes_per_run(&self) -> usize {
+        self.passes_per_run
+    }
+    /// Dispatches one recording makes.
+    pub fn dispatches(&self) -> usize {
+        self.steps.len()
+    }
+    /// GPU memory the plan holds, in bytes.
+    pub fn gpu_bytes(&self) -> u64 {
+        self.bytes
+    }
+    /// The Gpu.
+    pub fn gpu(&self) -> &Gpu {
+        &self.gpu
+    }
+}
+
+/// GPU time of one transform, from `reps` recordings in one submit.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct CaseTiming {
+    /// Median time of one transform.
+    pub median: Duration,
+    /// Fastest repetition.
+    pub min: Duration,
+    /// Slowest repetition.
+    pub max: Duration,
+    /// Repetitions timed.
+    pub reps: usize,
+    /// GPU timestamps, or wall time where the adapter has none (each repetition then runs as its
+    /// own submit).
+    pub source: TimingSource,
+    /// Dispatches per transform.
+    pub dispatches: usize,
+    /// GPU memory the plan holds.
+    pub gpu_bytes: u64,
+}
+
+/// Times `method` on `mask`: one warm-up run, then `reps` repetitions recorded into one submit,
+/// each in its own timing scope. Returns the median scope time.
+pub fn time_case(
+    edt: &Edt,
+    mask: &Mask,
+    method: Method,
+    opts: &Options,
+    reps: usize,
+) -> Result<CaseTiming> {
+    let reps = reps.max(1);
+    let plan = edt.plan(mask.grid(), method, opts)?;
+    plan.upload(mask)?;
+    let mut warm = edt.gpu.recorder();
+    plan.record(&mut warm)?;
+    warm.run()?;
+    let mut rec = edt.gpu.recorder();
+    for i in 0..reps {
+        rec.scope(&format!("edt {i}"), |r| plan.record(r))?;
+    }
+    let t = rec.run()?;
+    let mut d: Vec<Duration> = t.scopes.iter().map(|s| s.duration).collect();
+    d.sort();
+    let (Some(&min), Some(&max)) = (d.first(), d.last()) else {
+        return Err(Error::invalid("no timing scopes came back"));
+    };
+    Ok(CaseTiming {
+        median: d[d.len() / 2],
+        min,
+        max,
+        reps,
+        source: t.source,
+        dispatches: plan.dispatches(),
+        gpu_bytes: plan.gpu_bytes(),
+    })
+}

@@ -1,0 +1,145 @@
+// Shared by every distance-transform pass: parameters, feature codes, the metric, and the
+// output of a run's last pass. The including source defines `const FLOAT: bool`.
+//
+// Feature codes pack a seed's coordinates as x << (by + bz) | y << bz | z, so comparing codes
+// compares seeds by (x, y, z): the tie rule. Squared distances travel as u32 bits: integers, or
+// f32 bits when the spacings differ (non-negative floats order like their bits).
+
+struct Params {
+    w: u32, h: u32, d: u32, n: u32,
+    bx: u32, by: u32, bz: u32, axis: u32,
+    stride: u32, nlines: u32, band: u32, nbands: u32,
+    wrap: u32, flags: u32, step: u32, leaves: u32,
+    l2: u32, tx: u32, ty: u32, tz: u32,
+    scale: f32, maxd: f32, waxis: f32, inf: f32,
+    taxis: u32, pad0: u32, pad1: u32, pad2: u32,
+}
+
+@group(0) @binding(0) var<uniform> P: Params;
+@group(0) @binding(1) var<storage, read> mask: array<u32>;
+@group(0) @binding(2) var<storage, read> tables: array<f32>;
+@group(0) @binding(3) var<storage, read_write> out_feat: array<u32>;
+@group(0) @binding(4) var<storage, read_write> dist: array<f32>;
+
+const NONE: u32 = 0xffffffffu;
+const VNONE: u32 = 0xffffffffu;
+
+const F_LAST: u32 = 1u;      // the run's last pass: write distances and linear features
+const F_NEG: u32 = 2u;       // second signed run: write only its non-seeds, negated
+const F_SEED_NZ: u32 = 4u;   // seeds are the nonzero elements (else the zero ones)
+const F_FROM_MASK: u32 = 8u; // jump flooding's first pass reads the mask
+const F_CLAMP: u32 = 16u;    // clamp distances at P.maxd
+
+fn mask_byte(q: u32) -> u32 {
+    return (mask[q >> 2u] >> ((q & 3u) * 8u)) & 0xffu;
+}
+
+fn is_seed(q: u32) -> bool {
+    return (mask_byte(q) != 0u) == ((P.flags & F_SEED_NZ) != 0u);
+}
+
+fn wraps(axis: u32) -> bool {
+    return ((P.wrap >> axis) & 1u) != 0u;
+}
+
+fn code_of(x: u32, y: u32, z: u32) -> u32 {
+    return (x << (P.by + P.bz)) | (y << P.bz) | z;
+}
+fn code_x(c: u32) -> u32 {
+    return c >> (P.by + P.bz);
+}
+fn code_y(c: u32) -> u32 {
+    return (c >> P.bz) & ((1u << P.by) - 1u);
+}
+fn code_z(c: u32) -> u32 {
+    return c & ((1u << P.bz) - 1u);
+}
+
+fn adelta(a: u32, b: u32, n: u32, wrap: bool) -> u32 {
+    var d = select(b - a, a - b, a >= b);
+    if (wrap) {
+        d = min(d, n - d);
+    }
+    return d;
+}
+
+fn vadd(a: u32, b: u32) -> u32 {
+    if (FLOAT) {
+        return bitcast<u32>(bitcast<f32>(a) + bitcast<f32>(b));
+    }
+    return a + b;
+}
+
+// Squared distance between an element and a seed; in float mode a sum of table terms in x, y, z
+// order (no multiply left to fuse into an add), so the CPU twin repeats it bit for bit.
+fn dist2(x: u32, y: u32, z: u32, fx: u32, fy: u32, fz: u32) -> u32 {
+    let dx = adelta(x, fx, P.w, wraps(0u));
+    let dy = adelta(y, fy, P.h, wraps(1u));
+    let dz = adelta(z, fz, P.d, wraps(2u));
+    if (FLOAT) {
+        return bitcast<u32>((tables[P.tx + dx] + tables[P.ty + dy]) + tables[P.tz + dz]);
+    }
+    return dx * dx + dy * dy + dz * dz;
+}
+
+fn dist2_code(x: u32, y: u32, z: u32, c: u32) -> u32 {
+    return dist2(x, y, z, code_x(c), code_y(c), code_z(c));
+}
+
+fn to_dist(v: u32) -> f32 {
+    if (FLOAT) {
+        return sqrt(bitcast<f32>(v)) * P.scale;
+    }
+    return sqrt(f32(v)) * P.scale;
+}
+
+// Writes element q's result: the code for the next pass, or, in the last pass, its distance and
+// the linear index of its seed.
+fn emit(q: u32, x: u32, y: u32, z: u32, f: u32) {
+    if ((P.flags & F_LAST) == 0u) {
+        out_feat[q] = f;
+        return;
+    }
+    let neg = (P.flags & F_NEG) != 0u;
+    if (neg && is_seed(q)) {
+        return;
+    }
+    var d = P.inf;
+    var lin = NONE;
+    if (f != NONE) {
+        let fx = code_x(f);
+        let fy = code_y(f);
+        let fz = code_z(f);
+        d = to_dist(dist2(x, y, z, fx, fy, fz));
+        lin = (fz * P.h + fy) * P.w + fx;
+    }
+    if ((P.flags & F_CLAMP) != 0u) {
+        d = min(d, P.maxd);
+    }
+    if (neg) {
+        d = -d;
+    }
+    out_feat[q] = lin;
+    dist[q] = d;
+}
+
+// Lines of a pass along P.axis: the first element of line l, and element p's coordinates.
+fn line_base(l: u32) -> u32 {
+    if (P.axis == 0u) {
+        return l * P.w;
+    }
+    if (P.axis == 1u) {
+        return (l / P.w) * (P.w * P.h) + l % P.w;
+    }
+    return l;
+}
+
+fn line_xyz(l: u32, p: u32) -> vec3<u32> {
+    if (P.axis == 0u) {
+        return vec3<u32>(p, l % P.h, l / P.h);
+    }
+    if (P.axis == 1u) {
+        return vec3<u32>(l % P.w, p, l / P.w);
+    }
+    return vec3<u32>(l % P.w, l / P.w, p);
+}

@@ -1,0 +1,861 @@
+//! Prefix sums (exclusive and inclusive) over f32, i32 and u32, and stream compaction.
+//!
+//! Reduce-then-scan over tiles of 2048 elements: per-tile sums, a recursive scan of those sums
+//! into per-tile carries, then a pass that scans every tile and adds its carry. It reads the input
+//! twice and writes it once, and needs no communication between the workgroups of one dispatch,
+//! so it cannot deadlock on GPUs without forward-progress guarantees (a decoupled look-back would
+//! save one read but can).
+//!
+//! Integer sums wrap (as `wrapping_add`); f32 sums are added in a fixed tree order, so results
+//! repeat bit for bit on one adapter but differ in the last bits from a sequential CPU sum.
+//!
+//! Compaction turns u32 flags (non-zero = set) into the indices of the set elements, in order,
+//! their count, and indirect-dispatch arguments `[ceil(count / group_size), 1, 1]` (folded into
+//! 2D past the per-dimension limit) written on the GPU, so that later work runs only over the set
+//! elements without a readback:
+//!
+//! ```no_run
+//! use gpgpu_core::{Buffer, Gpu};
+//! use kernels::scan::Scanner;
+//! # fn main() -> gpgpu_core::Result<()> {
+//! let gpu = Gpu::new()?;
+//! let scanner = Scanner::new(&gpu)?;
+//! let flags = Buffer::from_slice(&gpu, &[0u32, 1, 1, 0, 1])?;
+//! let c = scanner.compact(&flags, 64)?;
+//! assert_eq!(c.read_indices()?, vec![1, 2, 4]);
+//! assert_eq!(c.read_args()?, [1, 1, 1]);
+//! # Ok(()) }
+//! ```
+
+use std::collections::HashMap;
+use std::fmt::Write as _;
+use std::sync::Mutex;
+
+use bytemuck::{Pod, Zeroable};
+use gpgpu_core::{Buffer, Error, Gpu, Kernel, KernelDesc, Recorder, Result};
+
+use crate::element::{ElemKind, Element};
+
+const WG: u32 = 256;
+const ITEMS: u32 = 8;
+/// Elements one workgroup scans.
+pub const TILE: u64 = (WG * ITEMS) as u64;
+
+const INCLUSIVE: u32 = 1;
+const CARRY: u32 = 2;
+const TOTAL: u32 = 4;
+const PREDICATE: u32 = 8;
+const COMPACT: u32 = 16;
+
+/// Which prefix sum.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
+pub enum ScanKind {
+    /// `out[i] = x[0] + ... + x[i-1]` (`out[0] = 0`).
+    Exclusive,
+    /// `out[i] = x[0] + ... + x[i]`.
+    Inclusive,
+}
+
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+struct Params {
+    n: u32,
+    flags: u32,
+    group_size: u32,
+    max_dim: u32,
+    groups: u32,
+    pad: [u32; 3],
+}
+
+/// Compiles and caches the scan kernels of one Gpu.
+pub struct Scanner {
+    gpu: Gpu,
+    subgroups: bool,
+    dummy_read: Buffer<u32>,
+    dummy_write: Buffer<u32>,
+    kernels: Mutex<HashMap<(ElemKind, &'static str), Kernel>>,
+}
+
+impl std::fmt::Debug for Scanner {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Scanner")
+            .field("subgroups", &self.subgroups)
+            .finish()
+    }
+}
+
+struct Pass {
+    kernel: Kernel,
+    bind: gpgpu_core::wgpu::BindGroup,
+    groups: u64,
+}
+
+/// A prepared scan; record it into any number of submits.
+pub struct ScanPlan {
+    passes: Vec<Pass>,
+    totals: Buffer<u32>,
+    len: usize,
+    // Level buffers and parameters the bind groups use, held for clarity of ownership.
+    _keep: Vec<gpgpu_core::wgpu::Buffer>,
+}
+
+impl std::fmt::Debug for ScanPlan {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ScanPlan")
+            .field("len", &self.len)
+            .field("passes", &self.passes.len())
+            .finish()
+    }
+}
+
+impl ScanPlan {
+    /// Records the passes into `rec`.
+    pub fn record(&self, rec: &mut Recorder) -> Result<()> {
+        for p in &self.passes {
+            rec.dispatch_1d(&p.kernel, &[&p.bind], p.groups * WG as u64)?;
+        }
+        Ok(())
+    }
+
+    /// Dispatches per record.
+    pub fn pass_count(&self) -> usize {
+        self.passes.len()
+    }
+
+    /// Four words: the bits of the grand total (in the element type), then (for compaction) the
+    /// indirect-dispatch arguments.
+    pub fn totals(&self) -> &Buffer<u32> {
+        &self.totals
+    }
+
+    /// Reads the grand total back (after the recorder holding this plan ran).
+    pub fn read_total<T: Element>(&self) -> Result<T> {
+        Ok(T::from_bits(self.totals.read_blocking()?[0]))
+    }
+}
+
+impl Scanner {
+    /// A scanner using subgroup operations where the adapter has them.
+    pub fn new(gpu: &Gpu) -> Result<Self> {
+        Self::build(gpu, crate::reduce::subgroups_usable(gpu, WG))
+    }
+
+    /// A scanner that uses workgroup memory only, even where subgroups exist.
+    pub fn without_subgroups(gpu: &Gpu) -> Result<Self> {
+        Self::build(gpu, false)
+    }
+
+    fn build(gpu: &Gpu, subgroups: bool) -> Result<Self> {
+        crate::register_includes(gpu);
+        Ok(Self {
+            gpu: gpu.clone(),
+            subgroups,
+            dummy_read: Buffer::zeroed(gpu, 4)?,
+            dummy_write: Buffer::zeroed(gpu, 4)?,
+            kernels: Mutex::new(HashMap::new()),
+        })
+    }
+
+    /// Whether this scanner's kernels use subgroup operations.
+    pub fn uses_subgroups(&self) -> bool {
+        self.subgroups
+    }
+
+    fn kernel(&self, elem: ElemKind, entry: &'static str) -> Result<Kernel> {
+        if let Some(k) = self
+            .kernels
+            .lock()
+            .ok()
+            .and_then(|m| m.get(&(elem, entry)).cloned())
+        {
+            return Ok(k);
+        }
+        let mut src = String::new();
+        let _ = writeln!(src, "alias E = {};", elem.wgsl());
+        let _ = writeln!(src, "const WG: u32 = {WG}u;");
+        let _ = writeln!(src, "const ITEMS: u32 = {ITEMS}u;");
+        let wg = if self.subgroups {
+            "kernels/scan/wg_subgroup.wgsl"
+        } else {
+            "kernels/scan/wg_tree.wgsl"
+        };
+        let _ = writeln!(src, "#include \"{wg}\"");
+        src.push_str("#include \"kernels/scan.wgsl\"\n");
+        let k = self.gpu.kernel_with(&KernelDesc {
+            label: "scan",
+            source: &src,
+            entry,
+            constants: &[],
+        })?;
+        if let Ok(mut m) = self.kernels.lock() {
+            m.insert((elem, entry), k.clone());
+        }
+        Ok(k)
+    }
+
+    /// Prepares a scan of `input` into `output` (same length, another buffer).
+    pub fn plan<T: Element>(
+        &self,
+        input: &Buffer<T>,
+        output: &Buffer<T>,
+        kind: ScanKind,
+    ) -> Result<ScanPlan> {
+        self.build_plan(input, output, kind, None)
+    }
+
+    /// Scans `input` into `output`, blocking until done.
+    pub fn scan<T: Element>(
+        &self,
+        input: &Buffer<T>,
+        output: &Buffer<T>,
+        kind: ScanKind,
+    ) -> Result<()> {
+        let plan = self.plan(input, output, kind)?;
+        let mut rec = self.gpu.recorder();
+        plan.record(&mut rec)?;
+        rec.run()?;
+        Ok(())
+    }
+
+    /// Uploads `data`, scans it and reads the result back.
+    pub fn scan_slice<T: Element>(&self, data: &[T], kind: ScanKind) -> Result<Vec<T>> {
+        let input = Buffer::from_slice(&self.gpu, data)?;
+        let output = Buffer::<T>::zeroed(&self.gpu, data.len())?;
+        self.scan(&input, &output, kind)?;
+        output.read_blocking()
+    }
+
+    /// Prepares a compaction of `flags` whose indirect arguments suit kernels of `group_size`
+    /// invocations per workgroup.
+    pub fn compact_plan(&self, flags: &Buffer<u32>, group_size: u32) -> Result<Compaction> {
+        if group_size == 0 {
+            return Err(Error::invalid("compaction: group_size must be at least 1"));
+        }
+        let indices = Buffer::<u32>::zeroed(&self.gpu, flags.len())?;
+        let plan = self.build_plan(flags, &indices, ScanKind::Exclusive, Some(group_size))?;
+        Ok(Compaction {
+            plan,
+            indices,
+            group_size,
+        })
+    }
+
+    /// Compacts `flags`, blocking until done.
+    pub fn compact(&self, flags: &Buffer<u32>, group_size: u32) -> Result<Compaction> {
+        let c = self.compact_plan(flags, group_size)?;
+        let mut rec = self.gpu.recorder();
+        c.record(&mut rec)?;
+        rec.run()?;
+        Ok(c)
+    }
+
+    fn build_plan<T: Element>(
+        &self,
+        input: &Buffer<T>,
+        output: &Buffer<T>,
+        kind: ScanKind,
+        compact: Option<u32>,
+    ) -> Result<ScanPlan> {
+        let n = input.len();
+        if output.len() != n {
+            return Err(Error::invalid(format!(
+                "scan of {n} elements into a buffer of {}",
+                output.len()
+            )));
+        }
+        if input.raw() == output.raw() {
+            return Err(Error::invalid(
+                "scan input and output must be different buffers",
+            ));
+        }
+        if n as u64 > u32::MAX as u64 - TILE {
+            return Err(Error::invalid(format!(
+                "scan of {n} elements: at most {} (32-bit indices)",
+                u32::MAX as u64 - TILE
+            )));
+        }
+        let gpu = &self.gpu;
+        let totals = Buffer::from_slice(gpu, &[0u32, 0, 1, 1])?;
+        if n == 0 {
+            return Ok(ScanPlan {
+                passes: Vec::new(),
+                totals,
+                len: n,
+                _keep: Vec::new(),
+            });
+        }
+        let reduce = self.kernel(T::KIND, "reduce_blocks")?;
+        let down = self.kernel(T::KIND, "downsweep")?;
+        let max_dim = gpu.limits().max_compute_workgroups_per_dimension;
+
+        let mut lens = vec![n as u64];
+        while let Some(&last) = lens.last().filter(|&&l| l > TILE) {
+            lens.push(last.div_ceil(TILE));
+        }
+        let top = lens.len() - 1;
+        // Level l >= 1 holds the tile sums of level l - 1 (sums[l - 1]) and their exclusive scan
+        // (prefix[l - 1]).
+        let mut sums = Vec::new();
+        let mut prefix = Vec::new();
+        for &l in &lens[1..] {
+            sums.push(Buffer::<T>::zeroed(gpu, l as usize)?);
+            prefix.push(Buffer::<T>::zeroed(gpu, l as usize)?);
+        }
+        let pred = if compact.is_some() { PREDICATE } else { 0 };
+        let last_flags = pred
+            | if compact.is_some() { COMPACT } else { 0 }
+            | if kind == ScanKind::Inclusive {
+                INCLUSIVE
+            } else {
+                0
+            };
+
+        let mut passes = Vec::new();
+        let mut keep = Vec::new();
+        let mut push = |kernel: &Kernel,
+                        src: &Buffer<T>,
+                        dst: &Buffer<T>,
+                        carry: Option<&Buffer<T>>,
+                        flags: u32,
+                        n: u64|
+         -> Result<()> {
+            let groups = n.div_ceil(TILE).max(1);
+            let params = Buffer::from_slice(
+                gpu,
+                &[Params {
+                    n: n as u32,
+                    flags,
+                    group_size: if flags & TOTAL != 0 {
+                        compact.unwrap_or(0)
+                    } else {
+                        0
+                    },
+                    max_dim,
+                    groups: groups as u32,
+                    pad: [0; 3],
+                }],
+            )?;
+            let carry = carry
+                .map(|c| c.binding())
+                .unwrap_or_else(|| self.dummy_read.binding());
+            let out = if flags & TOTAL != 0 {
+                &totals
+            } else {
+                &self.dummy_write
+            };
+            let bind = kernel.bind(&[
+                src.binding(),
+                dst.binding(),
+                carry,
+                out.binding(),
+                params.binding(),
+            ])?;
+            passes.push(Pass {
+                kernel: kernel.clone(),
+                bind,
+                groups,
+            });
+            keep.push(params.raw().clone());
+            Ok(())
+        };
+
+        for l in 0..top {
+            let src = if l == 0 { input } else { &sums[l - 1] };
+            push(
+                &reduce,
+                src,
+                &sums[l],
+                None,
+                if l == 0 { pred } else { 0 },
+                lens[l],
+            )?;
+        }
+        if top == 0 {
+            push(&down, input, output, None, last_flags | TOTAL, lens[0])?;
+        } else {
+            push(
+                &down,
+                &sums[top - 1],
+                &prefix[top - 1],
+                None,
+                TOTAL,
+                lens[top],
+            )?;
+            for l in (1..top).rev() {
+                push(
+                    &down,
+                    &sums[l - 1],
+                    &prefix[l - 1],
+                    Some(&prefix[l]),
+                    CARRY,
+                    lens[l],
+                )?;
+            }
+            push(
+                &down,
+                input,
+                output,
+                Some(&prefix[0]),
+                last_flags | CARRY,
+                lens[0],
+            )?;
+        }
+        keep.extend(sums.iter().chain(&prefix).map(|b| b.raw().clone()));
+        Ok(ScanPlan {
+            passes,
+            totals,
+            len: n,
+            _keep: keep,
+        })
+    }
+}
+
+/// A prepared compaction: the indices of the set flags, their count, and indirect arguments.
+pub struct Compaction {
+    plan: ScanPlan,
+    indices: Buffer<u32>,
+    group_size: u32,
+}
+
+impl std::fmt::Debug for Compaction {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Compaction")
+            .field("len", &self.plan.len)
+            .field("group_size", &self.group_size)
+            .finish()
+    }
+}
+
+impl Compaction {
+    /// Where the indirect arguments start in [`Compaction::totals`].
+    pub const ARGS_OFFSET: usize = 1;
+
+    /// Records the compaction into `rec`.
+    pub fn record(&self, rec: &mut Recorder) -> Result<()> {
+        self.plan.record(rec)
+    }
+
+    /// The indices of the set flags, ascending; entries past the count are stale.
+    pub fn indices(&self) -> &Buffer<u32> {
+        &self.indices
+    }
+
+    /// Four words: the count, then the indirect-dispatch arguments `[x, y, z]` (at
+    /// [`Compaction::ARGS_OFFSET`]). Bind it to read the count in a kernel.
+    pub fn totals(&self) -> &Buffer<u32> {
+        self.plan.totals()
+    }
+
+    /// Dispatches per record.
+    pub fn pass_count(&self) -> usize {
+        self.plan.pass_count()
+    }
+
+    /// The workgroup size the indirect arguments were computed for.
+    pub fn group_size(&self) -> u32 {
+        self.group_size
+    }
+
+    /// Records `kernel` dispatched over the set elements only, with the arguments the GPU wrote.
+    /// The kernel recovers its element with `gpgpu_linear_index` and must check it against the
+    /// count (the grid may be folded into 2D and its last workgroup is partial).
+    pub fn dispatch(
+        &self,
+        rec: &mut Recorder,
+        kernel: &Kernel,
+        bind_groups: &[&gpgpu_core::wgpu::BindGroup],
+    ) -> Result<()> {
+        if kernel.workgroup_len() != self.group_size {
+            return Err(Error::invalid(format!(
+                "{}: workgroups of {} invocations, but the arguments were computed for {}",
+                kernel.label(),
+                kernel.workgroup_len(),
+                self.group_size
+            )));
+        }
+        rec.dispatch_indirect(kernel, bind_groups, self.totals(), Self::ARGS_OFFSET)
+    }
+
+    /// Reads the count back.
+    pub fn read_count(&self) -> Result<u32> {
+        Ok(self.totals().read_blocking()?[0])
+    }
+
+    /// Reads the indirect arguments back.
+    pub fn read_args(&self) -> Result<[u32; 3]> {
+        let t = self.totals().read_blocking()?;
+        Ok([t[1], t[2], t[3]])
+    }
+
+    /// Reads the indices of the set flags back.
+    pub fn read_indices(&self) -> Result<Vec<u32>> {
+        let count = self.read_count()? as usize;
+        let mut v = self.indices.read_blocking()?;
+        v.truncate(count);
+        Ok(v)
+    }
+}
+
+/// The CPU twin.
+pub mod cpu {
+    use rayon::prelude::*;
+
+    use super::ScanKind;
+    use crate::element::Element;
+
+    /// Below this, one thread scans faster than rayon can split the work.
+    const PAR_MIN: usize = 1 << 16;
+
+    /// The prefix sum of `data` (integer sums wrap). Long inputs are scanned in parallel chunks,
+    /// so f32 results are rounded in another order than a sequential sum (and the GPU's).
+    pub fn scan<T: Element>(data: &[T], kind: ScanKind) -> Vec<T> {
+        let mut out = vec![T::ZERO; data.len()];
+        if data.len() < PAR_MIN {
+            scan_into(data, &mut out, T::ZERO, kind);
+            return out;
+        }
+        let chunk = data
+            .len()
+            .div_ceil(rayon::current_num_threads() * 4)
+            .max(PAR_MIN / 4);
+        let sums: Vec<T> = data
+            .par_chunks(chunk)
+            .map(|c| c.iter().fold(T::ZERO, |s, &x| s.gpu_add(x)))
+            .collect();
+        let mut carries = Vec::with_capacity(sums.len());
+        let mut acc = T::ZERO;
+        for s in sums {
+            carries.push(acc);
+            acc = acc.gpu_add(s);
+        }
+        out.par_chunks_mut(chunk)
+            .zip(data.par_chunks(chunk))
+            .zip(carries)
+            .for_each(|((o, d), c)| scan_into(d, o, c, kind));
+        out
+    }
+
+    fn scan_into<T: Element>(data: &[T], out: &mut [T], carry: T, kind: ScanKind) {
+        let mut acc = carry;
+        for (o, &x) in out.iter_mut().zip(data) {
+            match kind {
+                ScanKind::Exclusive => {
+                    *o = acc;
+                    acc = acc.gpu_add(x);
+                }
+                ScanKind::Inclusive => {
+                    acc = acc.gpu_add(x);
+                    *o = acc;
+                }
+            }
+        }
+    }
+
+    /// The indices of the non-zero flags, ascending.
+    pub fn compact(flags: &[u32]) -> Vec<u32> {
+        flags
+            .iter()
+            .enumerate()
+            .filter(|(_, f)| **f != 0)
+            .map(|(i, _)| i as u32)
+            .collect()
+    }
+
+    /// The indirect arguments for `count` invocations in workgroups of `group_size`, folded into
+    /// 2D past `max_dim` groups per dimension.
+    pub fn indirect_args(count: u32, group_size: u32, max_dim: u32) -> [u32; 3] {
+        let groups = count.div_ceil(group_size.max(1));
+        if groups <= max_dim {
+            return [groups, 1, 1];
+        }
+        let y = groups.div_ceil(max_dim);
+        [groups.div_ceil(y), y, 1]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use rand::Rng;
+
+    use super::*;
+    use crate::testutil::{gpu, rng};
+
+    /// Sizes around one tile, two levels, and (the last) three levels of tile sums.
+    const SIZES: &[usize] = &[
+        1,
+        2,
+        3,
+        255,
+        256,
+        257,
+        2047,
+        2048,
+        2049,
+        4097,
+        100_003,
+        2048 * 2048 + 1,
+    ];
+
+    fn scanners() -> Vec<Scanner> {
+        let g = gpu();
+        let mut v = vec![Scanner::without_subgroups(g).unwrap()];
+        if crate::reduce::subgroups_usable(g, WG) {
+            v.push(Scanner::new(g).unwrap());
+        }
+        v
+    }
+
+    fn sweep_int<T: Element>(make: impl Fn(&mut rand::rngs::StdRng) -> T, seed: u64) {
+        let mut rg = rng(seed);
+        for s in scanners() {
+            for &n in SIZES {
+                let data: Vec<T> = (0..n).map(|_| make(&mut rg)).collect();
+                for kind in [ScanKind::Exclusive, ScanKind::Inclusive] {
+                    let got = s.scan_slice(&data, kind).unwrap();
+                    let want = cpu::scan(&data, kind);
+                    if let Some(i) = (0..n).find(|&i| got[i] != want[i]) {
+                        panic!(
+                            "{:?} {kind:?} n={n} subgroups={}: element {i}: {:?} vs {:?}",
+                            T::KIND,
+                            s.uses_subgroups(),
+                            got[i],
+                            want[i]
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn u32_scans_are_exact_and_wrap() {
+        sweep_int(|r| r.random::<u32>(), 1);
+    }
+
+    #[test]
+    fn i32_scans_are_exact_and_wrap() {
+        sweep_int(|r| r.random::<i32>(), 2);
+    }
+
+    #[test]
+    fn f32_scans_are_within_the_tree_error_bound() {
+        let mut rg = rng(3);
+        for s in scanners() {
+            for &n in SIZES {
+                let data: Vec<f32> = (0..n).map(|_| rg.random::<f32>() * 2.0 - 0.5).collect();
+                for kind in [ScanKind::Exclusive, ScanKind::Inclusive] {
+                    let got = s.scan_slice(&data, kind).unwrap();
+                    let twin = cpu::scan(&data, kind);
+                    // Exact prefixes in f64 (these sums of f32 have few enough bits), and the scale
+                    // of the rounding: the prefix of magnitudes times the tree depth.
+                    let (mut exact, mut mag) = (0.0f64, 0.0f64);
+                    for i in 0..n {
+                        if kind == ScanKind::Inclusive {
+                            exact += data[i] as f64;
+                            mag += data[i].abs() as f64;
+                        }
+                        // The GPU adds along trees (depth under 64); the twin sequentially within
+                        // chunks, so its bound grows with the index.
+                        let u = (-24f64).exp2();
+                        for (who, v, tol) in [
+                            ("gpu", got[i], 64.0 * u * mag),
+                            ("cpu twin", twin[i], (i + 2) as f64 * u * mag),
+                        ] {
+                            assert!(
+                                (v as f64 - exact).abs() <= tol,
+                                "{kind:?} n={n} subgroups={} element {i}: {who} {v} vs {exact}",
+                                s.uses_subgroups()
+                            );
+                        }
+                        if kind == ScanKind::Exclusive {
+                            exact += data[i] as f64;
+                            mag += data[i].abs() as f64;
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn f32_scans_repeat_bit_for_bit() {
+        let data = crate::bench::synthetic_f32(300_001, 4);
+        for s in scanners() {
+            let a = s.scan_slice(&data, ScanKind::Inclusive).unwrap();
+            let b = s.scan_slice(&data, ScanKind::Inclusive).unwrap();
+            assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()));
+        }
+    }
+
+    #[test]
+    fn total_is_the_grand_sum() {
+        let g = gpu();
+        let s = Scanner::new(g).unwrap();
+        for n in [1usize, 2048, 5000, 2048 * 2048 + 7] {
+            let data: Vec<u32> = (0..n as u32).map(|i| i % 13).collect();
+            let input = Buffer::from_slice(g, &data).unwrap();
+            let output = Buffer::<u32>::zeroed(g, n).unwrap();
+            let plan = s.plan(&input, &output, ScanKind::Exclusive).unwrap();
+            let mut rec = g.recorder();
+            plan.record(&mut rec).unwrap();
+            rec.run().unwrap();
+            assert_eq!(
+                plan.read_total::<u32>().unwrap(),
+                data.iter().sum::<u32>(),
+                "n={n}"
+            );
+        }
+    }
+
+    #[test]
+    fn bad_arguments_are_errors() {
+        let g = gpu();
+        let s = Scanner::new(g).unwrap();
+        let a = Buffer::<u32>::zeroed(g, 10).unwrap();
+        let b = Buffer::<u32>::zeroed(g, 11).unwrap();
+        assert!(
+            s.plan(&a, &b, ScanKind::Exclusive)
+                .unwrap_err()
+                .to_string()
+                .contains("11")
+        );
+        assert!(
+            s.plan(&a, &a, ScanKind::Exclusive)
+                .unwrap_err()
+                .to_string()
+                .contains("different")
+        );
+        assert!(s.compact_plan(&a, 0).is_err());
+        assert!(
+            s.scan_slice::<f32>(&[], ScanKind::Inclusive)
+                .unwrap()
+                .is_empty()
+        );
+    }
+
+    #[test]
+    fn compaction_matches_the_twin() {
+        let g = gpu();
+        let max_dim = g.limits().max_compute_workgroups_per_dimension;
+        let mut rg = rng(5);
+        for s in scanners() {
+            for &n in &[0usize, 1, 2, 257, 2049, 100_003, 2048 * 2048 + 1] {
+                for density in [0.0, 0.01, 0.5, 1.0] {
+                    // Any non-zero flag counts as set.
+                    let flags: Vec<u32> = (0..n)
+                        .map(|_| {
+                            if rg.random_bool(density) {
+                                rg.random_range(1..=u32::MAX)
+                            } else {
+                                0
+                            }
+                        })
+                        .collect();
+                    let buf = Buffer::from_slice(g, &flags).unwrap();
+                    let c = s.compact(&buf, 64).unwrap();
+                    let want = cpu::compact(&flags);
+                    let what = format!("n={n} density={density} subgroups={}", s.uses_subgroups());
+                    assert_eq!(c.read_count().unwrap() as usize, want.len(), "{what}");
+                    assert_eq!(c.read_indices().unwrap(), want, "{what}");
+                    assert_eq!(
+                        c.read_args().unwrap(),
+                        cpu::indirect_args(want.len() as u32, 64, max_dim),
+                        "{what}"
+                    );
+                }
+            }
+        }
+    }
+
+    /// Dispatches a kernel over the compacted elements with the GPU-written arguments: it must touch
+    /// every set element once and nothing else, with exactly ceil(count / 64) workgroups (folded
+    /// into 2D when `group` is small enough to pass the per-dimension limit).
+    fn indirect_touches_exactly_the_set_elements(flags: &[u32], group: u32) {
+        let g = gpu();
+        let s = Scanner::new(g).unwrap();
+        let fb = Buffer::from_slice(g, flags).unwrap();
+        let c = s.compact_plan(&fb, group).unwrap();
+        let touched = Buffer::<u32>::zeroed(g, flags.len()).unwrap();
+        let launched = Buffer::<u32>::zeroed(g, 1).unwrap();
+        let src = format!(
+            "#include \"gpgpu/index.wgsl\"
+             struct Totals {{ count: u32, x: u32, y: u32, z: u32 }}
+             @group(0) @binding(0) var<storage, read> idx: array<u32>;
+             @group(0) @binding(1) var<storage, read> totals: Totals;
+             @group(0) @binding(2) var<storage, read_write> touched: array<u32>;
+             @group(0) @binding(3) var<storage, read_write> launched: atomic<u32>;
+             @compute @workgroup_size({group})
+             fn main(@builtin(workgroup_id) w: vec3<u32>, @builtin(num_workgroups) n: vec3<u32>,
+                     @builtin(local_invocation_index) l: u32) {{
+                 atomicAdd(&launched, 1u);
+                 let i = gpgpu_linear_index(w, n, l, {group}u);
+                 if i < totals.count {{ touched[idx[i]] += 1u; }}
+             }}"
+        );
+        let k = g.kernel("touch.wgsl", &src, "main").unwrap();
+        let bind = k
+            .bind(&[
+                c.indices().binding(),
+                c.totals().binding(),
+                touched.binding(),
+                launched.binding(),
+            ])
+            .unwrap();
+        let mut rec = g.recorder();
+        c.record(&mut rec).unwrap();
+        c.dispatch(&mut rec, &k, &[&bind]).unwrap();
+        rec.run().unwrap();
+        let t = touched.read_blocking().unwrap();
+        for (i, (&f, &t)) in flags.iter().zip(&t).enumerate() {
+            assert_eq!(t, (f != 0) as u32, "element {i} (flag {f})");
+        }
+        let count = flags.iter().filter(|&&f| f != 0).count() as u32;
+        let args = c.read_args().unwrap();
+        assert_eq!(
+            args,
+            cpu::indirect_args(
+                count,
+                group,
+                g.limits().max_compute_workgroups_per_dimension
+            )
+        );
+        assert!(args[0] as u64 * args[1] as u64 * args[2] as u64 >= count.div_ceil(group) as u64);
+        assert_eq!(
+            launched.read_blocking().unwrap()[0],
+            args[0] * args[1] * args[2] * group
+        );
+    }
+
+    #[test]
+    fn indirect_dispatch_touches_exactly_the_set_elements() {
+        let mut rg = rng(6);
+        let flags: Vec<u32> = (0..50_001).map(|_| rg.random_bool(0.3) as u32).collect();
+        indirect_touches_exactly_the_set_elements(&flags, 64);
+    }
+
+    #[test]
+    fn indirect_arguments_fold_past_the_dimension_limit() {
+        let max = gpu().limits().max_compute_workgroups_per_dimension as usize;
+        let mut flags = vec![1u32; max + 1000];
+        flags[7] = 0;
+        indirect_touches_exactly_the_set_elements(&flags, 1);
+    }
+
+    #[test]
+    fn compaction_result_can_be_bound_by_a_kernel_of_the_wrong_size_only_with_an_error() {
+        let g = gpu();
+        let s = Scanner::new(g).unwrap();
+        let fb = Buffer::from_slice(g, &[1u32, 0, 1]).unwrap();
+        let c = s.compact_plan(&fb, 128).unwrap();
+        let k = g
+            .kernel("k", "@compute @workgroup_size(64) fn main() {}", "main")
+            .unwrap();
+        let mut rec = g.recorder();
+        assert!(
+            c.dispatch(&mut rec, &k, &[])
+                .unwrap_err()
+                .to_string()
+                .contains("128")
+        );
+    }
+}

@@ -1,0 +1,165 @@
+//! Cloth: GPU time per frame against the CPU twin, the fixed cost per substep, and what
+//! sleeping saves.
+
+use std::time::{Duration, Instant};
+
+use cloth::{CpuSolver, GpuSolver, Scene, Solver, SolverMethod};
+use gpgpu_core::Gpu;
+
+use super::report::Row;
+use super::stats::Stats;
+
+type BoxResult<T> = Result<T, Box<dyn std::error::Error>>;
+
+/// The benchmark scene: `drape` at `n` x `n`, `substeps` substeps of one Jacobi iteration.
+pub fn drape(n: u32, substeps: u32) -> BoxResult<Scene> {
+    let mut s = Scene::builtin("drape")?;
+    s.resize(n, n);
+    s.solver.substeps = substeps;
+    s.solver.iterations = 1;
+    s.solver.method = SolverMethod::Jacobi;
+    s.validate()?;
+    Ok(s)
+}
+
+/// GPU time per frame (timestamps where the adapter has them): `frames` frames per submit,
+/// each in its own scope, `reps` submits; the first submit warms up.
+pub fn gpu_frame_time(
+    gpu: &Gpu,
+    solver: &mut GpuSolver,
+    frames: u32,
+    reps: usize,
+) -> BoxResult<(Stats, Stats)> {
+    let mut gpu_t = Vec::new();
+    let mut wall = Vec::new();
+    for rep in 0..reps + 1 {
+        solver.prepare(frames)?;
+        let mut rec = gpu.recorder();
+        for f in 0..frames {
+            rec.begin_scope(&format!("frame {f}"))?;
+            solver.record_frames(&mut rec, 1)?;
+            rec.end_scope()?;
+        }
+        let t0 = Instant::now();
+        let t = rec.run()?;
+        let w = t0.elapsed();
+        if rep > 0 {
+            gpu_t.extend(t.scopes.iter().map(|s| s.duration));
+            wall.push(w / frames);
+        }
+    }
+    Ok((Stats::of(&gpu_t), Stats::of(&wall)))
+}
+
+fn cpu_frame_time(scene: &Scene, frames: u32) -> BoxResult<(Stats, f32)> {
+    let mut cpu = CpuSolver::new(scene)?;
+    let mut t = Vec::new();
+    let mut strain = 0.0;
+    for _ in 0..frames {
+        let t0 = Instant::now();
+        strain = cpu.step_frame()?.max_strain();
+        t.push(t0.elapsed());
+    }
+    Ok((Stats::of(&t), strain))
+}
+
+/// Sizes, frames per submit and CPU frames for a bench mode.
+pub fn plan(full: bool, quick: bool) -> (Vec<u32>, u32, u32) {
+    if full {
+        (vec![64, 256, 1024], 16, 2)
+    } else if quick {
+        (vec![16, 32], 4, 2)
+    } else {
+        (vec![32, 64, 128], 8, 3)
+    }
+}
+
+/// The cloth rows of `gpgpu bench`.
+pub fn rows(gpu: &Gpu, full: bool, quick: bool) -> BoxResult<Vec<Row>> {
+    let (sizes, frames, cpu_frames) = plan(full, quick);
+    let reps = if quick { 1 } else { 3 };
+    let clock = if gpu.info().has_timestamps() {
+        "timestamps"
+    } else {
+        "wall"
+    };
+    let mut rows = Vec::new();
+    for &n in &sizes {
+        let scene = drape(n, 30)?;
+        let mut g = GpuSolver::new(gpu, &scene)?;
+        // Let the cloth fall onto the sphere first, so the timed frames have contacts.
+        let mut m = Vec::new();
+        g.step_frames(frames, &mut m)?;
+        let (gt, gw) = gpu_frame_time(gpu, &mut g, frames, reps)?;
+        let (ct, strain) = cpu_frame_time(&scene, cpu_frames)?;
+        let mut r = Row::new(
+            "cloth",
+            &format!("drape {n}x{n}, 30 substeps x 1 Jacobi, per frame"),
+            (n * n) as u64,
+        );
+        r.cpu = Some(ct);
+        r.cpu_threads = rayon::current_num_threads();
+        r.gpu = Some(gt);
+        r.gpu_clock = clock.into();
+        r.gpu_wall = Some(gw);
+        r.error = Some(strain as f64);
+        r.error_kind = "max strain (CPU)".into();
+        rows.push(r);
+    }
+    // Fixed cost per substep: a cloth so small that the passes cost nothing but their dispatch.
+    let scene = drape(4, 30)?;
+    let mut g = GpuSolver::new(gpu, &scene)?;
+    let (gt, gw) = gpu_frame_time(gpu, &mut g, frames, reps)?;
+    let per = |s: Stats| Stats {
+        median: s.median / 30.0,
+        min: s.min / 30.0,
+        max: s.max / 30.0,
+        n: s.n,
+    };
+    let mut r = Row::new("cloth", "overhead per substep (4x4 drape, 30 substeps)", 16);
+    r.gpu = Some(per(gt));
+    r.gpu_clock = clock.into();
+    r.gpu_wall = Some(per(gw));
+    rows.push(r);
+    rows.push(sleep_row(gpu, if quick { 24 } else { 64 })?);
+    Ok(rows)
+}
+
+/// What sleeping saves: `hang` at rest, frames while asleep against frames while awake.
+fn sleep_row(gpu: &Gpu, n: u32) -> BoxResult<Row> {
+    let mut s = Scene::builtin("hang")?;
+    s.resize(n, n);
+    s.physics.damping = 4.0;
+    let mut g = GpuSolver::new(gpu, &s)?;
+    let mut m = Vec::new();
+    let mut frames = 0;
+    while !g.is_sleeping() && frames < 2000 {
+        g.step_frames(16, &mut m)?;
+        frames += 16;
+    }
+    let time = |g: &mut GpuSolver| -> BoxResult<Duration> {
+        let t0 = Instant::now();
+        let mut m = Vec::new();
+        g.step_frames(16, &mut m)?;
+        Ok(t0.elapsed() / 16)
+    };
+    let asleep = time(&mut g)?;
+    let mut awake_scene = s.clone();
+    awake_scene.sleep = None;
+    let mut a = GpuSolver::new(gpu, &awake_scene)?;
+    let awake = time(&mut a)?;
+    let mut r = Row::new(
+        "cloth",
+        &format!("hang {n}x{n} at rest: asleep (GPU) vs awake (as CPU column), wall per frame"),
+        (n * n) as u64,
+    );
+    r.cpu = Some(Stats::of(&[awake]));
+    r.gpu = Some(Stats::of(&[asleep]));
+    r.gpu_clock = "wall".into();
+    r.note = if g.is_sleeping() {
+        format!("asleep after {frames} frames; speedup = what sleeping saves")
+    } else {
+        format!("did not fall asleep within {frames} frames")
+    };
+    Ok(r)
+}

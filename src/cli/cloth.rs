@@ -1,0 +1,616 @@
+//! `gpgpu cloth`: run a cloth scene headless and write its mesh frames, `stats.csv`, a rendered
+//! last frame, a contact sheet and a summary. `gpgpu cloth sweep` is in [`super::cloth_sweep`].
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use clap::{Args, Subcommand, ValueEnum};
+use cloth::scene::MAX_SIDE;
+use cloth::{
+    Cloth, CpuSolver, FrameMetrics, Mesh, MeshFormat, Scene, Solver, SolverMethod, StatsWriter,
+};
+use gpgpu::fsutil;
+use gpgpu::render::{self, Camera, Shot};
+use indicatif::{ProgressBar, ProgressStyle};
+
+use super::CliResult;
+
+/// Arguments of `gpgpu cloth`: a run, or the `sweep` subcommand.
+#[derive(Args)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+pub struct ClothArgs {
+    #[command(subcommand)]
+    sub: Option<ClothCmd>,
+    #[command(flatten)]
+    run: RunArgs,
+}
+
+#[derive(Subcommand)]
+enum ClothCmd {
+    /// Run time against error over substeps x iterations x solver, against a reference run.
+    Sweep(super::cloth_sweep::SweepArgs),
+}
+
+/// Constraint solver, as on the command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum MethodArg {
+    /// Jacobi-gather: one fused pass per iteration, averaged and over-relaxed.
+    Jacobi,
+    /// Graph-coloured Gauss-Seidel: 12 independent batches per iteration.
+    Colored,
+}
+
+impl From<MethodArg> for SolverMethod {
+    fn from(m: MethodArg) -> Self {
+        match m {
+            MethodArg::Jacobi => SolverMethod::Jacobi,
+            MethodArg::Colored => SolverMethod::Colored,
+        }
+    }
+}
+
+/// Mesh file format, as on the command line.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum FormatArg {
+    /// Wavefront OBJ (text).
+    Obj,
+    /// Binary little-endian PLY.
+    Ply,
+}
+
+#[derive(Args)]
+struct RunArgs {
+    /// A scene file (TOML); the built-in `drape` when neither it nor --scene is given.
+    #[arg(value_name = "SCENE.toml")]
+    scene_file: Option<PathBuf>,
+    /// A built-in scene: drape, hang, curtain, flag or tear.
+    #[arg(long, value_name = "NAME", conflicts_with = "scene_file")]
+    scene: Option<String>,
+    /// Frames to run (at the scene's dt, 1/60 s in the built-ins).
+    #[arg(long, default_value_t = 240, value_parser = clap::value_parser!(u64).range(1..))]
+    frames: u64,
+    /// Grid size WIDTHxHEIGHT in particles, keeping the cloth's physical size and mass.
+    #[arg(long, value_name = "WxH", value_parser = parse_size)]
+    size: Option<(u32, u32)>,
+    /// Substeps per frame (overrides the scene).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    substeps: Option<u32>,
+    /// Constraint iterations per substep (overrides the scene).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    iterations: Option<u32>,
+    /// Constraint solver (overrides the scene).
+    #[arg(long, value_enum)]
+    solver: Option<MethodArg>,
+    /// Run the CPU twin instead of the GPU solver.
+    #[arg(long)]
+    cpu: bool,
+    /// Write a mesh every K frames (and always the last).
+    #[arg(long, value_name = "K", default_value_t = 20, value_parser = clap::value_parser!(u64).range(1..))]
+    every: u64,
+    /// Mesh file format.
+    #[arg(long, value_enum, default_value = "obj")]
+    format: FormatArg,
+    /// Write into a folder that is not empty (mesh frames of an earlier run there are removed).
+    #[arg(long)]
+    force: bool,
+    /// Output folder.
+    #[arg(long, value_name = "DIR", required = true)]
+    out: Option<PathBuf>,
+}
+
+/// Parses WIDTHxHEIGHT within the grid limits.
+pub(crate) fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let err = || format!("{s:?} is not WIDTHxHEIGHT (e.g. 64x64)");
+    let (w, h) = s.split_once(['x', 'X']).ok_or_else(err)?;
+    let w: u32 = w.trim().parse().map_err(|_| err())?;
+    let h: u32 = h.trim().parse().map_err(|_| err())?;
+    if !(1..=MAX_SIDE).contains(&w) || !(1..=MAX_SIDE).contains(&h) {
+        return Err(format!("{s:?}: each side must be in 1..={MAX_SIDE}"));
+    }
+    if w * h < 2 {
+        return Err(format!(
+            "{s:?}: a 1x1 grid has no constraints; one side must be at least 2"
+        ));
+    }
+    Ok((w, h))
+}
+
+/// A scene file when `spec` names an existing file or ends in `.toml`, else a built-in name.
+pub(crate) fn load_scene(spec: &str) -> cloth::Result<Scene> {
+    let p = Path::new(spec);
+    if p.is_file() || spec.ends_with(".toml") {
+        Scene::from_file(p)
+    } else {
+        Scene::builtin(spec)
+    }
+}
+
+/// Command-line changes to a scene, validated together once applied.
+#[derive(Clone, Copy, Default)]
+pub(crate) struct Overrides {
+    pub size: Option<(u32, u32)>,
+    pub substeps: Option<u32>,
+    pub iterations: Option<u32>,
+    pub method: Option<SolverMethod>,
+}
+
+impl Overrides {
+    pub fn apply(&self, scene: &mut Scene) -> cloth::Result<()> {
+        if let Some((w, h)) = self.size {
+            scene.resize(w, h);
+        }
+        if let Some(s) = self.substeps {
+            scene.solver.substeps = s;
+        }
+        if let Some(i) = self.iterations {
+            scene.solver.iterations = i;
+        }
+        if let Some(m) = self.method {
+            scene.solver.method = m;
+        }
+        scene.validate()
+    }
+}
+
+/// Makes solvers: the GPU one by default, the CPU twin with `--cpu` or when no GPU opens.
+pub(crate) struct Backend {
+    /// Opened once: the sweep makes a solver per run.
+    gpu: Option<gpgpu_core::Gpu>,
+    /// Why the GPU was asked for and not used, for the summary.
+    pub fallback: Option<String>,
+}
+
+impl Backend {
+    pub fn new(cpu: bool) -> CliResult<Backend> {
+        if cpu {
+            return Ok(Backend {
+                gpu: None,
+                fallback: None,
+            });
+        }
+        // A bad GPGPU_ADAPTER or WGPU_BACKEND is the user's mistake and an error; a machine
+        // with no adapter at all still runs, on the CPU twin, and says so.
+        let opts = gpgpu_core::GpuOptions::from_env()?;
+        Ok(match gpgpu_core::Gpu::with_options(&opts) {
+            Ok(gpu) => Backend {
+                gpu: Some(gpu),
+                fallback: None,
+            },
+            Err(e) => {
+                eprintln!("note: no GPU could be opened, running the CPU twin: {e}");
+                Backend {
+                    gpu: None,
+                    fallback: Some("no GPU could be opened".into()),
+                }
+            }
+        })
+    }
+
+    /// The one place the runner and the sweep make a solver.
+    pub fn solver(&self, scene: &Scene) -> CliResult<Box<dyn Solver>> {
+        Ok(match &self.gpu {
+            Some(gpu) => Box::new(cloth::GpuSolver::new(gpu, scene)?),
+            None => Box::new(CpuSolver::new(scene)?),
+        })
+    }
+}
+
+/// Creates `dir`, refusing one that is not empty unless `force`.
+pub(crate) fn prepare_out_dir(dir: &Path, force: bool) -> CliResult {
+    if dir.exists() && !dir.is_dir() {
+        return Err(format!("{} exists and is not a folder", dir.display()).into());
+    }
+    if dir.is_dir() {
+        let mut entries = std::fs::read_dir(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        if entries.next().is_some() {
+            fsutil::check_overwrite(dir, force).map_err(|_| {
+                format!(
+                    "{} is not empty; pass --force to write into it",
+                    dir.display()
+                )
+            })?;
+        }
+    }
+    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    Ok(())
+}
+
+/// A progress bar on a terminal, a hidden one otherwise (logs and pipes get the summary only).
+pub(crate) fn progress(len: u64, what: &str) -> ProgressBar {
+    if !std::io::stdout().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let pb = ProgressBar::new(len);
+    let template = format!("{{bar:40}} {{pos}}/{{len}} {what}, {{elapsed}} (eta {{eta}}) {{msg}}");
+    if let Ok(style) = ProgressStyle::with_template(&template) {
+        pb.set_style(style);
+    }
+    pb
+}
+
+/// Frames 0..=frames at `count` even spacings (the contact sheet's), without repeats.
+fn evenly_spaced(frames: u64, count: u64) -> Vec<u64> {
+    let mut v: Vec<u64> = (0..count)
+        .map(|i| (i * frames + (count - 1) / 2) / (count - 1).max(1))
+        .collect();
+    v.dedup();
+    v
+}
+
+fn mesh_name(frame: u64, format: MeshFormat) -> String {
+    format!("frame_{frame:05}.{}", format.extension())
+}
+
+fn is_mesh_frame(name: &str) -> bool {
+    name.strip_prefix("frame_")
+        .and_then(|r| r.strip_suffix(".obj").or_else(|| r.strip_suffix(".ply")))
+        .is_some_and(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()))
+}
+
+/// The contact sheet: one fixed camera for all its frames, and the tiles rendered so far.
+struct Images {
+    camera: Camera,
+    tiles: Vec<(image::RgbImage, String)>,
+}
+
+const IMAGE: (u32, u32) = (960, 720);
+const TILE: (u32, u32) = (320, 240);
+const SUPERSAMPLE: u32 = 2;
+
+fn shot_of<'a>(
+    cloth: &Cloth,
+    mesh: &'a Mesh,
+    colliders: &'a [cloth::model::GpuCollider],
+) -> Shot<'a> {
+    Shot {
+        mesh,
+        origin: cloth.origin,
+        colliders,
+    }
+}
+
+impl Images {
+    fn tile(&mut self, cloth: &Cloth, mesh: &Mesh, frame: u64, time: f64) {
+        let colliders = cloth.colliders_at(time, cloth.substep_len());
+        let img = render::render(
+            &shot_of(cloth, mesh, &colliders),
+            &self.camera,
+            TILE.0,
+            TILE.1,
+            SUPERSAMPLE,
+        );
+        self.tiles.push((img, format!("f{frame} t={time:.2}s")));
+    }
+}
+
+/// Running totals for the summary.
+#[derive(Default)]
+struct Totals {
+    peak_strain: (f32, u64),
+    peak_penetration: f32,
+    last: Option<FrameMetrics>,
+}
+
+impl Totals {
+    fn add(&mut self, m: &FrameMetrics) {
+        if m.max_strain() > self.peak_strain.0 || self.last.is_none() {
+            self.peak_strain = (m.max_strain(), m.frame);
+        }
+        self.peak_penetration = self.peak_penetration.max(m.max_penetration);
+        self.last = Some(m.clone());
+    }
+}
+
+/// Why a run stopped early.
+enum Stop {
+    Interrupted,
+    Failed(cloth::Error),
+}
+
+/// Frames per `step_frames` call at most, so Ctrl-C and the progress bar answer within about a
+/// second of simulated time even when meshes are written rarely.
+const MAX_BATCH: u64 = 60;
+
+/// Runs `gpgpu cloth` (or its sweep).
+pub fn run(a: ClothArgs) -> CliResult {
+    match a.sub {
+        Some(ClothCmd::Sweep(s)) => super::cloth_sweep::run(s),
+        None => run_scene(a.run),
+    }
+}
+
+fn run_scene(a: RunArgs) -> CliResult {
+    let started = Instant::now();
+    let out = a.out.clone().ok_or("--out DIR is required")?;
+    let mut scene = match (&a.scene_file, &a.scene) {
+        (Some(p), _) => Scene::from_file(p)?,
+        (None, Some(n)) => Scene::builtin(n)?,
+        (None, None) => Scene::builtin("drape")?,
+    };
+    Overrides {
+        size: a.size,
+        substeps: a.substeps,
+        iterations: a.iterations,
+        method: a.solver.map(Into::into),
+    }
+    .apply(&mut scene)?;
+    prepare_out_dir(&out, a.force)?;
+    let format = match a.format {
+        FormatArg::Obj => MeshFormat::Obj,
+        FormatArg::Ply => MeshFormat::Ply,
+    };
+    if a.force {
+        remove_old_frames(&out)?;
+    }
+
+    let backend = Backend::new(a.cpu)?;
+    let mut solver = backend.solver(&scene)?;
+    let device = solver.device();
+    fsutil::write_atomic(&out.join("scene.toml"), scene.to_toml()?.as_bytes())?;
+    let interrupted = on_ctrl_c();
+
+    let frames = a.frames;
+    let dt = scene.solver.dt;
+    let contact = evenly_spaced(frames, 6);
+    let cloth0 = solver.sync()?;
+    let bounds = render::scene_bounds(cloth0, frames as f64 * dt);
+    let aspect = IMAGE.0 as f64 / IMAGE.1 as f64;
+    let mut images = Images {
+        camera: Camera::framing(bounds.0, bounds.1, aspect),
+        tiles: Vec::new(),
+    };
+    if contact.first() == Some(&0) {
+        images.tile(cloth0, &Mesh::from_cloth(cloth0), 0, 0.0);
+    }
+
+    let mut stats = StatsWriter::create(out.join("stats.csv"))?;
+    let mut totals = Totals::default();
+    let mut meshes = 0u64;
+    let mut last_mesh = None;
+    let mut stepping = Duration::ZERO;
+    let mut batch = Vec::new();
+    let mut stop = None;
+    let pb = progress(frames, "frames");
+    while solver.frame() < frames {
+        if interrupted.load(Ordering::SeqCst) {
+            stop = Some(Stop::Interrupted);
+            break;
+        }
+        let f = solver.frame();
+        let next_contact = contact.iter().copied().find(|&c| c > f).unwrap_or(frames);
+        let next = ((f / a.every + 1) * a.every)
+            .min(next_contact)
+            .min(f + MAX_BATCH)
+            .min(frames);
+        batch.clear();
+        let t = Instant::now();
+        let r = solver.step_frames((next - f) as u32, &mut batch);
+        stepping += t.elapsed();
+        for m in &batch {
+            stats.push(m)?;
+            totals.add(m);
+        }
+        pb.set_position(solver.frame());
+        if let Some(m) = batch.last() {
+            pb.set_message(format!("max strain {:.4}", m.max_strain()));
+        }
+        if let Err(e) = r {
+            stop = Some(Stop::Failed(e));
+            break;
+        }
+        let f = solver.frame();
+        let want_mesh = f % a.every == 0 || f == frames;
+        let want_tile = contact.contains(&f);
+        if want_mesh || want_tile {
+            let time = solver.time();
+            let cloth = solver.sync()?;
+            let mesh = Mesh::from_cloth(cloth);
+            if want_mesh {
+                mesh.write(out.join(mesh_name(f, format)), format)?;
+                meshes += 1;
+                last_mesh = Some(f);
+            }
+            if want_tile {
+                images.tile(cloth, &mesh, f, time);
+            }
+        }
+    }
+    pb.finish_and_clear();
+
+    // Whatever stopped the run, the last good state is written like a finished one.
+    let f = solver.frame();
+    let time = solver.time();
+    let skipped = solver.skipped_frames();
+    let cloth = solver.sync()?;
+    let mesh = Mesh::from_cloth(cloth);
+    if last_mesh != Some(f) {
+        mesh.write(out.join(mesh_name(f, format)), format)?;
+        meshes += 1;
+    }
+    if !contact.contains(&f) {
+        images.tile(cloth, &mesh, f, time);
+    }
+    let colliders = cloth.colliders_at(time, cloth.substep_len());
+    // The contact sheet keeps one camera for all its frames; the last image frames its own state.
+    let (lo, hi) = render::state_bounds(cloth, time);
+    let camera = Camera::framing(lo, hi, aspect);
+    let last = render::render(
+        &shot_of(cloth, &mesh, &colliders),
+        &camera,
+        IMAGE.0,
+        IMAGE.1,
+        SUPERSAMPLE,
+    );
+    render::write_png(&out.join("last.png"), &last)?;
+    render::write_png(
+        &out.join("contact_sheet.png"),
+        &render::contact_sheet(&images.tiles, 3),
+    )?;
+    stats.finish()?;
+
+    let c = &scene.cloth;
+    let s = &scene.solver;
+    let method = match s.method {
+        SolverMethod::Jacobi => "jacobi",
+        SolverMethod::Colored => "colored",
+    };
+    let mut text = String::new();
+    let mut line = |k: &str, v: String| text.push_str(&format!("{k:<12} {v}\n"));
+    let name = if scene.name.is_empty() {
+        "scene"
+    } else {
+        scene.name.as_str()
+    };
+    line(
+        "scene",
+        format!(
+            "{name}, {}x{} particles, {} substeps x {} iteration{}, {method}",
+            c.width,
+            c.height,
+            s.substeps,
+            s.iterations,
+            if s.iterations == 1 { "" } else { "s" }
+        ),
+    );
+    line(
+        "device",
+        match &backend.fallback {
+            Some(why) => format!("{device} ({why})"),
+            None => device,
+        },
+    );
+    line(
+        "frames",
+        format!("{f} of {frames} ({time:.2} s simulated), {skipped} skipped while sleeping"),
+    );
+    let per_frame = if f > 0 {
+        format!(
+            "{:.2} ms/frame stepping",
+            stepping.as_secs_f64() * 1e3 / f as f64
+        )
+    } else {
+        "no frame stepped".into()
+    };
+    line(
+        "wall",
+        format!(
+            "{:.2} s in all; {per_frame}",
+            started.elapsed().as_secs_f64()
+        ),
+    );
+    if let Some(m) = &totals.last {
+        line(
+            "strain",
+            format!(
+                "max {:.4} (frame {}); at the end {:.4} (structural {:.4}, shear {:.4}, bending {:.4})",
+                totals.peak_strain.0,
+                totals.peak_strain.1,
+                m.max_strain(),
+                m.strain[0].max,
+                m.strain[1].max,
+                m.strain[2].max
+            ),
+        );
+        line(
+            "energy",
+            format!("{:.4e} J kinetic at the end", m.kinetic_energy),
+        );
+        line(
+            "penetration",
+            format!("max {:.3} mm", totals.peak_penetration * 1e3),
+        );
+        if scene.tearing.is_some() {
+            line("torn", format!("{} constraints", m.broken));
+        }
+    }
+    line(
+        "wrote",
+        format!(
+            "{meshes} {} frames, stats.csv, last.png, contact_sheet.png, scene.toml, summary.txt in {}",
+            format.extension().to_uppercase(),
+            out.display()
+        ),
+    );
+    fsutil::write_atomic(&out.join("summary.txt"), text.as_bytes())?;
+    print!("{text}");
+
+    match stop {
+        None => Ok(()),
+        Some(Stop::Interrupted) => Err(format!(
+            "interrupted at frame {f} of {frames}; the output so far is in {}",
+            out.display()
+        )
+        .into()),
+        Some(Stop::Failed(e)) => Err(format!(
+            "{e}\nthe last good frame ({f}) is written to {}",
+            out.join(mesh_name(f, format)).display()
+        )
+        .into()),
+    }
+}
+
+/// Removes an earlier run's mesh frames, so the folder holds this run's only.
+fn remove_old_frames(dir: &Path) -> CliResult {
+    for e in std::fs::read_dir(dir).map_err(|e| format!("{}: {e}", dir.display()))? {
+        let e = e.map_err(|e| format!("{}: {e}", dir.display()))?;
+        if e.file_name().to_str().is_some_and(is_mesh_frame) && e.path().is_file() {
+            std::fs::remove_file(e.path())
+                .map_err(|err| format!("{}: {err}", e.path().display()))?;
+        }
+    }
+    Ok(())
+}
+
+/// A flag Ctrl-C sets; the run checks it between batches. A second Ctrl-C quits at once.
+fn on_ctrl_c() -> Arc<AtomicBool> {
+    let flag = Arc::new(AtomicBool::new(false));
+    let f = flag.clone();
+    let r = ctrlc::set_handler(move || {
+        if f.swap(true, Ordering::SeqCst) {
+            std::process::exit(130);
+        }
+        eprintln!("\ninterrupted: writing what there is (Ctrl-C again to quit at once)");
+    });
+    if let Err(e) = r {
+        eprintln!("note: Ctrl-C will not save partial output: {e}");
+    }
+    flag
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sizes_parse_within_limits() {
+        assert_eq!(parse_size("64x32"), Ok((64, 32)));
+        assert_eq!(parse_size("1X8"), Ok((1, 8)));
+        for bad in ["64", "0x4", "1x1", "4096x4", "ax4", "4x"] {
+            assert!(parse_size(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn contact_frames_are_evenly_spaced_and_include_both_ends() {
+        assert_eq!(evenly_spaced(240, 6), vec![0, 48, 96, 144, 192, 240]);
+        assert_eq!(evenly_spaced(7, 6), vec![0, 1, 3, 4, 6, 7]);
+        assert_eq!(evenly_spaced(2, 6), vec![0, 1, 2]);
+    }
+
+    #[test]
+    fn only_mesh_frames_are_recognised() {
+        assert!(is_mesh_frame("frame_00012.obj") && is_mesh_frame("frame_3.ply"));
+        for n in [
+            "frame_.obj",
+            "frame_1.obj.bak",
+            "frame_x.ply",
+            "stats.csv",
+            "myframe_1.obj",
+        ] {
+            assert!(!is_mesh_frame(n), "{n}");
+        }
+    }
+}

@@ -1,0 +1,135 @@
+//! `gpgpu stencil`: N steps of 2D heat diffusion (or Jacobi relaxation) on the GPU, in one submit.
+
+use std::path::PathBuf;
+
+use clap::{Args, ValueEnum};
+use gpgpu_core::Gpu;
+use kernels::stencil::{Boundary, Stencil, Weights};
+use ndarray::{Array2, Ix2};
+
+use super::CliResult;
+use super::npy;
+
+/// Where neighbours past the edge come from.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum BoundaryArg {
+    /// The nearest edge cell (no flux).
+    Clamp,
+    /// The opposite edge (periodic).
+    Wrap,
+    /// The value of --value (Dirichlet).
+    Fixed,
+}
+
+/// Arguments of `gpgpu stencil`.
+#[derive(Args)]
+pub struct StencilArgs {
+    /// Grid size as WIDTHxHEIGHT, e.g. 1024x768.
+    #[arg(long, value_parser = parse_size)]
+    size: (usize, usize),
+    /// Steps to run (all in one submit).
+    #[arg(long)]
+    steps: u32,
+    /// Boundary condition.
+    #[arg(long, value_enum, default_value = "clamp")]
+    boundary: BoundaryArg,
+    /// The fixed boundary's value.
+    #[arg(long, default_value_t = 0.0)]
+    value: f32,
+    /// Diffusion number alpha = D dt / dx^2 of the heat step (stable up to 0.25).
+    #[arg(long, default_value_t = 0.2, conflicts_with = "jacobi")]
+    alpha: f32,
+    /// Jacobi relaxation (each cell becomes its neighbours' mean) instead of a heat step.
+    #[arg(long)]
+    jacobi: bool,
+    /// Initial field: a float32 NPY array of shape (HEIGHT, WIDTH); a hot disc in the middle
+    /// (1 inside, 0 outside) by default.
+    #[arg(long)]
+    init: Option<PathBuf>,
+    /// Where to write the final field (float32, shape (HEIGHT, WIDTH)).
+    #[arg(long)]
+    out: PathBuf,
+    /// Overwrite the output file if it exists.
+    #[arg(long)]
+    force: bool,
+}
+
+fn parse_size(s: &str) -> Result<(usize, usize), String> {
+    let err = || format!("{s:?} is not WIDTHxHEIGHT (e.g. 1024x768)");
+    let (w, h) = s.split_once(['x', 'X']).ok_or_else(err)?;
+    let w: usize = w.trim().parse().map_err(|_| err())?;
+    let h: usize = h.trim().parse().map_err(|_| err())?;
+    if w == 0 || h == 0 {
+        return Err(format!("{s:?}: both sides must be at least 1"));
+    }
+    Ok((w, h))
+}
+
+/// A disc of 1.0 of radius min(w, h) / 4 in the middle of a field of 0.0.
+fn hot_disc(w: usize, h: usize) -> Array2<f32> {
+    let (cx, cy) = (w as f64 / 2.0, h as f64 / 2.0);
+    let r = w.min(h) as f64 / 4.0;
+    Array2::from_shape_fn((h, w), |(y, x)| {
+        let (dx, dy) = (x as f64 + 0.5 - cx, y as f64 + 0.5 - cy);
+        if dx * dx + dy * dy <= r * r { 1.0 } else { 0.0 }
+    })
+}
+
+/// Runs `gpgpu stencil`.
+pub fn run(a: StencilArgs) -> CliResult {
+    npy::check_output(&a.out, a.force)?;
+    let (w, h) = a.size;
+    let init = match &a.init {
+        Some(p) => {
+            let arr = npy::read_f32(p)?;
+            let shape = arr.shape().to_vec();
+            arr.into_dimensionality::<Ix2>()
+                .ok()
+                .filter(|x| x.dim() == (h, w))
+                .ok_or_else(|| {
+                    format!(
+                        "{}: shape {shape:?}, but --size {w}x{h} needs ({h}, {w})",
+                        p.display()
+                    )
+                })?
+        }
+        None => hot_disc(w, h),
+    };
+    let boundary = match a.boundary {
+        BoundaryArg::Clamp => Boundary::Clamp,
+        BoundaryArg::Wrap => Boundary::Wrap,
+        BoundaryArg::Fixed => Boundary::Fixed(a.value),
+    };
+    let weights = if a.jacobi {
+        Weights::jacobi()
+    } else {
+        Weights::heat(a.alpha)
+    };
+    let gpu = Gpu::new()?;
+    let st = Stencil::new(&gpu, w, h, weights, boundary)?;
+    let mut field = st.field(init.view())?;
+    let mut rec = gpu.recorder();
+    rec.scope("steps", |r| st.record(r, &mut field, a.steps))?;
+    let t = rec.run()?;
+    let out = field.read()?;
+    npy::write_atomic(&a.out, out.view(), a.force)?;
+    let secs = t.get("steps").unwrap_or_default().as_secs_f64();
+    let rate = if secs > 0.0 {
+        format!(", {:.0} steps/s", a.steps as f64 / secs)
+    } else {
+        String::new()
+    };
+    println!(
+        "{w}x{h}, {} steps of {} ({boundary:?}) in {:.3} ms ({:?}{rate}) -> {}",
+        a.steps,
+        if a.jacobi {
+            "Jacobi".to_string()
+        } else {
+            format!("heat, alpha {}", a.alpha)
+        },
+        secs * 1e3,
+        t.source,
+        a.out.display()
+    );
+    Ok(())
+}
