@@ -1,5 +1,6 @@
 //! Distance transforms: the exact CPU twin (one thread, as SciPy runs, and all threads) against
-//! the exact GPU transform and 1+jfa, on 2D masks of 1% seeds at three sizes.
+//! the exact GPU transform and 1+jfa, on 2D masks of 0.1% seeds (the masks
+//! `../shared/tools/anchors.py` gives SciPy and CuPy) at three sizes.
 //!
 //! GPU cases report GPU time (timestamps where the adapter has them): each criterion batch is
 //! recorded into one submit with one timing scope per transform. On a software adapter the
@@ -50,7 +51,7 @@ fn bench(c: &mut Criterion) {
     let opts = Options::default();
     for n in sizes() {
         let grid = Grid::new2(n, n);
-        let mask = Mask::random(grid, 0.01, 7).unwrap();
+        let mask = Mask::random(grid, 0.001, 7).unwrap();
         let mut g = c.benchmark_group(format!("edt {n}x{n}"));
         g.sample_size(10);
         g.throughput(Throughput::Elements(grid.len() as u64));

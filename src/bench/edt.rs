@@ -67,14 +67,16 @@ pub fn rows(gpu: &Gpu, full: bool, quick: bool) -> BoxResult<Vec<Row>> {
                 gpgpu_core::TimingSource::GpuTimestamps => "timestamps".into(),
                 gpgpu_core::TimingSource::Wall => "wall".into(),
             };
-            r.cpu = Some(cpu_t);
-            r.cpu_threads = 1;
+            if method == Method::Exact {
+                r.cpu = Some(cpu_t);
+                r.cpu_threads = 1;
+            }
             let got = edt.run(&mask, method, &opts)?;
             let report = ErrorReport::compare(&got, &exact)?;
             r.error = Some(report.wrong_share);
             r.error_kind = "share of voxels wrong".into();
             r.note = format!(
-                "{} dispatches, {:.1} MiB of GPU memory; CPU = exact twin, 1 thread",
+                "{} dispatches, {:.1} MiB of GPU memory; CPU: the exact twin on 1 thread",
                 t.dispatches,
                 t.gpu_bytes as f64 / (1 << 20) as f64
             );

@@ -195,7 +195,66 @@ pub fn run(a: BenchArgs) -> CliResult {
     }
     if let Some(dir) = &a.out {
         report.write(dir)?;
+        write_plots(&report, dir)?;
         println!("wrote {}", dir.display());
+    }
+    Ok(())
+}
+
+/// Per family: time against size (CPU twin and GPU, one line per case), and for families with
+/// an error column, error against GPU time with the Pareto front.
+fn write_plots(report: &Report, dir: &std::path::Path) -> CliResult {
+    let mut families: Vec<&str> = report.rows.iter().map(|r| r.family.as_str()).collect();
+    families.dedup();
+    for fam in families {
+        let rows: Vec<&Row> = report.rows.iter().filter(|r| r.family == fam).collect();
+        // The case name without its size, so one line joins the sizes of a case.
+        let series_of = |r: &Row| r.case.split_whitespace().next().unwrap_or("").to_string();
+        let mut series: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
+        let mut push = |name: String, x: f64, t: f64| match series.iter_mut().find(|s| s.0 == name)
+        {
+            Some(s) => s.1.push((x, t)),
+            None => series.push((name, vec![(x, t)])),
+        };
+        for r in &rows {
+            if let Some(g) = r.gpu {
+                push(format!("{} GPU", series_of(r)), r.size as f64, g.median);
+            }
+            if let Some(c) = r.cpu {
+                push(format!("{} CPU", series_of(r)), r.size as f64, c.median);
+            }
+        }
+        if !series.is_empty() {
+            gpgpu::plot::time_vs_size(
+                &dir.join(format!("{fam}_time.svg")),
+                &format!("{fam}: time against size"),
+                &series,
+            )?;
+        }
+        let points: Vec<gpgpu::plot::Point> = rows
+            .iter()
+            .filter_map(|r| {
+                Some(gpgpu::plot::Point {
+                    series: series_of(r),
+                    label: r.size.to_string(),
+                    time: r.gpu?.median,
+                    error: r.error?,
+                })
+            })
+            .collect();
+        if points.len() >= 2 {
+            let kind = rows
+                .iter()
+                .find(|r| r.error.is_some())
+                .map(|r| r.error_kind.clone())
+                .unwrap_or_default();
+            gpgpu::plot::error_vs_time(
+                &dir.join(format!("{fam}_error.svg")),
+                &format!("{fam}: error against time"),
+                &kind,
+                &points,
+            )?;
+        }
     }
     Ok(())
 }

@@ -557,6 +557,81 @@ impl EdtPlan {
     }
 }
 
+/// One of the speed cases, on the mask `../shared/tools/anchors.py` gives CuPy: elements
+/// zero with probability `zero_share`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpeedCase {
+    /// A short name for tables.
+    pub name: &'static str,
+    /// The grid.
+    pub grid: Grid,
+    /// Share of zero elements (seeds).
+    pub zero_share: f64,
+    /// The method.
+    pub method: Method,
+    /// The bound on one H100, in ms (CuPy's time for the exact cases).
+    pub h100_target_ms: f64,
+}
+
+/// The speed cases: time each with [`time_case`] on `Mask::random(grid, zero_share, _)`.
+pub const SPEED_CASES: [SpeedCase; 5] = [
+    SpeedCase {
+        name: "exact 2048^2",
+        grid: Grid {
+            width: 2048,
+            height: 2048,
+            depth: 1,
+        },
+        zero_share: 0.001,
+        method: Method::Exact,
+        h100_target_ms: 0.58,
+    },
+    SpeedCase {
+        name: "exact 4096^2",
+        grid: Grid {
+            width: 4096,
+            height: 4096,
+            depth: 1,
+        },
+        zero_share: 0.001,
+        method: Method::Exact,
+        h100_target_ms: 1.63,
+    },
+    SpeedCase {
+        name: "exact 256x256x16",
+        grid: Grid {
+            width: 256,
+            height: 256,
+            depth: 16,
+        },
+        zero_share: 0.01,
+        method: Method::Exact,
+        h100_target_ms: 1.28,
+    },
+    SpeedCase {
+        name: "exact 512x512x64",
+        grid: Grid {
+            width: 512,
+            height: 512,
+            depth: 64,
+        },
+        zero_share: 0.01,
+        method: Method::Exact,
+        h100_target_ms: 5.68,
+    },
+    SpeedCase {
+        name: "1+jfa 4096^2",
+        grid: Grid {
+            width: 4096,
+            height: 4096,
+            depth: 1,
+        },
+        zero_share: 0.001,
+        method: Method::Jfa(JfaVariant::OnePlusJfa),
+        h100_target_ms: 1.0,
+    },
+];
+
 /// GPU time of one transform, from `reps` recordings in one submit.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct CaseTiming {

@@ -55,7 +55,7 @@ mod report;
 #[cfg(test)]
 mod tests;
 
-pub use gpu::{CaseTiming, Edt, EdtPlan, Tuning, time_case};
+pub use gpu::{CaseTiming, Edt, EdtPlan, SPEED_CASES, SpeedCase, Tuning, time_case};
 pub use report::ErrorReport;
 
 use gpgpu_core::{Error, Result};

@@ -173,6 +173,15 @@ fn cases() -> Vec<(Grid, f64, Options)> {
         (Grid::new3(19, 13, 7), 0.01, wrap([true, true, true])),
         (Grid::new3(16, 12, 5), 0.05, aniso.clone()),
         (Grid::new3(16, 12, 5), 0.1, signed.clone()),
+        (
+            Grid::new3(15, 10, 6),
+            0.03,
+            Options {
+                sampling: [1.0, 0.5, 3.0],
+                wrap: [true, true, false],
+                ..Options::default()
+            },
+        ),
         (Grid::new3(1, 1, 23), 0.1, iso.clone()),
         // Lines long enough for one line per workgroup (3000) and for global memory (4099).
         (Grid::new2(3000, 3), 0.002, iso.clone()),

@@ -58,12 +58,12 @@ fn beats_at(vr: u32, pr: i32, cr: u32, vl: u32, pl: i32, cl: u32, y: i32) -> boo
     return fr < fl || (fr == fl && cr < cl);
 }
 
+// floor(a / b) for b > 0, dividing only non-negative numbers (GLSL leaves negative ones undefined).
 fn floor_div(a: i32, b: i32) -> i32 {
-    let q = a / b;
-    if (a % b != 0 && a < 0) {
-        return q - 1;
+    if (a >= 0) {
+        return a / b;
     }
-    return q;
+    return -((b - 1 - a) / b);
 }
 
 // The first y in [lo, hi] where site r (right of l) beats l; hi means never.

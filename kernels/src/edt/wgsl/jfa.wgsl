@@ -6,11 +6,12 @@
 
 const WGJ: u32 = 256u;
 
-// The neighbour coordinate c along an axis of n elements: wrapped, or -1 outside.
+// The neighbour coordinate c (at least -P.step) along an axis of n elements: wrapped, or -1
+// outside. Remainders take only non-negative operands (GLSL leaves negative ones undefined).
 fn nb(c: i32, n: u32, axis: u32) -> i32 {
     let ni = i32(n);
     if (wraps(axis)) {
-        return ((c % ni) + ni) % ni;
+        return (c + ni * (i32(P.step) / ni + 1)) % ni;
     }
     if (c < 0 || c >= ni) {
         return -1;
