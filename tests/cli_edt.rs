@@ -1,8 +1,12 @@
 //! `gpgpu edt` end to end: PNG and NPY masks in, NPY distances and features out, checked against
 //! the library's CPU twin; bad inputs fail with a message that names the problem.
 
+mod common;
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
+
+use common::cli::{gpgpu, ok};
 
 use gpgpu::kernels::edt::{Mask, Method, Options, cpu};
 use ndarray::{Array2, Array3, ArrayD};
@@ -15,32 +19,13 @@ fn dir(name: &str) -> PathBuf {
     d
 }
 
-fn gpgpu(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_gpgpu"))
-        .args(args)
-        .output()
-        .unwrap()
-}
-
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()
 }
 
-fn ok(o: &Output) -> String {
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(o.status.success(), "failed: {err}");
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
 /// Exits non-zero, names `needle` in its message, and does not panic.
 fn fails_with(o: &Output, needle: &str) {
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(
-        !o.status.success(),
-        "succeeded, expected an error about {needle}"
-    );
-    assert!(err.contains(needle), "stderr lacks {needle:?}: {err}");
-    assert!(!err.contains("panicked at"), "{err}");
+    common::cli::fails_with(o, &[needle]);
 }
 
 fn read_f32(p: &Path) -> ArrayD<f32> {

@@ -1,68 +1,15 @@
 //! `gpgpu reduce`, `gpgpu scan` and `gpgpu stencil` end to end: results against the CPU twins,
 //! and clear errors (never a panic) for bad files and arguments.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
+
+use std::process::Output;
+
+use common::cli::{TempDir, fails_with, gpgpu, ok as stdout, p};
 
 use gpgpu::kernels::stencil::{Boundary, Weights, cpu as stencil_cpu};
 use ndarray::{Array1, Array2, ArrayD};
 use ndarray_npy::{read_npy, write_npy};
-
-/// A fresh directory per test, removed when dropped.
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new(name: &str) -> Self {
-        let d =
-            std::env::temp_dir().join(format!("gpgpu-cli-kernels-{}-{name}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&d);
-        std::fs::create_dir_all(&d).unwrap();
-        TempDir(d)
-    }
-    fn path(&self, f: &str) -> PathBuf {
-        self.0.join(f)
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
-fn gpgpu(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_gpgpu"))
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-fn p(path: &Path) -> &str {
-    path.to_str().unwrap()
-}
-
-fn stdout(o: &Output) -> String {
-    assert!(
-        o.status.success(),
-        "failed: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-/// Asserts a clean failure whose message contains every one of `needles`.
-fn fails_with(o: &Output, needles: &[&str]) {
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(
-        !o.status.success(),
-        "should have failed; stdout: {}",
-        String::from_utf8_lossy(&o.stdout)
-    );
-    assert!(!err.contains("panicked at"), "panicked: {err}");
-    for n in needles {
-        assert!(err.contains(n), "{n:?} not in: {err}");
-    }
-}
 
 fn json(o: &Output) -> serde_json::Value {
     serde_json::from_str(&stdout(o)).unwrap()
@@ -228,7 +175,7 @@ fn scan_writes_prefix_sums_and_never_overwrites_unasked() {
     let got: ArrayD<i32> = read_npy(&out).unwrap();
     assert_eq!(got[[4999]], data.iter().sum::<i32>());
     // No temporary files left behind.
-    let names: Vec<_> = std::fs::read_dir(&d.0)
+    let names: Vec<_> = std::fs::read_dir(d.dir())
         .unwrap()
         .map(|e| e.unwrap().file_name())
         .collect();
