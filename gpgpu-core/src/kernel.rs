@@ -39,6 +39,7 @@ pub(crate) struct KernelKey {
     entry: String,
     constants: Vec<(String, u64)>,
     dynamic: Vec<(u32, u32)>,
+    zero_workgroup: bool,
 }
 
 struct KernelInner {
@@ -92,7 +93,15 @@ impl Gpu {
     /// a dynamic offset at each dispatch ([`crate::Recorder::dispatch_with_offsets`]): one bind
     /// group then serves many slots of a buffer (per-substep parameters, say).
     pub fn kernel_dynamic(&self, desc: &KernelDesc<'_>, dynamic: &[(u32, u32)]) -> Result<Kernel> {
-        Kernel::build(self, desc, dynamic)
+        Kernel::build(self, desc, dynamic, true)
+    }
+
+    /// Like [`Gpu::kernel_with`], without zeroing workgroup memory when each workgroup starts:
+    /// for kernels that write every workgroup value before they read it. Saves the zeroing,
+    /// which the GL backend spells as one literal per element (minutes of driver compile time
+    /// for arrays of thousands).
+    pub fn kernel_uninit(&self, desc: &KernelDesc<'_>) -> Result<Kernel> {
+        Kernel::build(self, desc, &[], false)
     }
 }
 
@@ -346,10 +355,15 @@ impl Kernel {
     /// Compiles `desc` on `gpu`, or returns the cached kernel compiled from the same
     /// (expanded source, entry, constants).
     pub fn new(gpu: &Gpu, desc: &KernelDesc<'_>) -> Result<Kernel> {
-        Self::build(gpu, desc, &[])
+        Self::build(gpu, desc, &[], true)
     }
 
-    fn build(gpu: &Gpu, desc: &KernelDesc<'_>, dynamic: &[(u32, u32)]) -> Result<Kernel> {
+    fn build(
+        gpu: &Gpu,
+        desc: &KernelDesc<'_>,
+        dynamic: &[(u32, u32)],
+        zero_workgroup: bool,
+    ) -> Result<Kernel> {
         let lib = gpu
             .inner
             .includes
@@ -366,11 +380,12 @@ impl Kernel {
                 .map(|(k, v)| (k.to_string(), v.to_bits()))
                 .collect(),
             dynamic: dynamic.to_vec(),
+            zero_workgroup,
         };
         if let Some(k) = gpu.cached_kernel(&key) {
             return Ok(k);
         }
-        let k = Self::compile(gpu, desc, &exp, dynamic)?;
+        let k = Self::compile(gpu, desc, &exp, dynamic, zero_workgroup)?;
         gpu.cache_kernel(key, k.clone());
         Ok(k)
     }
@@ -380,6 +395,7 @@ impl Kernel {
         desc: &KernelDesc<'_>,
         exp: &Expanded,
         dynamic: &[(u32, u32)],
+        zero_workgroup: bool,
     ) -> Result<Kernel> {
         let label = desc.label;
         // Parse and validate with naga first: its errors carry spans we can map to the user's lines.
@@ -568,7 +584,7 @@ impl Kernel {
                 entry_point: Some(desc.entry),
                 compilation_options: wgpu::PipelineCompilationOptions {
                     constants: desc.constants,
-                    zero_initialize_workgroup_memory: true,
+                    zero_initialize_workgroup_memory: zero_workgroup,
                 },
                 cache: None,
             });

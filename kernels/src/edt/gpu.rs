@@ -1,4 +1,4 @@
-//! The GPU transforms: plans of passes recorded into a [`Recorder`], and a timing helper.
+//! The GPU transforms: plans of passes recorded into a [`Recorder`], and timing helpers.
 //!
 //! Exact: a nearest-seed scan along the first axis (z, else y, else x), then one lower-envelope
 //! pass per remaining axis, each a workgroup of K lines x TPL bands in workgroup memory (see
@@ -6,6 +6,10 @@
 //! stacks in global memory. Every pass moves one `u32` per element (the packed feature code),
 //! and only the last one writes distances. Jump flooding: one pass per step, the first reading
 //! the mask. Signed transforms run twice (seeds = zero, then nonzero elements).
+//!
+//! [`time_case`] gives the GPU time of a whole transform, [`time_passes`] that of each dispatch;
+//! [`Tuning`] (or `GPGPU_EDT_TUNING`) changes band sizes, workgroup memory and the split search
+//! without a rebuild.
 
 use std::time::Duration;
 
@@ -24,10 +28,11 @@ const INCLUDES: &[(&str, &str)] = &[
     ("edt/jfa.wgsl", include_str!("wgsl/jfa.wgsl")),
 ];
 
+const AXES: [&str; 3] = ["x", "y", "z"];
+
 const F_LAST: u32 = 1;
 const F_NEG: u32 = 2;
 const F_SEED_NZ: u32 = 4;
-const F_FROM_MASK: u32 = 8;
 const F_CLAMP: u32 = 16;
 
 /// Mirrors `Params` in `wgsl/common.wgsl`.
@@ -59,19 +64,29 @@ struct Params {
     waxis: f32,
     inf: f32,
     taxis: u32,
-    pad: [u32; 3],
+    kx: u32,
+    ky: u32,
+    kz: u32,
 }
 
-/// Knobs of the exact GPU transform (the defaults suit large grids; tests shrink the bands to
-/// exercise deep merge trees on small ones).
+/// Knobs of the exact GPU transform. The defaults suit large grids; tests shrink the bands to
+/// exercise deep merge trees on small ones, and `GPGPU_EDT_TUNING` (see [`Tuning::from_env`])
+/// sets them without a rebuild, for sweeps on real hardware.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Tuning {
     /// Target sites per envelope band (rounded to an even count; at most 256 bands a line).
     pub band: u32,
     /// Elements per band of the first pass's scan.
     pub scan_band: u32,
+    /// Workgroup memory an envelope workgroup aims at, in bytes (more lines per workgroup
+    /// coalesce better along y and z, fewer let more workgroups share a multiprocessor). A line
+    /// that alone needs more still gets a workgroup to itself, up to the adapter's limit.
+    pub workgroup_bytes: u32,
     /// Keep envelope values and stacks in global memory even where workgroup memory would do.
     pub force_global: bool,
+    /// Search the splits of the merge tree's upper levels (fewer nodes than invocations) with
+    /// all of a line's invocations at once, rather than one invocation per node.
+    pub parallel_splits: bool,
 }
 
 impl Default for Tuning {
@@ -79,47 +94,93 @@ impl Default for Tuning {
         Self {
             band: 32,
             scan_band: 32,
+            workgroup_bytes: 32 << 10,
             force_global: false,
+            parallel_splits: true,
         }
     }
 }
 
-/// Shape of one envelope pass's workgroups.
+impl Tuning {
+    /// The defaults, overridden by `GPGPU_EDT_TUNING` (see [`Tuning::parse`]) where it is set.
+    pub fn from_env() -> Result<Self> {
+        match std::env::var("GPGPU_EDT_TUNING") {
+            Ok(spec) => Self::parse(&spec),
+            Err(_) => Ok(Self::default()),
+        }
+    }
+
+    /// The defaults, overridden by a comma list of `band=N`, `scan_band=N`, `workgroup_bytes=N`,
+    /// `global=0|1` and `parallel=0|1`.
+    pub fn parse(spec: &str) -> Result<Self> {
+        let mut t = Tuning::default();
+        for item in spec.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+            let bad = || {
+                Error::invalid(format!(
+                    "edt tuning {item:?} is not band=N, scan_band=N, workgroup_bytes=N, global=0|1 or parallel=0|1"
+                ))
+            };
+            let (key, value) = item.split_once('=').ok_or_else(bad)?;
+            let v: u32 = value.trim().parse().map_err(|_| bad())?;
+            match key.trim() {
+                "band" if v >= 1 => t.band = v,
+                "scan_band" if v >= 1 => t.scan_band = v,
+                "workgroup_bytes" => t.workgroup_bytes = v,
+                "global" if v <= 1 => t.force_global = v == 1,
+                "parallel" if v <= 1 => t.parallel_splits = v == 1,
+                _ => return Err(bad()),
+            }
+        }
+        Ok(t)
+    }
+}
+
+/// `x` rounded up to a multiple of 32, plus one: a stride that spreads lines over the banks.
+fn bank_stride(x: u32) -> u32 {
+    x.next_multiple_of(32) + 1
+}
+
+/// Shape of one envelope pass's workgroups, and the padded per-line strides of its workgroup
+/// memory (in words; see `wgsl/env_shared.wgsl`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 struct EnvShape {
     tpl: u32,
     band: u32,
-    cap: u32,
     k: u32,
     global: bool,
+    vstride: u32,
+    sstride: u32,
+    cstride: u32,
+    nodes: u32,
 }
 
 impl EnvShape {
-    fn new(n: u32, tuning: &Tuning, shared_bytes: u32) -> Self {
+    fn new(n: u32, wrap: bool, tuning: &Tuning, limit_bytes: u32) -> Self {
         let target = tuning.band.max(2);
         let tpl = n.div_ceil(target).next_power_of_two().clamp(1, 256);
         let band = n.div_ceil(tpl).max(2).next_multiple_of(2);
         let cap = (tpl * band).next_power_of_two();
-        // sv (4 B) + stacks (2 B) per element, counts (4 B) and 4 * TPL tree nodes per line.
-        let per_line = 6 * cap + 20 * tpl;
-        if tuning.force_global || per_line > shared_bytes || n > u16::MAX as u32 {
-            // Only the counts and tree nodes (20 B per band) stay in workgroup memory.
-            let k = (256 / tpl).min(shared_bytes / (20 * tpl)).clamp(1, 64);
-            return Self {
-                tpl,
-                band,
-                cap,
-                k,
-                global: true,
-            };
-        }
-        let k = (256 / tpl).min(shared_bytes / per_line).clamp(1, 64);
+        let vstride = bank_stride(cap + cap / 32);
+        let sstride = bank_stride(cap / 2 + cap / 32);
+        let cstride = tpl + 1;
+        // Tree nodes in heap order: a power of two of leaves, 3 * TPL of them where images wrap.
+        let nodes = if wrap { 4 * tpl } else { tpl } + 1;
+        // Counts per band; splits, search bounds and first winning probes per tree node.
+        let small = 4 * cstride + 12 * nodes;
+        let per_line = 4 * (vstride + sstride) + small;
+        let global = tuning.force_global || per_line > limit_bytes || n > u16::MAX as u32;
+        let per_line = if global { small } else { per_line };
+        let budget = tuning.workgroup_bytes.min(limit_bytes).max(per_line);
+        let k = (256 / tpl).min(budget / per_line).clamp(1, 64);
         Self {
             tpl,
             band,
-            cap,
             k,
-            global: false,
+            global,
+            vstride,
+            sstride,
+            cstride,
+            nodes,
         }
     }
 
@@ -136,15 +197,21 @@ pub struct Edt {
 }
 
 impl Edt {
-    /// Makes the transforms' shaders known to `gpu` (they compile on first use).
+    /// Makes the transforms' shaders known to `gpu` (they compile on first use), tuned by
+    /// [`Tuning::from_env`].
     pub fn new(gpu: &Gpu) -> Result<Self> {
         for (name, src) in INCLUDES {
             gpu.register_include(name, src);
         }
         Ok(Self {
             gpu: gpu.clone(),
-            tuning: Tuning::default(),
+            tuning: Tuning::from_env()?,
         })
+    }
+
+    /// The knobs in use.
+    pub fn tuning(&self) -> Tuning {
+        self.tuning
     }
 
     /// The same transforms with other knobs.
@@ -191,18 +258,30 @@ impl Edt {
         EdtPlan::new(self, grid, geo, method, opts)
     }
 
-    fn header(&self, float: bool) -> String {
-        format!("const FLOAT: bool = {float};\n")
+    /// Compile-time switches: the metric (integer or table-summed f32) and the periodic axes.
+    fn header(&self, geo: &Geo) -> String {
+        let wrap: u32 = (0..3).map(|a| (geo.wrap[a] as u32) << a).sum();
+        format!(
+            "const FLOAT: bool = {};\nconst WRAP: u32 = {wrap}u;\n",
+            geo.float
+        )
     }
 
+    // Every workgroup value is written before it is read (the envelope's arrays are filled pass
+    // by pass), so the kernels skip the zeroing of workgroup memory.
     fn kernel(&self, label: &str, source: &str, entry: &str) -> Result<Kernel> {
-        self.gpu.kernel(label, source, entry)
+        self.gpu.kernel_uninit(&gpgpu_core::KernelDesc {
+            label,
+            source,
+            entry,
+            constants: &[],
+        })
     }
 
-    fn nearest_kernels(&self, float: bool) -> Result<(Kernel, Kernel)> {
+    fn nearest_kernels(&self, geo: &Geo) -> Result<(Kernel, Kernel)> {
         let src = format!(
             "{}#include \"gpgpu/index.wgsl\"\n#include \"edt/common.wgsl\"\n#include \"edt/nearest1d.wgsl\"\n",
-            self.header(float)
+            self.header(geo)
         );
         Ok((
             self.kernel("edt/nearest1d", &src, "summarize")?,
@@ -210,16 +289,20 @@ impl Edt {
         ))
     }
 
-    fn envelope_kernel(&self, float: bool, s: &EnvShape) -> Result<Kernel> {
+    fn envelope_kernel(&self, geo: &Geo, s: &EnvShape) -> Result<Kernel> {
         let src = format!(
-            "{}const K: u32 = {}u;\nconst TPL: u32 = {}u;\nconst CAP: u32 = {}u;\nconst NODES: u32 = {}u;\nconst WG: u32 = {}u;\n\
+            "{}const PARALLEL: bool = {};\nconst K: u32 = {}u;\nconst TPL: u32 = {}u;\nconst WG: u32 = {}u;\n\
+             const VSTRIDE: u32 = {}u;\nconst SSTRIDE: u32 = {}u;\nconst CSTRIDE: u32 = {}u;\nconst NODES: u32 = {}u;\n\
              #include \"gpgpu/index.wgsl\"\n#include \"edt/common.wgsl\"\n#include \"edt/{}\"\n#include \"edt/envelope.wgsl\"\n",
-            self.header(float),
+            self.header(geo),
+            self.tuning.parallel_splits,
             s.k,
             s.tpl,
-            s.cap,
-            4 * s.tpl,
             s.workgroup(),
+            s.vstride,
+            s.sstride,
+            s.cstride,
+            s.nodes,
             if s.global {
                 "env_global.wgsl"
             } else {
@@ -229,19 +312,40 @@ impl Edt {
         self.kernel("edt/envelope", &src, "envelope")
     }
 
-    fn jfa_kernel(&self, float: bool) -> Result<Kernel> {
+    fn jfa_kernel(&self, geo: &Geo, from_mask: bool) -> Result<Kernel> {
         let src = format!(
-            "{}#include \"gpgpu/index.wgsl\"\n#include \"edt/common.wgsl\"\n#include \"edt/jfa.wgsl\"\n",
-            self.header(float)
+            "{}const FROM_MASK: bool = {from_mask};\nconst RX: i32 = {};\nconst RY: i32 = {};\nconst RZ: i32 = {};\n\
+             #include \"gpgpu/index.wgsl\"\n#include \"edt/common.wgsl\"\n#include \"edt/jfa.wgsl\"\n",
+            self.header(geo),
+            (geo.n[0] > 1) as i32,
+            (geo.n[1] > 1) as i32,
+            (geo.n[2] > 1) as i32,
         );
         self.kernel("edt/jfa", &src, "jfa_pass")
     }
 }
 
+/// How a pass covers its work: a 1D run of invocations, or one invocation per grid element.
+#[derive(Debug, Clone, Copy)]
+enum Cover {
+    Linear(u64),
+    Grid([u32; 3]),
+}
+
 struct Step {
+    name: String,
     kernel: Kernel,
     bind: gpgpu_core::wgpu::BindGroup,
-    invocations: u64,
+    cover: Cover,
+}
+
+impl Step {
+    fn record(&self, rec: &mut Recorder) -> Result<()> {
+        match self.cover {
+            Cover::Linear(n) => rec.dispatch_1d(&self.kernel, &[&self.bind], n),
+            Cover::Grid(g) => rec.dispatch_grid(&self.kernel, &[&self.bind], g),
+        }
+    }
 }
 
 /// Bindings 5 and 6 of each kind of pass.
@@ -260,11 +364,12 @@ enum Bind {
 
 /// A pass before its bind group exists.
 struct Pending {
+    name: String,
     param: usize,
     kernel: Kernel,
     bind: Bind,
     out: usize,
-    invocations: u64,
+    cover: Cover,
 }
 
 /// One transform on one grid, ready to record: buffers, bind groups and passes.
@@ -331,6 +436,7 @@ impl EdtPlan {
             &[false]
         };
         for &seed_nz in runs {
+            let run = if seed_nz { "inside: " } else { "" };
             let run_flags = if seed_nz { F_SEED_NZ } else { 0 };
             let last_flags = F_LAST | clamp | if seed_nz { F_NEG } else { 0 };
             let out_of = |i: usize, last: bool| if last && opts.signed { 2 } else { i % 2 };
@@ -364,18 +470,19 @@ impl EdtPlan {
                             )?);
                             let summ = scratch.len() - 1;
                             params.push(Buffer::from_slice(gpu, &[Params { band, nbands, ..p }])?);
-                            let (ks, kf) = edt.nearest_kernels(geo.float)?;
-                            for kernel in [ks, kf] {
+                            let (ks, kf) = edt.nearest_kernels(&geo)?;
+                            for (what, kernel) in [("summarize", ks), ("fill", kf)] {
                                 pending.push(Pending {
+                                    name: format!("{run}scan {} {what}", AXES[a]),
                                     param: params.len() - 1,
                                     kernel,
                                     bind: Bind::Nearest { summ },
                                     out: out_of(i, last),
-                                    invocations: nlines as u64 * nbands as u64,
+                                    cover: Cover::Linear(nlines as u64 * nbands as u64),
                                 });
                             }
                         } else {
-                            let s = EnvShape::new(n, &edt.tuning, shared);
+                            let s = EnvShape::new(n, geo.wrap[a], &edt.tuning, shared);
                             let leaves = s.tpl * if geo.wrap[a] { 3 } else { 1 };
                             let sc = if s.global {
                                 scratch.push(Buffer::<u32>::zeroed(gpu, len)?);
@@ -394,14 +501,23 @@ impl EdtPlan {
                                 }],
                             )?);
                             pending.push(Pending {
+                                name: format!(
+                                    "{run}envelope {} ({} lines x {} bands{})",
+                                    AXES[a],
+                                    s.k,
+                                    s.tpl,
+                                    if s.global { ", global" } else { "" }
+                                ),
                                 param: params.len() - 1,
-                                kernel: edt.envelope_kernel(geo.float, &s)?,
+                                kernel: edt.envelope_kernel(&geo, &s)?,
                                 bind: Bind::Envelope {
                                     input: (i + 1) % 2,
                                     scratch: sc,
                                 },
                                 out: out_of(i, last),
-                                invocations: nlines.div_ceil(s.k) as u64 * s.workgroup() as u64,
+                                cover: Cover::Linear(
+                                    nlines.div_ceil(s.k) as u64 * s.workgroup() as u64,
+                                ),
                             });
                         }
                     }
@@ -409,27 +525,30 @@ impl EdtPlan {
                 Method::Jfa(variant) => {
                     let ks = jfa_steps(grid, opts, variant);
                     passes_per_run = ks.len();
-                    let kernel = edt.jfa_kernel(geo.float)?;
+                    let (first, later) =
+                        (edt.jfa_kernel(&geo, true)?, edt.jfa_kernel(&geo, false)?);
                     for (i, &k) in ks.iter().enumerate() {
                         let last = i + 1 == ks.len();
-                        let flags = run_flags
-                            | if i == 0 { F_FROM_MASK } else { 0 }
-                            | if last { last_flags } else { 0 };
+                        let flags = run_flags | if last { last_flags } else { 0 };
                         params.push(Buffer::from_slice(
                             gpu,
                             &[Params {
                                 step: k,
                                 flags,
+                                kx: k % geo.n[0],
+                                ky: k % geo.n[1],
+                                kz: k % geo.n[2],
                                 ..base
                             }],
                         )?);
                         pending.push(Pending {
+                            name: format!("{run}jfa step {k}"),
                             param: params.len() - 1,
-                            kernel: kernel.clone(),
+                            kernel: if i == 0 { first.clone() } else { later.clone() },
                             // The first pass reads the mask; its input binding is a stand-in.
                             bind: Bind::Jfa { input: (i + 1) % 2 },
                             out: out_of(i, last),
-                            invocations: len as u64,
+                            cover: Cover::Grid(geo.n),
                         });
                     }
                 }
@@ -459,9 +578,10 @@ impl EdtPlan {
             ];
             b.extend(b6);
             steps.push(Step {
+                name: p.name.clone(),
                 kernel: p.kernel.clone(),
                 bind: p.kernel.bind(&b)?,
-                invocations: p.invocations,
+                cover: p.cover,
             });
         }
         let result = pending.last().map_or(0, |p| p.out);
@@ -508,7 +628,7 @@ impl EdtPlan {
     /// Records the transform into `rec`.
     pub fn record(&self, rec: &mut Recorder) -> Result<()> {
         for s in &self.steps {
-            rec.dispatch_1d(&s.kernel, &[&s.bind], s.invocations)?;
+            s.record(rec)?;
         }
         Ok(())
     }
@@ -546,6 +666,10 @@ impl EdtPlan {
     /// Dispatches one recording makes.
     pub fn dispatches(&self) -> usize {
         self.steps.len()
+    }
+    /// Names of the dispatches, in order.
+    pub fn dispatch_names(&self) -> Vec<String> {
+        self.steps.iter().map(|s| s.name.clone()).collect()
     }
     /// GPU memory the plan holds, in bytes.
     pub fn gpu_bytes(&self) -> u64 {
@@ -686,4 +810,44 @@ pub fn time_case(
         dispatches: plan.dispatches(),
         gpu_bytes: plan.gpu_bytes(),
     })
+}
+
+/// Times each dispatch of `method` on `mask` on its own: `reps` recordings in one submit, every
+/// dispatch in its own timing scope. Returns (dispatch name, median) in dispatch order; where the
+/// time goes within one transform.
+pub fn time_passes(
+    edt: &Edt,
+    mask: &Mask,
+    method: Method,
+    opts: &Options,
+    reps: usize,
+) -> Result<Vec<(String, Duration)>> {
+    let reps = reps.max(1);
+    let plan = edt.plan(mask.grid(), method, opts)?;
+    plan.upload(mask)?;
+    let mut warm = edt.gpu.recorder();
+    plan.record(&mut warm)?;
+    warm.run()?;
+    let mut rec = edt.gpu.recorder();
+    for r in 0..reps {
+        for (i, s) in plan.steps.iter().enumerate() {
+            rec.scope(&format!("{r}/{i}"), |rec| s.record(rec))?;
+        }
+    }
+    let t = rec.run()?;
+    let n = plan.steps.len();
+    let mut out = Vec::with_capacity(n);
+    for (i, s) in plan.steps.iter().enumerate() {
+        let mut d: Vec<Duration> = t
+            .scopes
+            .iter()
+            .skip(i)
+            .step_by(n)
+            .map(|s| s.duration)
+            .collect();
+        d.sort();
+        let median = d.get(d.len() / 2).copied().unwrap_or_default();
+        out.push((s.name.clone(), median));
+    }
+    Ok(out)
 }

@@ -35,11 +35,11 @@
 //! - Unequal spacings: a squared distance is a sum of per-axis `f32` terms `(s_a delta)^2` from a
 //!   table (rounded once), added in a fixed order, so CPU and GPU compute every value bit for bit
 //!   (no multiply is left for a GPU compiler to fuse into an add) and the GPU returns the CPU
-//!   twin's features. What is exact is the minimum of those rounded values, which can differ from
-//!   the brute force's (it adds the same terms in x, y, z order) by a few ulps where two seeds are
-//!   nearly equally far; distances stay within a relative `2e-6` of it. Past about 4000 voxels
-//!   (times `s`) the rounding can also make a line's candidates cross twice, where the
-//!   separable algorithm may keep a seed a few ulps farther than the nearest.
+//!   twin's features. Each pass adds its axis's term to the previous passes' sum, while the brute
+//!   force and the reported distances add x, y, z in that order; where two seeds are within an
+//!   ulp of each other the two orders may prefer different ones, whose distances then differ by a
+//!   relative `2e-6` at most. Past about 4000 voxels (times `s`) rounding can also make two of a
+//!   line's candidates cross twice, where the separable passes may keep the farther by a few ulps.
 //!
 //! # Layout
 //!
@@ -55,7 +55,7 @@ mod report;
 #[cfg(test)]
 mod tests;
 
-pub use gpu::{CaseTiming, Edt, EdtPlan, SPEED_CASES, SpeedCase, Tuning, time_case};
+pub use gpu::{CaseTiming, Edt, EdtPlan, SPEED_CASES, SpeedCase, Tuning, time_case, time_passes};
 pub use report::ErrorReport;
 
 use gpgpu_core::{Error, Result};
@@ -228,9 +228,13 @@ impl Mask {
     pub fn data(&self) -> &[u8] {
         &self.data
     }
-    /// Element `(x, y, z)`.
-    pub fn get(&self, x: usize, y: usize, z: usize) -> u8 {
-        self.data[(z * self.grid.height + y) * self.grid.width + x]
+    /// Element `(x, y, z)`, or None outside the grid.
+    pub fn get(&self, x: usize, y: usize, z: usize) -> Option<u8> {
+        let g = self.grid;
+        if x >= g.width || y >= g.height || z >= g.depth {
+            return None;
+        }
+        self.data.get((z * g.height + y) * g.width + x).copied()
     }
     /// Number of nonzero (foreground) elements.
     pub fn count_nonzero(&self) -> usize {
@@ -367,6 +371,12 @@ impl Transform {
     /// shape), `-1` where there is none.
     pub fn feature_coords(&self) -> Result<ArrayD<i32>> {
         let nd = self.shape.len();
+        if !(1..=3).contains(&nd) {
+            return Err(Error::invalid(format!(
+                "feature coordinates need a shape of 1 to 3 axes, not {:?}",
+                self.shape
+            )));
+        }
         let n = self.features.len();
         let mut out = vec![-1i32; nd * n];
         let (w, h) = (self.grid.width as u32, self.grid.height as u32);

@@ -209,12 +209,20 @@ fn edt_exact_gpu_equals_cpu_twin_and_brute_force() {
         Tuning {
             band: 2,
             scan_band: 3,
-            force_global: false,
+            ..Tuning::default()
         },
         Tuning {
             band: 4,
             scan_band: 5,
             force_global: true,
+            parallel_splits: false,
+            ..Tuning::default()
+        },
+        // One line per workgroup, whatever its length.
+        Tuning {
+            band: 6,
+            workgroup_bytes: 0,
+            ..Tuning::default()
         },
     ];
     for (i, (grid, density, opts)) in cases().into_iter().enumerate() {
@@ -355,6 +363,15 @@ fn edt_gpu_jump_flooding_equals_cpu_twin() {
             Options {
                 sampling: [0.5, 0.5, 2.0],
                 max_distance: Some(3.0),
+                ..Options::default()
+            },
+        ),
+        // Steps longer than the wrapped axis.
+        (
+            Grid::new2(40, 5),
+            0.03,
+            Options {
+                wrap: [false, true, false],
                 ..Options::default()
             },
         ),
@@ -540,4 +557,40 @@ fn edt_time_case_reports_a_median() {
     assert!(t.max > std::time::Duration::ZERO);
     assert_eq!(t.dispatches, 3);
     assert!(t.gpu_bytes >= 64 * 64 * 13);
+    let p = time_passes(&e, &mask, Method::Exact, &Options::default(), 2).unwrap();
+    let names: Vec<&str> = p.iter().map(|(n, _)| n.as_str()).collect();
+    assert_eq!(names.len(), 3);
+    assert_eq!(names[0], "scan y summarize");
+    assert_eq!(names[1], "scan y fill");
+    assert!(names[2].starts_with("envelope x"), "{names:?}");
+    assert!(p.iter().all(|(_, d)| *d > std::time::Duration::ZERO));
+}
+
+#[test]
+fn edt_tuning_specs_parse_or_fail() {
+    assert_eq!(Tuning::parse("").unwrap(), Tuning::default());
+    let t =
+        Tuning::parse("band=64, scan_band=16,workgroup_bytes=8192,global=1,parallel=0").unwrap();
+    assert_eq!(
+        t,
+        Tuning {
+            band: 64,
+            scan_band: 16,
+            workgroup_bytes: 8192,
+            force_global: true,
+            parallel_splits: false,
+        }
+    );
+    for bad in [
+        "band",
+        "band=x",
+        "band=0",
+        "global=2",
+        "parallel=7",
+        "colour=3",
+        "band=-1",
+    ] {
+        let e = Tuning::parse(bad).unwrap_err().to_string();
+        assert!(e.contains(bad.split('=').next().unwrap()), "{e}");
+    }
 }

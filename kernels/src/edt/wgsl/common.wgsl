@@ -1,5 +1,6 @@
 // Shared by every distance-transform pass: parameters, feature codes, the metric, and the
-// output of a run's last pass. The including source defines `const FLOAT: bool`.
+// output of a run's last pass. The including source defines `const FLOAT: bool` and
+// `const WRAP: u32` (bit a: axis a is periodic), so each variant compiles only its own metric.
 //
 // Feature codes pack a seed's coordinates as x << (by + bz) | y << bz | z, so comparing codes
 // compares seeds by (x, y, z): the tie rule. Squared distances travel as u32 bits: integers, or
@@ -12,7 +13,7 @@ struct Params {
     wrap: u32, flags: u32, step: u32, leaves: u32,
     l2: u32, tx: u32, ty: u32, tz: u32,
     scale: f32, maxd: f32, waxis: f32, inf: f32,
-    taxis: u32, pad0: u32, pad1: u32, pad2: u32,
+    taxis: u32, kx: u32, ky: u32, kz: u32,
 }
 
 @group(0) @binding(0) var<uniform> P: Params;
@@ -27,7 +28,6 @@ const VNONE: u32 = 0xffffffffu;
 const F_LAST: u32 = 1u;      // the run's last pass: write distances and linear features
 const F_NEG: u32 = 2u;       // second signed run: write only its non-seeds, negated
 const F_SEED_NZ: u32 = 4u;   // seeds are the nonzero elements (else the zero ones)
-const F_FROM_MASK: u32 = 8u; // jump flooding's first pass reads the mask
 const F_CLAMP: u32 = 16u;    // clamp distances at P.maxd
 
 fn mask_byte(q: u32) -> u32 {
@@ -39,7 +39,7 @@ fn is_seed(q: u32) -> bool {
 }
 
 fn wraps(axis: u32) -> bool {
-    return ((P.wrap >> axis) & 1u) != 0u;
+    return ((WRAP >> axis) & 1u) != 0u;
 }
 
 fn code_of(x: u32, y: u32, z: u32) -> u32 {

@@ -1,22 +1,33 @@
 // Envelope storage in workgroup memory: each line's site values, and its bands' stacks of site
 // positions as u16 pairs (bands have an even length, so no two invocations share a word).
+// Indices are padded, a word after every 32 values and every 16 stack words and line strides of
+// 1 mod 32 (VSTRIDE, SSTRIDE), so that invocations reading the same offset of different bands or
+// of different lines hit different banks.
 
-var<workgroup> sv: array<u32, K * CAP>;
-var<workgroup> sst: array<u32, K * CAP / 2u>;
+var<workgroup> sv: array<u32, K * VSTRIDE>;
+var<workgroup> sst: array<u32, K * SSTRIDE>;
+
+fn vidx(k: u32, p: u32) -> u32 {
+    return k * VSTRIDE + p + (p >> 5u);
+}
+
+fn sidx(k: u32, i: u32) -> u32 {
+    let w = i >> 1u;
+    return k * SSTRIDE + w + (w >> 4u);
+}
 
 fn getv(ln: Line, p: u32) -> u32 {
-    return sv[ln.k * CAP + p];
+    return sv[vidx(ln.k, p)];
 }
 
 fn getst(ln: Line, i: u32) -> u32 {
-    let j = ln.k * CAP + i;
-    return (sst[j >> 1u] >> ((j & 1u) * 16u)) & 0xffffu;
+    return (sst[sidx(ln.k, i)] >> ((i & 1u) * 16u)) & 0xffffu;
 }
 
 fn setst(ln: Line, i: u32, v: u32) {
-    let j = ln.k * CAP + i;
-    let sh = (j & 1u) * 16u;
-    sst[j >> 1u] = (sst[j >> 1u] & ~(0xffffu << sh)) | (v << sh);
+    let j = sidx(ln.k, i);
+    let sh = (i & 1u) * 16u;
+    sst[j] = (sst[j] & ~(0xffffu << sh)) | (v << sh);
 }
 
 // Loads the workgroup's lines; along x adjacent invocations read adjacent elements of a line,
@@ -34,7 +45,7 @@ fn load_values(g: u32, li: u32) {
         }
         let l = g * K + k;
         if (l < P.nlines) {
-            sv[k * CAP + p] = site_value(Line(k, l, line_base(l)), p);
+            sv[vidx(k, p)] = site_value(Line(k, l, line_base(l)), p);
         }
     }
 }

@@ -2,12 +2,16 @@
 // its line, valued by the squared distance to that element's seed) minimising
 // value + w * (y - p)^2, ties to the smaller p. That is the lower envelope of parabolas.
 //
-// A workgroup takes K lines with TPL invocations each (the header defines K, TPL, CAP, NODES, WG
-// and FLOAT). Each invocation builds the envelope of its band of P.band sites with a
-// Meijster-style stack. The bands' envelopes are then merged up a binary tree: because a site
-// to the right of another beats it on a half-line to the right, the union of a left and a right
-// group is won by the left up to one split point and by the right from there, so a node needs
-// only that split, found by binary search. An element's winner is a descent from the root.
+// A workgroup takes K lines with TPL invocations each (the header defines K, TPL, WG, the padded
+// per-line strides CSTRIDE, NODES, VSTRIDE and SSTRIDE, PARALLEL, FLOAT and WRAP). Each
+// invocation builds the envelope of its band of P.band sites with a Meijster-style stack. The
+// bands' envelopes are then merged up a binary tree: because a site to the right of another
+// beats it on a half-line to the right, the union of a left and a right group is won by the
+// left up to one split point and by the right from there, so a node needs only that split.
+// Levels with at least as many nodes as invocations bisect one node per invocation; the upper
+// levels (PARALLEL) probe each node's interval with all its TPL / nodes invocations at once.
+// Finally each invocation walks its band's positions in order, descending from the root only
+// when the winner leaves the leaf that owned the previous position.
 //
 // Wrapped axes add each band's images a period to either side (3 * TPL leaves); images farther
 // than half a period from the line cannot win and are left out.
@@ -27,8 +31,12 @@ struct Win {
     c: u32,     // site coordinate
 }
 
-var<workgroup> scnt: array<u32, K * TPL>;
+var<workgroup> scnt: array<u32, K * CSTRIDE>;
 var<workgroup> snode: array<u32, K * NODES>;
+// A node's search interval [snode, shi] while its level is searched in parallel, and the first
+// of its probes that found the right subtree winning.
+var<workgroup> shi: array<u32, K * NODES>;
+var<workgroup> sfirst: array<atomic<u32>, K * NODES>;
 
 fn site_value(ln: Line, p: u32) -> u32 {
     let f = in_feat[ln.base + p * P.stride];
@@ -154,15 +162,15 @@ fn build_stack(ln: Line, t: u32) {
             break;
         }
     }
-    scnt[ln.k * TPL + t] = cnt;
+    scnt[ln.k * CSTRIDE + t] = cnt;
 }
 
 // The position winning band t's envelope at y (unshifted): entry k beats entry k - 1 exactly
 // from entry k's start on, so a binary search on that predicate finds the last started entry.
-fn leaf_lookup(ln: Line, t: u32, y: i32) -> u32 {
+fn leaf_index(ln: Line, t: u32, y: i32) -> u32 {
     let reg = t * P.band;
     var lo = 0u;
-    var hi = max(scnt[ln.k * TPL + t], 1u) - 1u;
+    var hi = max(scnt[ln.k * CSTRIDE + t], 1u) - 1u;
     while (lo < hi) {
         let mid = hi - (hi - lo) / 2u;
         let a = getst(ln, reg + mid);
@@ -173,7 +181,11 @@ fn leaf_lookup(ln: Line, t: u32, y: i32) -> u32 {
             hi = mid - 1u;
         }
     }
-    return getst(ln, reg + lo);
+    return lo;
+}
+
+fn leaf_lookup(ln: Line, t: u32, y: i32) -> u32 {
+    return getst(ln, t * P.band + leaf_index(ln, t, y));
 }
 
 fn leaf_empty(ln: Line, j: u32) -> bool {
@@ -181,7 +193,7 @@ fn leaf_empty(ln: Line, j: u32) -> bool {
         return true;
     }
     let t = j % TPL;
-    if (scnt[ln.k * TPL + t] == 0u) {
+    if (scnt[ln.k * CSTRIDE + t] == 0u) {
         return true;
     }
     if (!wraps(P.axis)) {
@@ -209,17 +221,48 @@ fn node_empty(ln: Line, m: u32) -> bool {
 
 // The winner of node m's subtree at y. Splits steer round empty children, so the descent only
 // reaches nonempty leaves.
-fn eval_at(ln: Line, node: u32, y: i32) -> Win {
+fn descend(ln: Line, node: u32, y: i32) -> u32 {
     var m = node;
     while (m < P.l2) {
         let s = snode[ln.k * NODES + m];
         m = 2u * m + select(0u, 1u, y >= i32(s));
     }
-    let j = m - P.l2;
-    let t = j % TPL;
-    let off = (i32(j / TPL) - select(0, 1, wraps(P.axis))) * i32(P.n);
-    let p = leaf_lookup(ln, t, y - off);
+    return m - P.l2;
+}
+
+// Leaf j's offset: its images lie a period to the left (first TPL leaves), none, or to the right.
+fn leaf_offset(j: u32) -> i32 {
+    return (i32(j / TPL) - select(0, 1, wraps(P.axis))) * i32(P.n);
+}
+
+fn eval_at(ln: Line, node: u32, y: i32) -> Win {
+    let j = descend(ln, node, y);
+    let off = leaf_offset(j);
+    let p = leaf_lookup(ln, j % TPL, y - off);
     return Win(fval(getv(ln, p), y - off, i32(p)), p);
+}
+
+// The end of the positions leaf j wins: the smallest split of the ancestors it lies left of.
+fn owned_end(ln: Line, j: u32) -> u32 {
+    var m = j + P.l2;
+    var end = P.n;
+    loop {
+        if (m <= 1u) {
+            break;
+        }
+        if ((m & 1u) == 0u) {
+            end = min(end, snode[ln.k * NODES + (m >> 1u)]);
+        }
+        m = m >> 1u;
+    }
+    return end;
+}
+
+// Whether subtree b (right of subtree a) wins at y.
+fn right_wins(ln: Line, a: u32, b: u32, y: u32) -> bool {
+    let wr = eval_at(ln, b, i32(y));
+    let wl = eval_at(ln, a, i32(y));
+    return wr.f < wl.f || (wr.f == wl.f && wr.c < wl.c);
 }
 
 // The first y in [0, n) where node m's right subtree beats its left one (n: never; 0: the left
@@ -242,15 +285,103 @@ fn split_of(ln: Line, m: u32) -> u32 {
     var hi = P.n;
     while (lo < hi) {
         let mid = (lo + hi) / 2u;
-        let wr = eval_at(ln, b, i32(mid));
-        let wl = eval_at(ln, a, i32(mid));
-        if (wr.f < wl.f || (wr.f == wl.f && wr.c < wl.c)) {
+        if (right_wins(ln, a, b, mid)) {
             hi = mid;
         } else {
             lo = mid + 1u;
         }
     }
     return lo;
+}
+
+// Sets node m up for a parallel search: the interval [lo, hi] holding its split (the whole
+// line, or a single point where a child is empty; NONE where both are).
+fn search_init(ln: Line, m: u32) {
+    let ea = node_empty(ln, 2u * m);
+    let eb = node_empty(ln, 2u * m + 1u);
+    var lo = 0u;
+    var hi = P.n;
+    if (ea && eb) {
+        lo = NONE;
+        hi = NONE;
+    } else if (ea) {
+        hi = 0u;
+    } else if (eb) {
+        lo = P.n;
+    }
+    snode[ln.k * NODES + m] = lo;
+    shi[ln.k * NODES + m] = hi;
+}
+
+// Probe r of g, splitting [lo, hi) into g + 1 parts.
+fn probe(lo: u32, hi: u32, r: u32, g: u32) -> u32 {
+    return lo + ((r + 1u) * (hi - lo)) / (g + 1u);
+}
+
+// A level with fewer nodes than invocations: g = TPL / half invocations per node probe g points
+// of its interval at once and keep the part where the right subtree starts to win; about
+// log(n) / log(g + 1) rounds instead of log2(n) bisection steps by one invocation.
+fn parallel_level(ln: Line, live: bool, t: u32, half: u32) {
+    let g = TPL / half;
+    let m = half + t / g;
+    let r = t % g;
+    let at = ln.k * NODES + m;
+    if (live && r == 0u) {
+        search_init(ln, m);
+        atomicStore(&sfirst[at], g);
+    }
+    workgroupBarrier();
+    var rounds = 2u;
+    var span = g + 1u;
+    loop {
+        if (span > P.n) {
+            break;
+        }
+        span = span * (g + 1u);
+        rounds += 1u;
+    }
+    for (var i = 0u; i < rounds; i++) {
+        if (live) {
+            let lo = snode[at];
+            let hi = shi[at];
+            if (lo < hi && right_wins(ln, 2u * m, 2u * m + 1u, probe(lo, hi, r, g))) {
+                atomicMin(&sfirst[at], r);
+            }
+        }
+        workgroupBarrier();
+        if (live && r == 0u) {
+            let lo = snode[at];
+            let hi = shi[at];
+            if (lo < hi) {
+                // The split lies after the last probe that lost and at or before the first that won.
+                let j = atomicExchange(&sfirst[at], g);
+                if (j < g) {
+                    shi[at] = probe(lo, hi, j, g);
+                    if (j > 0u) {
+                        snode[at] = probe(lo, hi, j - 1u, g) + 1u;
+                    }
+                } else {
+                    snode[at] = probe(lo, hi, g - 1u, g) + 1u;
+                }
+            }
+        }
+        workgroupBarrier();
+    }
+    // The rounds suffice; bisecting what they might leave keeps the result exact regardless.
+    if (live && r == 0u) {
+        var lo = snode[at];
+        var hi = shi[at];
+        while (lo < hi) {
+            let mid = lo + (hi - lo) / 2u;
+            if (right_wins(ln, 2u * m, 2u * m + 1u, mid)) {
+                hi = mid;
+            } else {
+                lo = mid + 1u;
+            }
+        }
+        snode[at] = lo;
+    }
+    workgroupBarrier();
 }
 
 @compute @workgroup_size(WG)
@@ -263,8 +394,14 @@ fn envelope(
     load_values(g, li);
     workgroupBarrier();
 
-    let k = li / TPL;
-    let t = li % TPL;
+    // Along y and z the invocations of a warp take adjacent lines (adjacent in memory) at the same
+    // band, so that their writes coalesce; along x the bands of one line.
+    var k = li / TPL;
+    var t = li % TPL;
+    if (P.axis != 0u) {
+        k = li % K;
+        t = li / K;
+    }
     let l = g * K + k;
     let live = l < P.nlines;
     let ln = Line(k, l, line_base(l));
@@ -278,36 +415,62 @@ fn envelope(
         if (half == 0u) {
             break;
         }
-        if (live) {
-            for (var m = half + t; m < 2u * half; m += TPL) {
-                snode[k * NODES + m] = split_of(ln, m);
+        if (half >= TPL || !PARALLEL) {
+            if (live) {
+                for (var m = half + t; m < 2u * half; m += TPL) {
+                    snode[k * NODES + m] = split_of(ln, m);
+                }
             }
+            workgroupBarrier();
+        } else {
+            parallel_level(ln, live, t, half);
         }
-        workgroupBarrier();
         half = half / 2u;
     }
 
-    for (var e = li; e < K * P.n; e += WG) {
-        var kk: u32;
-        var p: u32;
-        if (P.axis == 0u) {
-            kk = e / P.n;
-            p = e % P.n;
+    // Each invocation writes its band's positions in order. The winner only moves right along a
+    // line: within the positions its leaf owns it is the next stack entry or the same one, and
+    // only on leaving them does it take a new descent.
+    let p0 = t * P.band;
+    let p1 = min(p0 + P.band, P.n);
+    if (live && p0 < P.n) {
+        if (node_empty(ln, 1u)) {
+            for (var y = p0; y < p1; y++) {
+                let xyz = line_xyz(l, y);
+                emit(ln.base + y * P.stride, xyz.x, xyz.y, xyz.z, NONE);
+            }
         } else {
-            kk = e % K;
-            p = e / K;
+            var j = descend(ln, 1u, i32(p0));
+            var off = leaf_offset(j);
+            var reg = (j % TPL) * P.band;
+            var cnt = scnt[k * CSTRIDE + j % TPL];
+            var i = leaf_index(ln, j % TPL, i32(p0) - off);
+            var end = owned_end(ln, j);
+            for (var y = p0; y < p1; y++) {
+                if (y >= end) {
+                    j = descend(ln, 1u, i32(y));
+                    off = leaf_offset(j);
+                    reg = (j % TPL) * P.band;
+                    cnt = scnt[k * CSTRIDE + j % TPL];
+                    i = leaf_index(ln, j % TPL, i32(y) - off);
+                    end = owned_end(ln, j);
+                } else {
+                    loop {
+                        if (i + 1u >= cnt) {
+                            break;
+                        }
+                        let a = getst(ln, reg + i + 1u);
+                        let b = getst(ln, reg + i);
+                        if (!beats_at(getv(ln, a), i32(a), a, getv(ln, b), i32(b), b, i32(y) - off)) {
+                            break;
+                        }
+                        i += 1u;
+                    }
+                }
+                let c = getst(ln, reg + i);
+                let xyz = line_xyz(l, y);
+                emit(ln.base + y * P.stride, xyz.x, xyz.y, xyz.z, in_feat[ln.base + c * P.stride]);
+            }
         }
-        let l2 = g * K + kk;
-        if (l2 >= P.nlines) {
-            continue;
-        }
-        let lk = Line(kk, l2, line_base(l2));
-        var f = NONE;
-        if (!node_empty(lk, 1u)) {
-            let c = eval_at(lk, 1u, i32(p)).c;
-            f = in_feat[lk.base + c * P.stride];
-        }
-        let xyz = line_xyz(l2, p);
-        emit(lk.base + p * P.stride, xyz.x, xyz.y, xyz.z, f);
     }
 }

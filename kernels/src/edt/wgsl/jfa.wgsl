@@ -1,69 +1,68 @@
 // One jump-flooding pass of step P.step: each element keeps the nearest of its own seed and its
 // 3^d neighbours' seeds at offsets of -step, 0, +step per axis (one-element axes take only 0),
-// ties to the smaller code. The first pass reads seeds from the mask.
+// ties to the smaller code. The including source defines FROM_MASK (the first pass reads seeds
+// from the mask) and RX, RY, RZ besides FLOAT and WRAP. A neighbour holding the seed already kept costs one
+// compare: in the later passes most of them do.
 
 @group(0) @binding(5) var<storage, read> in_feat: array<u32>;
 
-const WGJ: u32 = 256u;
-
-// The neighbour coordinate c (at least -P.step) along an axis of n elements: wrapped, or -1
-// outside. Remainders take only non-negative operands (GLSL leaves negative ones undefined).
-fn nb(c: i32, n: u32, axis: u32) -> i32 {
-    let ni = i32(n);
-    if (wraps(axis)) {
-        return (c + ni * (i32(P.step) / ni + 1)) % ni;
+// Coordinate c + o * step (o in -1, 0, 1) along an axis of n elements, km = step % n: wrapped,
+// or -1 outside. No remainder of a negative number (GLSL leaves those undefined).
+fn tap(c: u32, o: i32, n: u32, km: u32, wrap: bool) -> i32 {
+    if (o == 0) {
+        return i32(c);
     }
-    if (c < 0 || c >= ni) {
-        return -1;
+    if (wrap) {
+        if (o > 0) {
+            let t = c + km;
+            return i32(select(t, t - n, t >= n));
+        }
+        let t = c + n - km;
+        return i32(select(t, t - n, t >= n));
     }
-    return c;
+    let t = i32(c) + o * i32(P.step);
+    return select(-1, t, t >= 0 && t < i32(n));
 }
 
-@compute @workgroup_size(256)
-fn jfa_pass(
-    @builtin(workgroup_id) wid: vec3<u32>,
-    @builtin(num_workgroups) nwg: vec3<u32>,
-    @builtin(local_invocation_index) li: u32,
-) {
-    let q = gpgpu_linear_index(wid, nwg, li, WGJ);
-    if (q >= P.w * P.h * P.d) {
+@compute @workgroup_size(64, 4, 1)
+fn jfa_pass(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let x = gid.x;
+    let y = gid.y;
+    let z = gid.z;
+    if (x >= P.w || y >= P.h || z >= P.d) {
         return;
     }
-    let x = q % P.w;
-    let y = (q / P.w) % P.h;
-    let z = q / (P.w * P.h);
-    let k = i32(P.step);
-    let from_mask = (P.flags & F_FROM_MASK) != 0u;
-    let rx = select(0, 1, P.w > 1u);
-    let ry = select(0, 1, P.h > 1u);
-    let rz = select(0, 1, P.d > 1u);
+    let q = (z * P.h + y) * P.w + x;
     var best = NONE;
     var bestv = 0u;
-    for (var oz = -rz; oz <= rz; oz++) {
-        let nz = nb(i32(z) + oz * k, P.d, 2u);
+    // RX, RY, RZ (header constants, 0 for one-element axes) fix the trip counts, so the taps
+    // unroll and their loads can be in flight together.
+    for (var oz = -RZ; oz <= RZ; oz++) {
+        let nz = tap(z, oz, P.d, P.kz, wraps(2u));
         if (nz < 0) {
             continue;
         }
-        for (var oy = -ry; oy <= ry; oy++) {
-            let ny = nb(i32(y) + oy * k, P.h, 1u);
+        for (var oy = -RY; oy <= RY; oy++) {
+            let ny = tap(y, oy, P.h, P.ky, wraps(1u));
             if (ny < 0) {
                 continue;
             }
-            for (var ox = -rx; ox <= rx; ox++) {
-                let nx = nb(i32(x) + ox * k, P.w, 0u);
+            let row = (u32(nz) * P.h + u32(ny)) * P.w;
+            for (var ox = -RX; ox <= RX; ox++) {
+                let nx = tap(x, ox, P.w, P.kx, wraps(0u));
                 if (nx < 0) {
                     continue;
                 }
-                let nq = (u32(nz) * P.h + u32(ny)) * P.w + u32(nx);
+                let nq = row + u32(nx);
                 var f = NONE;
-                if (from_mask) {
+                if (FROM_MASK) {
                     if (is_seed(nq)) {
                         f = code_of(u32(nx), u32(ny), u32(nz));
                     }
                 } else {
                     f = in_feat[nq];
                 }
-                if (f == NONE) {
+                if (f == NONE || f == best) {
                     continue;
                 }
                 let v = dist2_code(x, y, z, f);
