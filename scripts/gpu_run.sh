@@ -16,6 +16,7 @@
 #   reduce-sweep  gpgpu bench --only reduce --full under GPGPU_REDUCE_TUNING specs
 #   scan-sweep    gpgpu bench --only scan --full under GPGPU_SCAN_TUNING specs
 #   edt-sweep     gpgpu bench --only edt --full under GPGPU_EDT_TUNING specs, and both bakes
+#   edt-passes    gpgpu edt --repeat: each pass's GPU time, exact and 1+jfa, 4096^2 and 512x512x64
 set -uo pipefail
 cd "$(dirname "$0")/.."
 : "${OUT:?OUT must name the folder the results go to}"
@@ -53,7 +54,7 @@ anchors() {
 # other names behind).
 tag() {
     local t=${1:-default}
-    t=${t//[=:]/-}
+    t=${t//[=:+]/-}
     echo "${t//,/_}"
 }
 
@@ -110,8 +111,19 @@ for arg in "$@"; do
         step peer_bake python3 .bin/peer_bake.py "$W/$job/m256.npy" "$W/$job/m1024.npy"
         rm -f "$W/$job"/*.npy "$W/$job"/*.ktx2
         ;;
+    edt-passes)
+        python3 scripts/random_mask.py "$W/m2.npy" 4096,4096 0.001 1
+        python3 scripts/random_mask.py "$W/m3.npy" 64,512,512 0.01 2
+        for m in exact 1+jfa; do
+            for d in 2 3; do
+                step "passes-$(tag "$m")-${d}d" "$B" edt "$W/m$d.npy" --method "$m" --repeat 20 \
+                    --out "$W/d.npy" --force
+            done
+        done
+        rm -f "$W"/*.npy
+        ;;
     *)
-        echo "unknown job $arg (bench-full, bench:F,G, render, reduce-sweep, scan-sweep, edt-sweep)" >&2
+        echo "unknown job $arg (bench-full, bench:F,G, render, reduce-sweep, scan-sweep, edt-sweep, edt-passes)" >&2
         exit 2
         ;;
     esac

@@ -164,6 +164,47 @@ fn every_method_runs_and_reports() {
 }
 
 #[test]
+fn repeat_times_every_pass_of_the_plan() {
+    let d = dir("repeat");
+    let a = Array2::from_shape_fn((33, 70), |(y, x)| (x * 5 + y * 3) % 41 != 0);
+    let m = d.join("m.npy");
+    write_npy(&m, &a.mapv(|b| b as u8));
+    let out = d.join("d.npy");
+    let run = |method: &str, extra: &[&str]| {
+        let mut args = vec!["edt", s(&m), "--method", method, "--repeat", "3", "--force"];
+        args.extend_from_slice(&["--out", s(&out)]);
+        args.extend_from_slice(extra);
+        ok(&gpgpu(&args))
+    };
+    // 1+jfa on 70 columns: step 1, then 64 down to 1.
+    let jfa = run("1+jfa", &[]);
+    let steps: Vec<&str> = jfa
+        .lines()
+        .filter(|l| l.contains(" ms  jfa step "))
+        .collect();
+    let want = [1, 64, 32, 16, 8, 4, 2, 1];
+    assert_eq!(steps.len(), want.len(), "{jfa}");
+    for (l, k) in steps.iter().zip(want) {
+        assert!(l.ends_with(&format!("jfa step {k}")), "{jfa}");
+    }
+    assert!(
+        jfa.contains("8 passes on") && jfa.contains("median of 3"),
+        "{jfa}"
+    );
+    let exact = run("exact", &[]);
+    assert!(exact.contains(" ms  envelope x"), "{exact}");
+    let cpu = run("exact", &["--cpu"]);
+    assert!(cpu.contains("CPU wall time, median of 3"), "{cpu}");
+    // The result written is the transform's, whatever the repeats.
+    let want = cpu::exact(
+        &Mask::from_array(&a.mapv(|b| b as u8).into_dyn()).unwrap(),
+        &Options::default(),
+    )
+    .unwrap();
+    assert_eq!(read_f32(&out).as_slice().unwrap(), &want.dist[..]);
+}
+
+#[test]
 fn bad_inputs_fail_with_a_message() {
     let d = dir("bad");
     let out = d.join("out.npy");

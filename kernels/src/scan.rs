@@ -1,13 +1,21 @@
 //! Prefix sums (exclusive and inclusive) over f32, i32 and u32, and stream compaction.
 //!
-//! Reduce-then-scan over tiles of 256 x [`Tuning::items`] elements (2048 by default): per-tile sums, a recursive scan of those sums
-//! into per-tile carries, then a pass that scans every tile and adds its carry. It reads the input
-//! twice and writes it once, and needs no communication between the workgroups of one dispatch,
-//! so it cannot deadlock on GPUs without forward-progress guarantees (a decoupled look-back would
-//! save one read but can).
+//! Tiles of 256 x [`Tuning::items`] elements (2048 by default), scanned two ways:
 //!
-//! Integer sums wrap (as `wrapping_add`); f32 sums are added in a fixed tree order, so results
-//! repeat bit for bit on one adapter but differ in the last bits from a sequential CPU sum.
+//! - **f32: reduce-then-scan.** Per-tile sums, a recursive scan of those sums into per-tile
+//!   carries, then a pass that scans every tile and adds its carry: the input is read twice and
+//!   written once, and the additions come in a fixed tree order, so results repeat bit for bit on
+//!   one adapter (they differ in the last bits from a sequential CPU sum).
+//! - **i32, u32 and compaction: one chained pass with decoupled look-back** (Merrill and
+//!   Garland, 2016): each tile publishes its sum, then adds up its predecessors' published sums
+//!   back to the first published prefix. The input is read once and written once. Which sums a
+//!   tile finds published depends on timing, harmless for integer sums (they associate) but not
+//!   for f32's. Tiles are numbered in the order their workgroups start, so a tile waits only on
+//!   tiles that are running, and a tile that waits past [`Tuning::spins`] polls sums its
+//!   predecessor's elements itself: no hang on adapters without forward-progress guarantees
+//!   either. `lookback=0` in [`Tuning`] selects reduce-then-scan for integers too.
+//!
+//! Integer sums wrap (as `wrapping_add`).
 //!
 //! Special values (f32): each output is the sum of its prefix, so it is NaN from the first NaN
 //! on, and from the first point where the prefix holds infinities of both signs; an infinity
@@ -78,6 +86,7 @@ pub struct Scanner {
     tuning: Tuning,
     dummy_read: Buffer<u32>,
     dummy_write: Buffer<u32>,
+    dummy_status: Buffer<u32>,
     kernels: Mutex<HashMap<(ElemKind, &'static str), Kernel>>,
 }
 
@@ -90,18 +99,28 @@ impl std::fmt::Debug for Scanner {
     }
 }
 
-/// Knobs of the scan. `GPGPU_SCAN_TUNING=items=N` sets them without a rebuild, for sweeps on
-/// real hardware.
+/// Knobs of the scan. `GPGPU_SCAN_TUNING=items=N,lookback=0|1,spins=N` sets them without a
+/// rebuild, for sweeps on real hardware.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Tuning {
     /// Consecutive elements each invocation scans (1 to 32): a tile is 256 times this, staged in
     /// workgroup memory.
     pub items: u32,
+    /// Integer scans and compaction in one chained pass with decoupled look-back (else
+    /// reduce-then-scan, as f32 always is).
+    pub lookback: bool,
+    /// Polls of a predecessor tile's state before a waiting tile sums that tile's elements
+    /// itself (0 to 65536; 0 sums every predecessor found unpublished at once).
+    pub spins: u32,
 }
 
 impl Default for Tuning {
     fn default() -> Self {
-        Self { items: 8 }
+        Self {
+            items: 8,
+            lookback: true,
+            spins: 256,
+        }
     }
 }
 
@@ -133,11 +152,13 @@ fn workgroup_bytes(tuning: Tuning, subgroups: bool) -> u64 {
 impl crate::tuning::Knobs for Tuning {
     const VAR: &'static str = "GPGPU_SCAN_TUNING";
     const WHAT: &'static str = "scan tuning";
-    const EXPECTED: &'static str = "items=N (1 to 32)";
+    const EXPECTED: &'static str = "items=N (1 to 32), lookback=0|1 or spins=N (0 to 65536)";
 
     fn set(&mut self, key: &str, v: u32) -> bool {
         match key {
             "items" if crate::tuning::ITEMS.contains(&v) => self.items = v,
+            "lookback" if v <= 1 => self.lookback = v == 1,
+            "spins" if v <= 65536 => self.spins = v,
             _ => return false,
         }
         true
@@ -153,6 +174,8 @@ struct Pass {
 /// A prepared scan; record it into any number of submits.
 pub struct ScanPlan {
     passes: Vec<Pass>,
+    // The chained scan's tile states, zeroed before every run.
+    status: Option<Buffer<u32>>,
     totals: Buffer<u32>,
     len: usize,
     // Level buffers and parameters the bind groups use, held for clarity of ownership.
@@ -171,6 +194,9 @@ impl std::fmt::Debug for ScanPlan {
 impl ScanPlan {
     /// Records the passes into `rec`.
     pub fn record(&self, rec: &mut Recorder) -> Result<()> {
+        if let Some(s) = &self.status {
+            rec.clear(s);
+        }
         for p in &self.passes {
             rec.dispatch_1d(&p.kernel, &[&p.bind], p.groups * WG as u64)?;
         }
@@ -180,6 +206,11 @@ impl ScanPlan {
     /// Dispatches per record.
     pub fn pass_count(&self) -> usize {
         self.passes.len()
+    }
+
+    /// Whether this plan is the chained scan with decoupled look-back (one pass).
+    pub fn is_chained(&self) -> bool {
+        self.status.is_some()
     }
 
     /// Four words: the bits of the grand total (in the element type), then (for compaction) the
@@ -236,6 +267,7 @@ impl Scanner {
             tuning,
             dummy_read: Buffer::zeroed(gpu, 4)?,
             dummy_write: Buffer::zeroed(gpu, 4)?,
+            dummy_status: Buffer::zeroed(gpu, 4)?,
             kernels: Mutex::new(HashMap::new()),
         })
     }
@@ -263,6 +295,7 @@ impl Scanner {
         let _ = writeln!(src, "alias E = {};", elem.wgsl());
         let _ = writeln!(src, "const WG: u32 = {WG}u;");
         let _ = writeln!(src, "const ITEMS: u32 = {}u;", self.tuning.items);
+        let _ = writeln!(src, "const SPINS: u32 = {}u;", self.tuning.spins);
         let wg = if self.subgroups {
             "kernels/scan/wg_subgroup.wgsl"
         } else {
@@ -369,28 +402,13 @@ impl Scanner {
         if n == 0 {
             return Ok(ScanPlan {
                 passes: Vec::new(),
+                status: None,
                 totals,
                 len: n,
                 _keep: Vec::new(),
             });
         }
-        let reduce = self.kernel(T::KIND, "reduce_blocks")?;
-        let down = self.kernel(T::KIND, "downsweep")?;
         let max_dim = gpu.limits().max_compute_workgroups_per_dimension;
-
-        let mut lens = vec![n as u64];
-        while let Some(&last) = lens.last().filter(|&&l| l > tile) {
-            lens.push(last.div_ceil(tile));
-        }
-        let top = lens.len() - 1;
-        // Level l >= 1 holds the tile sums of level l - 1 (sums[l - 1]) and their exclusive scan
-        // (prefix[l - 1]).
-        let mut sums = Vec::new();
-        let mut prefix = Vec::new();
-        for &l in &lens[1..] {
-            sums.push(Buffer::<T>::zeroed(gpu, l as usize)?);
-            prefix.push(Buffer::<T>::zeroed(gpu, l as usize)?);
-        }
         let pred = if compact.is_some() { PREDICATE } else { 0 };
         let last_flags = pred
             | if compact.is_some() { COMPACT } else { 0 }
@@ -399,7 +417,27 @@ impl Scanner {
             } else {
                 0
             };
+        let groups = (n as u64).div_ceil(tile);
+        let chained = self.tuning.lookback && T::KIND != ElemKind::F32 && groups > 1;
+        let status = if chained {
+            Some(Buffer::<u32>::zeroed(gpu, 1 + 2 * groups as usize)?)
+        } else {
+            None
+        };
 
+        let mut lens = vec![n as u64];
+        while let Some(&last) = lens.last().filter(|&&l| l > tile) {
+            lens.push(last.div_ceil(tile));
+        }
+        let top = if chained { 0 } else { lens.len() - 1 };
+        // Level l >= 1 holds the tile sums of level l - 1 (sums[l - 1]) and their exclusive scan
+        // (prefix[l - 1]).
+        let mut sums = Vec::new();
+        let mut prefix = Vec::new();
+        for &l in &lens[1..=top] {
+            sums.push(Buffer::<T>::zeroed(gpu, l as usize)?);
+            prefix.push(Buffer::<T>::zeroed(gpu, l as usize)?);
+        }
         let mut passes = Vec::new();
         let mut keep = Vec::new();
         let mut push = |kernel: &Kernel,
@@ -439,6 +477,7 @@ impl Scanner {
                 carry,
                 out.binding(),
                 params.binding(),
+                status.as_ref().unwrap_or(&self.dummy_status).binding(),
             ])?;
             passes.push(Pass {
                 kernel: kernel.clone(),
@@ -449,50 +488,58 @@ impl Scanner {
             Ok(())
         };
 
-        for l in 0..top {
-            let src = if l == 0 { input } else { &sums[l - 1] };
-            push(
-                &reduce,
-                src,
-                &sums[l],
-                None,
-                if l == 0 { pred } else { 0 },
-                lens[l],
-            )?;
-        }
-        if top == 0 {
-            push(&down, input, output, None, last_flags | TOTAL, lens[0])?;
+        if chained {
+            let k = self.kernel(T::KIND, "chained")?;
+            push(&k, input, output, None, last_flags | TOTAL, lens[0])?;
         } else {
-            push(
-                &down,
-                &sums[top - 1],
-                &prefix[top - 1],
-                None,
-                TOTAL,
-                lens[top],
-            )?;
-            for l in (1..top).rev() {
+            let reduce = self.kernel(T::KIND, "reduce_blocks")?;
+            let down = self.kernel(T::KIND, "downsweep")?;
+            for l in 0..top {
+                let src = if l == 0 { input } else { &sums[l - 1] };
                 push(
-                    &down,
-                    &sums[l - 1],
-                    &prefix[l - 1],
-                    Some(&prefix[l]),
-                    CARRY,
+                    &reduce,
+                    src,
+                    &sums[l],
+                    None,
+                    if l == 0 { pred } else { 0 },
                     lens[l],
                 )?;
             }
-            push(
-                &down,
-                input,
-                output,
-                Some(&prefix[0]),
-                last_flags | CARRY,
-                lens[0],
-            )?;
+            if top == 0 {
+                push(&down, input, output, None, last_flags | TOTAL, lens[0])?;
+            } else {
+                push(
+                    &down,
+                    &sums[top - 1],
+                    &prefix[top - 1],
+                    None,
+                    TOTAL,
+                    lens[top],
+                )?;
+                for l in (1..top).rev() {
+                    push(
+                        &down,
+                        &sums[l - 1],
+                        &prefix[l - 1],
+                        Some(&prefix[l]),
+                        CARRY,
+                        lens[l],
+                    )?;
+                }
+                push(
+                    &down,
+                    input,
+                    output,
+                    Some(&prefix[0]),
+                    last_flags | CARRY,
+                    lens[0],
+                )?;
+            }
         }
         keep.extend(sums.iter().chain(&prefix).map(|b| b.raw().clone()));
         Ok(ScanPlan {
             passes,
+            status,
             totals,
             len: n,
             _keep: keep,
@@ -701,29 +748,42 @@ mod tests {
     fn tuning_parses_and_refuses_what_it_cannot_run() {
         assert_eq!(Tuning::parse("").unwrap(), Tuning::default());
         assert_eq!(Tuning::parse("items=16").unwrap().items, 16);
-        for bad in ["items=0", "items=33", "groups=4", "items"] {
+        let t = Tuning::parse("lookback=0,spins=7").unwrap();
+        assert!(!t.lookback && t.spins == 7 && t.items == Tuning::default().items);
+        for bad in [
+            "items=0",
+            "items=33",
+            "groups=4",
+            "items",
+            "lookback=2",
+            "spins=65537",
+        ] {
             let e = Tuning::parse(bad).unwrap_err().to_string();
             assert!(e.contains("scan tuning"), "{bad}: {e}");
         }
-        assert!(Scanner::with_tuning(gpu(), Tuning { items: 0 }).is_err());
+        let items = |items| Tuning {
+            items,
+            ..Tuning::default()
+        };
+        assert!(Scanner::with_tuning(gpu(), items(0)).is_err());
         // The most elements per invocation whose downsweep fits this adapter's workgroup memory
         // compiles and scans (the check counts every workgroup array, so the pipeline does not
         // fail later); one more is refused up front, naming the limit.
         let limit = gpu().limits().max_compute_workgroup_storage_size as u64;
-        let fits = |items| workgroup_bytes(Tuning { items }, false) <= limit;
+        let fits = |i| workgroup_bytes(items(i), false) <= limit;
         let most = crate::tuning::ITEMS
             .rev()
             .find(|&i| fits(i))
             .expect("items=1 fits");
         // (llvmpipe's GL compiles a shader of that size for minutes: there the check alone.)
         if !gpu().info().backend.eq_ignore_ascii_case("gl") {
-            let s = Scanner::build(gpu(), false, Tuning { items: most }).unwrap();
+            let s = Scanner::build(gpu(), false, items(most)).unwrap();
             let data: Vec<u32> = (0..70_000u32).map(|i| i % 7).collect();
             let got = s.scan_slice(&data, ScanKind::Exclusive).unwrap();
             assert_eq!(got, cpu::scan(&data, ScanKind::Exclusive), "items={most}");
         }
         if most < 32 {
-            let e = Scanner::build(gpu(), false, Tuning { items: most + 1 }).unwrap_err();
+            let e = Scanner::build(gpu(), false, items(most + 1)).unwrap_err();
             assert!(
                 e.to_string().contains("max_compute_workgroup_storage_size"),
                 "{e}"
@@ -752,6 +812,58 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The chained scan against reduce-then-scan and the twin, with its fallback forced: with no
+    /// polls a tile sums every predecessor it finds unpublished; with one, most waits end so.
+    #[test]
+    fn chained_scan_and_its_fallback_match_reduce_then_scan() {
+        let g = gpu();
+        let mut rg = rng(9);
+        let two_level = Scanner::with_tuning(g, Tuning::parse("lookback=0").unwrap()).unwrap();
+        for spec in ["", "spins=0", "items=1,spins=1", "items=3,spins=0"] {
+            let s = Scanner::with_tuning(g, Tuning::parse(spec).unwrap()).unwrap();
+            for n in [2049usize, 70_001, 300_007] {
+                let data: Vec<u32> = (0..n).map(|_| rg.random()).collect();
+                let input = Buffer::from_slice(g, &data).unwrap();
+                let output = Buffer::<u32>::zeroed(g, n).unwrap();
+                for kind in [ScanKind::Exclusive, ScanKind::Inclusive] {
+                    let plan = s.plan(&input, &output, kind).unwrap();
+                    assert!(plan.is_chained() && plan.pass_count() == 1, "{spec}");
+                    // Twice through one plan: the tile states are cleared between runs.
+                    for _ in 0..2 {
+                        let mut rec = g.recorder();
+                        plan.record(&mut rec).unwrap();
+                        rec.run().unwrap();
+                        let got = output.read_blocking().unwrap();
+                        assert_eq!(got, cpu::scan(&data, kind), "{spec:?} n={n} {kind:?}");
+                        let total = data.iter().fold(0u32, |a, &b| a.wrapping_add(b));
+                        assert_eq!(plan.read_total::<u32>().unwrap(), total);
+                    }
+                    let other = two_level.scan_slice(&data, kind).unwrap();
+                    assert_eq!(other, cpu::scan(&data, kind), "reduce-then-scan n={n}");
+                }
+                let flags: Vec<u32> = (0..n).map(|i| (data[i] % 3 == 0) as u32).collect();
+                let fb = Buffer::from_slice(g, &flags).unwrap();
+                let c = s.compact(&fb, 64).unwrap();
+                assert_eq!(
+                    c.read_indices().unwrap(),
+                    cpu::compact(&flags),
+                    "{spec:?} n={n}"
+                );
+            }
+        }
+        // f32 keeps its fixed order of additions: never chained.
+        let f = Buffer::from_slice(g, &vec![1.0f32; 5000]).unwrap();
+        let o = Buffer::<f32>::zeroed(g, 5000).unwrap();
+        assert!(
+            !two_level
+                .plan(&f, &o, ScanKind::Inclusive)
+                .unwrap()
+                .is_chained()
+        );
+        let s = Scanner::new(g).unwrap();
+        assert!(!s.plan(&f, &o, ScanKind::Inclusive).unwrap().is_chained());
     }
 
     #[test]

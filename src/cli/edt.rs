@@ -48,6 +48,10 @@ pub struct EdtArgs {
     /// Print the error table of the result against the exact CPU transform.
     #[arg(long)]
     report: bool,
+    /// Time the transform this many more times and print the median, per pass on the GPU (GPU
+    /// timestamps where the adapter has them, after a 200 ms warm-up).
+    #[arg(long, default_value_t = 0)]
+    repeat: usize,
     /// Overwrite existing output files.
     #[arg(long)]
     force: bool,
@@ -181,6 +185,77 @@ fn summary(t: &Transform) -> String {
     }
 }
 
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Runs the CPU transform `reps` times and prints the median wall time.
+fn time_cpu(mask: &Mask, method: Method, opts: &Options, reps: usize) -> CliResult {
+    let mut times = Vec::with_capacity(reps);
+    for _ in 0..reps {
+        let t0 = Instant::now();
+        cpu::run(mask, method, opts)?;
+        times.push(t0.elapsed().as_secs_f64() * 1e3);
+    }
+    println!(
+        "CPU wall time, median of {reps} ({} threads): {:.3} ms",
+        rayon::current_num_threads(),
+        median(times)
+    );
+    Ok(())
+}
+
+/// Times the plan `reps` times, each pass in a scope of its own, and prints the median of every
+/// pass and of the whole run (the sum of its passes).
+fn time_gpu(mask: &Mask, method: Method, opts: &Options, reps: usize) -> CliResult {
+    let gpu = Gpu::new()?;
+    let edt = Edt::new(&gpu)?;
+    let plan = edt.plan(mask.grid(), method, opts)?;
+    plan.upload(mask)?;
+    // An idle GPU runs its first submits at a low clock: spend a moment on untimed runs first.
+    let t0 = Instant::now();
+    while t0.elapsed() < std::time::Duration::from_millis(200) {
+        let mut rec = gpu.recorder();
+        plan.record(&mut rec)?;
+        rec.run()?;
+    }
+    let mut per_pass: Vec<(String, Vec<f64>)> = Vec::new();
+    let mut totals = Vec::with_capacity(reps);
+    let mut source = None;
+    for _ in 0..reps {
+        let mut rec = gpu.recorder();
+        plan.record_passes(&mut rec)?;
+        let t = rec.run()?;
+        source = Some(t.source);
+        totals.push(t.total().as_secs_f64() * 1e3);
+        if per_pass.is_empty() {
+            per_pass = t
+                .scopes
+                .iter()
+                .map(|s| (s.name.clone(), Vec::new()))
+                .collect();
+        }
+        for (p, s) in per_pass.iter_mut().zip(&t.scopes) {
+            p.1.push(s.duration.as_secs_f64() * 1e3);
+        }
+    }
+    let clock = match source {
+        Some(gpgpu_core::TimingSource::GpuTimestamps) => "GPU timestamps",
+        _ => "wall time, a submit per pass (the adapter has no timestamps)",
+    };
+    println!(
+        "{} passes on {}, median of {reps} ({clock}): {:.3} ms",
+        per_pass.len(),
+        gpu.info().name,
+        median(totals)
+    );
+    for (name, v) in per_pass {
+        println!("  {:>9.3} ms  {name}", median(v));
+    }
+    Ok(())
+}
+
 /// Runs `gpgpu edt`.
 pub fn run(a: EdtArgs) -> CliResult {
     super::npy::check_output(&a.out, a.force)?;
@@ -219,6 +294,13 @@ pub fn run(a: EdtArgs) -> CliResult {
         elapsed.as_secs_f64() * 1e3,
         summary(&t)
     );
+    if a.repeat > 0 {
+        if on_cpu {
+            time_cpu(&mask, a.method, &opts, a.repeat)?;
+        } else {
+            time_gpu(&mask, a.method, &opts, a.repeat)?;
+        }
+    }
     if a.report {
         let exact = cpu::exact(&mask, &opts)?;
         let r = ErrorReport::compare(&t, &exact)?;

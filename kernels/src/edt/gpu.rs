@@ -634,6 +634,16 @@ impl EdtPlan {
         Ok(())
     }
 
+    /// Records the transform with each pass in a timing scope of its own, named after the pass
+    /// (`"jfa step 1024"`, `"envelope y (...)"`): where a run's time goes. Scopes do not nest, so
+    /// call it outside one.
+    pub fn record_passes(&self, rec: &mut Recorder) -> Result<()> {
+        for s in &self.steps {
+            rec.scope(&s.name, |r| s.record(r))?;
+        }
+        Ok(())
+    }
+
     /// Linear index of each element's nearest seed ([`super::NONE`] for none), after a recorded run.
     pub fn features(&self) -> &Buffer<u32> {
         &self.feats[self.result]

@@ -1,13 +1,20 @@
-// Prefix sums by reduce-then-scan, and stream compaction.
+// Prefix sums and stream compaction, two ways over tiles of TILE = WG * ITEMS elements:
 //
-// A level is scanned in tiles of TILE = WG * ITEMS elements: `reduce_blocks` writes each tile's
-// sum; those sums are scanned (recursively, the top level in one workgroup) into per-tile carries;
-// `downsweep` scans each tile and adds its carry. Every invocation owns ITEMS consecutive elements,
-// staged through workgroup memory so that global loads and stores stay coalesced. No inter-
-// workgroup communication within a dispatch, so no forward-progress assumption.
+// - Reduce-then-scan (any element type): `reduce_blocks` writes each tile's sum; those sums are
+//   scanned (recursively, the top level in one workgroup) into per-tile carries; `downsweep`
+//   scans each tile and adds its carry. No communication between the workgroups of a dispatch,
+//   and a fixed order of additions, so f32 results repeat bit for bit.
+// - A chained scan with decoupled look-back (integers only: the order in which a tile adds its
+//   predecessors' sums depends on timing, which only an associative sum can ignore): `chained`
+//   reads the input once and writes it once in one dispatch. Tiles are numbered in the order
+//   their workgroups start, so a tile waits only on tiles already running; one that waits longer
+//   than SPINS polls sums the tile it waits on itself, so nothing hangs without forward-progress
+//   guarantees either.
 //
-// The header defines E (f32, i32 or u32), WG, ITEMS, and includes a wg_* file (Lane, wg_sum,
-// wg_exclusive). i32 and u32 sums wrap, as integer addition does on the CPU with wrapping_add.
+// Every invocation owns ITEMS consecutive elements, staged through workgroup memory so that
+// global loads and stores stay coalesced. The header defines E (f32, i32 or u32), WG, ITEMS,
+// SPINS, and includes a wg_* file (Lane, wg_sum, wg_exclusive). i32 and u32 sums wrap, as integer
+// addition does on the CPU with wrapping_add.
 #include "gpgpu/index.wgsl"
 
 struct Params {
@@ -44,6 +51,10 @@ const TILE: u32 = WG * ITEMS;
 // [total bits, indirect x, y, z]
 @group(0) @binding(3) var<storage, read_write> totals: array<u32>;
 @group(0) @binding(4) var<uniform> p: Params;
+// Chained scan: [0] numbers the tiles; tile t's state is in words 1 + 2t (low 16 bits of its
+// value) and 2 + 2t (high 16 bits), each with the state in its upper half. The halves are
+// separate atomics, so a reader trusts a value only when both halves carry the same state.
+@group(0) @binding(5) var<storage, read_write> status: array<atomic<u32>>;
 
 // Padded so that invocations reading ITEMS consecutive elements hit distinct banks.
 var<workgroup> tile: array<E, TILE + TILE / 32u>;
@@ -84,13 +95,11 @@ fn reduce_blocks(l: Lane) {
     }
 }
 
-@compute @workgroup_size(WG)
-fn downsweep(l: Lane) {
-    let g = gpgpu_group_index(l.wid, l.nwg);
-    if g >= p.groups {
-        return;
-    }
-    let base = g * TILE;
+// Tile staging and the per-invocation scan, shared by `downsweep` and `chained`: run[j] is the
+// invocation's own prefix of its ITEMS elements.
+var<private> run: array<E, ITEMS>;
+
+fn stage(base: u32, l: Lane) {
     for (var k = 0u; k < ITEMS; k++) {
         let j = k * WG + l.lid;
         var v = E(0);
@@ -100,10 +109,12 @@ fn downsweep(l: Lane) {
         tile[slot(j)] = v;
     }
     workgroupBarrier();
+}
 
+// Scans the invocation's ITEMS staged elements into `run`; returns their sum.
+fn scan_own(l: Lane) -> E {
     let first = l.lid * ITEMS;
     let inclusive = (p.flags & INCLUSIVE) != 0u;
-    var run: array<E, ITEMS>;
     var t = E(0);
     for (var j = 0u; j < ITEMS; j++) {
         let x = tile[slot(first + j)];
@@ -115,13 +126,13 @@ fn downsweep(l: Lane) {
             t = t + x;
         }
     }
-    let before = wg_exclusive(t, l);
-    var c = E(0);
-    if (p.flags & CARRY) != 0u {
-        c = carry[g];
-    }
-    let off = c + before;
+    return t;
+}
 
+// Writes the tile at `base` with `off` (everything before the invocation's first element) added,
+// or, compacting, each set element's index; the last tile also writes the grand total.
+fn finish(base: u32, last: bool, off: E, t: E, l: Lane) {
+    let first = l.lid * ITEMS;
     if (p.flags & COMPACT) != 0u {
         for (var j = 0u; j < ITEMS; j++) {
             let i = base + first + j;
@@ -143,7 +154,7 @@ fn downsweep(l: Lane) {
         }
     }
 
-    if (p.flags & TOTAL) != 0u && l.lid == WG - 1u {
+    if (p.flags & TOTAL) != 0u && last && l.lid == WG - 1u {
         let total = off + t;
         totals[0] = bitcast<u32>(total);
         if p.group_size != 0u {
@@ -160,4 +171,122 @@ fn downsweep(l: Lane) {
             totals[3] = args.z;
         }
     }
+}
+
+@compute @workgroup_size(WG)
+fn downsweep(l: Lane) {
+    let g = gpgpu_group_index(l.wid, l.nwg);
+    if g >= p.groups {
+        return;
+    }
+    let base = g * TILE;
+    stage(base, l);
+    let t = scan_own(l);
+    let before = wg_exclusive(t, l);
+    var c = E(0);
+    if (p.flags & CARRY) != 0u {
+        c = carry[g];
+    }
+    finish(base, true, c + before, t, l);
+}
+
+const ST_AGG: u32 = 1u; // the tile's own sum is published
+const ST_INC: u32 = 2u; // the sum of the tile and all before it is published
+
+struct Look {
+    state: u32,
+    bits: u32,
+}
+
+var<workgroup> wg_word: u32;
+var<workgroup> wg_look: Look;
+
+fn publish(t: u32, state: u32, bits: u32) {
+    atomicStore(&status[1u + 2u * t], (state << 16u) | (bits & 0xffffu));
+    atomicStore(&status[2u + 2u * t], (state << 16u) | (bits >> 16u));
+}
+
+// Tile t's state and value; halves caught between two states read as not ready.
+fn peek(t: u32) -> Look {
+    let lo = atomicLoad(&status[1u + 2u * t]);
+    let hi = atomicLoad(&status[2u + 2u * t]);
+    if (lo >> 16u) != (hi >> 16u) {
+        return Look(0u, 0u);
+    }
+    return Look(lo >> 16u, (hi << 16u) | (lo & 0xffffu));
+}
+
+// The sum of tile t's elements, by the whole workgroup (the look-back's fallback).
+fn tile_sum(t: u32, l: Lane) -> E {
+    let base = t * TILE;
+    var s = E(0);
+    for (var k = 0u; k < ITEMS; k++) {
+        let i = base + k * WG + l.lid;
+        if i < p.n {
+            s = s + load(i);
+        }
+    }
+    return wg_sum(s, l);
+}
+
+@compute @workgroup_size(WG)
+fn chained(l: Lane) {
+    if l.lid == 0u {
+        wg_word = atomicAdd(&status[0], 1u);
+    }
+    let g = workgroupUniformLoad(&wg_word);
+    // A folded grid has a few workgroups more than tiles.
+    if g >= p.groups {
+        return;
+    }
+    let base = g * TILE;
+    stage(base, l);
+    let t = scan_own(l);
+    let before = wg_exclusive(t, l);
+    if l.lid == WG - 1u {
+        wg_word = bitcast<u32>(before + t);
+    }
+    let agg = bitcast<E>(workgroupUniformLoad(&wg_word));
+
+    // Everything before this tile: predecessors' published sums, back to the first inclusive one.
+    var excl = E(0);
+    if g == 0u {
+        if l.lid == 0u {
+            publish(0u, ST_INC, bitcast<u32>(agg));
+        }
+    } else {
+        if l.lid == 0u {
+            publish(g, ST_AGG, bitcast<u32>(agg));
+        }
+        var k = g;
+        var spins = 0u;
+        loop {
+            if l.lid == 0u {
+                wg_look = peek(k - 1u);
+            }
+            let look = workgroupUniformLoad(&wg_look);
+            if look.state == ST_INC {
+                excl = excl + bitcast<E>(look.bits);
+                break;
+            }
+            if look.state == ST_AGG || spins >= SPINS {
+                if look.state == ST_AGG {
+                    excl = excl + bitcast<E>(look.bits);
+                } else {
+                    excl = excl + tile_sum(k - 1u, l);
+                }
+                k -= 1u;
+                spins = 0u;
+                if k == 0u {
+                    break;
+                }
+                continue;
+            }
+            spins += 1u;
+        }
+        if l.lid == 0u {
+            publish(g, ST_INC, bitcast<u32>(excl + agg));
+        }
+    }
+    finish(base, g + 1u == p.groups, excl + before, t, l);
 }
