@@ -114,10 +114,15 @@ for arg in "$@"; do
     edt-passes)
         python3 scripts/random_mask.py "$W/m2.npy" 4096,4096 0.001 1
         python3 scripts/random_mask.py "$W/m3.npy" 64,512,512 0.01 2
-        for m in exact 1+jfa; do
-            for d in 2 3; do
-                step "passes-$(tag "$m")-${d}d" "$B" edt "$W/m$d.npy" --method "$m" --repeat 20 \
-                    --out "$W/d.npy" --force
+        # A second build in .bin/gpgpu-base (say, the branch before a kernel change) runs too,
+        # for an A/B in one call.
+        for bin in "$B" .bin/gpgpu-base; do
+            [ -x "$bin" ] || continue
+            for m in exact 1+jfa; do
+                for d in 2 3; do
+                    step "passes-$(basename "$bin")-$(tag "$m")-${d}d" "$bin" edt "$W/m$d.npy" \
+                        --method "$m" --repeat 20 --out "$W/d.npy" --force
+                done
             done
         done
         rm -f "$W"/*.npy

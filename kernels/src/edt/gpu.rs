@@ -259,12 +259,13 @@ impl Edt {
         EdtPlan::new(self, grid, geo, method, opts)
     }
 
-    /// Compile-time switches: the metric (integer or table-summed f32) and the periodic axes.
+    /// Compile-time switches: the metric (integer or table-summed f32), the periodic axes, and
+    /// the code's bit layout.
     fn header(&self, geo: &Geo) -> String {
         let wrap: u32 = (0..3).map(|a| (geo.wrap[a] as u32) << a).sum();
         format!(
-            "const FLOAT: bool = {};\nconst WRAP: u32 = {wrap}u;\n",
-            geo.float
+            "const FLOAT: bool = {};\nconst WRAP: u32 = {wrap}u;\nconst BY: u32 = {}u;\nconst BZ: u32 = {}u;\n",
+            geo.float, geo.bits[1], geo.bits[2]
         )
     }
 

@@ -1,6 +1,7 @@
 // Shared by every distance-transform pass: parameters, feature codes, the metric, and the
-// output of a run's last pass. The including source defines `const FLOAT: bool` and
-// `const WRAP: u32` (bit a: axis a is periodic), so each variant compiles only its own metric.
+// output of a run's last pass. The including source defines `const FLOAT: bool`, `const WRAP:
+// u32` (bit a: axis a is periodic) and `const BY: u32`, `const BZ: u32` (the code's bits of y and
+// z), so each variant compiles only its own metric and decodes codes with constant shifts.
 //
 // Feature codes pack a seed's coordinates as x << (by + bz) | y << bz | z, so comparing codes
 // compares seeds by (x, y, z): the tie rule. Squared distances travel as u32 bits: integers, or
@@ -43,16 +44,16 @@ fn wraps(axis: u32) -> bool {
 }
 
 fn code_of(x: u32, y: u32, z: u32) -> u32 {
-    return (x << (P.by + P.bz)) | (y << P.bz) | z;
+    return (x << (BY + BZ)) | (y << BZ) | z;
 }
 fn code_x(c: u32) -> u32 {
-    return c >> (P.by + P.bz);
+    return c >> (BY + BZ);
 }
 fn code_y(c: u32) -> u32 {
-    return (c >> P.bz) & ((1u << P.by) - 1u);
+    return (c >> BZ) & ((1u << BY) - 1u);
 }
 fn code_z(c: u32) -> u32 {
-    return c & ((1u << P.bz) - 1u);
+    return c & ((1u << BZ) - 1u);
 }
 
 fn adelta(a: u32, b: u32, n: u32, wrap: bool) -> u32 {
@@ -73,6 +74,13 @@ fn vadd(a: u32, b: u32) -> u32 {
 // Squared distance between an element and a seed; in float mode a sum of table terms in x, y, z
 // order (no multiply left to fuse into an add), so the CPU twin repeats it bit for bit.
 fn dist2(x: u32, y: u32, z: u32, fx: u32, fy: u32, fz: u32) -> u32 {
+    if (!FLOAT && WRAP == 0u) {
+        // Wrapping differences square to the same value as their magnitudes (mod 2^32).
+        let ex = x - fx;
+        let ey = y - fy;
+        let ez = z - fz;
+        return ex * ex + ey * ey + ez * ez;
+    }
     let dx = adelta(x, fx, P.w, wraps(0u));
     let dy = adelta(y, fy, P.h, wraps(1u));
     let dz = adelta(z, fz, P.d, wraps(2u));

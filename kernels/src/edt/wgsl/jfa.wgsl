@@ -33,23 +33,33 @@ fn jfa_pass(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let q = (z * P.h + y) * P.w + x;
+    // The taps' coordinates per axis, computed once (-1: outside).
+    var tx: array<i32, 3>;
+    var ty: array<i32, 3>;
+    var tz: array<i32, 3>;
+    for (var o = -1; o <= 1; o++) {
+        tx[o + 1] = tap(x, o, P.w, P.kx, wraps(0u));
+        ty[o + 1] = tap(y, o, P.h, P.ky, wraps(1u));
+        tz[o + 1] = tap(z, o, P.d, P.kz, wraps(2u));
+    }
+    // No seed yet: VNONE is past every squared distance, so the first seed found wins.
     var best = NONE;
-    var bestv = 0u;
+    var bestv = VNONE;
     // RX, RY, RZ (header constants, 0 for one-element axes) fix the trip counts, so the taps
     // unroll and their loads can be in flight together.
     for (var oz = -RZ; oz <= RZ; oz++) {
-        let nz = tap(z, oz, P.d, P.kz, wraps(2u));
+        let nz = tz[oz + 1];
         if (nz < 0) {
             continue;
         }
         for (var oy = -RY; oy <= RY; oy++) {
-            let ny = tap(y, oy, P.h, P.ky, wraps(1u));
+            let ny = ty[oy + 1];
             if (ny < 0) {
                 continue;
             }
             let row = (u32(nz) * P.h + u32(ny)) * P.w;
             for (var ox = -RX; ox <= RX; ox++) {
-                let nx = tap(x, ox, P.w, P.kx, wraps(0u));
+                let nx = tx[ox + 1];
                 if (nx < 0) {
                     continue;
                 }
@@ -66,7 +76,7 @@ fn jfa_pass(@builtin(global_invocation_id) gid: vec3<u32>) {
                     continue;
                 }
                 let v = dist2_code(x, y, z, f);
-                if (best == NONE || v < bestv || (v == bestv && f < best)) {
+                if (v < bestv || (v == bestv && f < best)) {
                     best = f;
                     bestv = v;
                 }
