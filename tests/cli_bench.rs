@@ -288,6 +288,33 @@ fn renderer_methods_against_the_reference() {
 }
 
 #[test]
+fn help_names_every_family() {
+    let o = gpgpu(&["bench", "--only", "nosuch"]);
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    let known = err
+        .split("known: ")
+        .nth(1)
+        .expect("the error lists the families");
+    let help = ok(&gpgpu(&["bench", "--help"]));
+    let only = help
+        .split("--only <ONLY>")
+        .nth(1)
+        .and_then(|t| t.split("--sizes").next())
+        .unwrap()
+        .split_whitespace()
+        .collect::<Vec<_>>()
+        .join(" ");
+    for name in known.trim().split(", ") {
+        assert!(
+            only.contains(&format!(" {name},")) || only.ends_with(&format!(" {name}")),
+            "--only's help lacks {name}: {only}"
+        );
+        // And each family's meaning of a size is listed.
+        assert!(help.contains(&format!("\n  {name} ")), "{name}: {help}");
+    }
+}
+
+#[test]
 fn bad_input_fails_cleanly() {
     fails_with(
         &gpgpu(&["bench", "--only", "nosuch"]),
