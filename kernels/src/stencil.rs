@@ -1,5 +1,7 @@
 //! A 2D 5-point stencil (heat diffusion, Jacobi relaxation) stepped through a [`PingPong`] pair:
 //! N steps are N dispatches in one submit, each reading the front buffer and writing the back.
+//! Grids whose width is a multiple of 4 step four cells an invocation with vec4 loads and stores
+//! (`wgsl/stencil4.wgsl`); others one cell an invocation. Both add in the same order.
 //!
 //! A grid is an `ndarray` of shape `(height, width)`, row-major, x along the rows. One step is
 //! `u' = center * u + neighbor * ((west + east) + (north + south))`; neighbours past the edge come
@@ -103,6 +105,8 @@ const WGY: u32 = 8;
 pub struct Stencil {
     gpu: Gpu,
     kernel: Kernel,
+    // Four cells an invocation (the width is a multiple of 4).
+    quads: bool,
     params: Buffer<Params>,
     width: usize,
     height: usize,
@@ -194,10 +198,16 @@ impl Stencil {
                 max: max as u64 * 4,
             });
         }
+        let quads = width % 4 == 0;
+        let (label, source, entry) = if quads {
+            ("stencil4.wgsl", include_str!("wgsl/stencil4.wgsl"), "step4")
+        } else {
+            ("stencil.wgsl", include_str!("wgsl/stencil.wgsl"), "step")
+        };
         let kernel = gpu.kernel_with(&KernelDesc {
-            label: "stencil.wgsl",
-            source: include_str!("wgsl/stencil.wgsl"),
-            entry: "step",
+            label,
+            source,
+            entry,
             constants: &[
                 ("WGX", WGX as f64),
                 ("WGY", WGY as f64),
@@ -222,12 +232,19 @@ impl Stencil {
         Ok(Self {
             gpu: gpu.clone(),
             kernel,
+            quads,
             params,
             width,
             height,
             weights,
             boundary,
         })
+    }
+
+    /// Whether each invocation steps four cells (vec4 loads and stores): widths that are a
+    /// multiple of 4.
+    pub fn steps_quads(&self) -> bool {
+        self.quads
     }
 
     /// Grid width (cells per row).
@@ -281,11 +298,12 @@ impl Stencil {
         }
         for _ in 0..steps {
             let bg = field.bindings.current(&field.pp);
-            rec.dispatch_grid(
-                &self.kernel,
-                &[bg],
-                [self.width as u32, self.height as u32, 1],
-            )?;
+            let x = if self.quads {
+                self.width / 4
+            } else {
+                self.width
+            };
+            rec.dispatch_grid(&self.kernel, &[bg], [x as u32, self.height as u32, 1])?;
             field.pp.swap();
         }
         Ok(())
@@ -377,15 +395,20 @@ mod tests {
         for &(w, h) in &[
             (1usize, 1usize),
             (1, 7),
+            (4, 1),
+            (4, 5),
             (5, 3),
+            (8, 2),
             (33, 17),
             (64, 64),
             (130, 70),
+            (132, 37),
         ] {
             let init = Array2::from_shape_fn((h, w), |_| rg.random::<f32>());
             for b in BOUNDARIES {
                 for weights in [Weights::heat(0.2), Weights::jacobi()] {
                     let st = Stencil::new(g, w, h, weights, b).unwrap();
+                    assert_eq!(st.steps_quads(), w % 4 == 0);
                     // Odd and even step counts end in either buffer of the pair.
                     for steps in [0u32, 1, 2, 7] {
                         let gpu_out = st.run(init.view(), steps).unwrap();
