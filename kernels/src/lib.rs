@@ -34,6 +34,10 @@ use gpgpu_core::Gpu;
 
 /// The WGSL files kernels pull in with `#include`, by name.
 const INCLUDES: &[(&str, &str)] = &[
+    (
+        "kernels/stencil/common.wgsl",
+        include_str!("wgsl/stencil/common.wgsl"),
+    ),
     ("kernels/reduce.wgsl", include_str!("wgsl/reduce.wgsl")),
     (
         "kernels/reduce/acc_fsum.wgsl",

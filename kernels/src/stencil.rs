@@ -198,6 +198,7 @@ impl Stencil {
                 max: max as u64 * 4,
             });
         }
+        crate::register_includes(gpu);
         let quads = width % 4 == 0;
         let (label, source, entry) = if quads {
             ("stencil4.wgsl", include_str!("wgsl/stencil4.wgsl"), "step4")

@@ -75,13 +75,10 @@ fn ceil_div(a: u32, b: u32) -> u32 {
     return a / b + select(0u, 1u, a % b != 0u);
 }
 
-@compute @workgroup_size(WG)
-fn reduce_blocks(l: Lane) {
-    let g = gpgpu_group_index(l.wid, l.nwg);
-    if g >= p.groups {
-        return;
-    }
-    let base = g * TILE;
+// The sum of tile t's elements, by the whole workgroup (`reduce_blocks`, and the look-back's
+// fallback).
+fn tile_sum(t: u32, l: Lane) -> E {
+    let base = t * TILE;
     var s = E(0);
     for (var k = 0u; k < ITEMS; k++) {
         let i = base + k * WG + l.lid;
@@ -89,7 +86,16 @@ fn reduce_blocks(l: Lane) {
             s = s + load(i);
         }
     }
-    let t = wg_sum(s, l);
+    return wg_sum(s, l);
+}
+
+@compute @workgroup_size(WG)
+fn reduce_blocks(l: Lane) {
+    let g = gpgpu_group_index(l.wid, l.nwg);
+    if g >= p.groups {
+        return;
+    }
+    let t = tile_sum(g, l);
     if l.lid == 0u {
         dst[g] = t;
     }
@@ -214,19 +220,6 @@ fn peek(t: u32) -> Look {
         return Look(0u, 0u);
     }
     return Look(lo >> 16u, (hi << 16u) | (lo & 0xffffu));
-}
-
-// The sum of tile t's elements, by the whole workgroup (the look-back's fallback).
-fn tile_sum(t: u32, l: Lane) -> E {
-    let base = t * TILE;
-    var s = E(0);
-    for (var k = 0u; k < ITEMS; k++) {
-        let i = base + k * WG + l.lid;
-        if i < p.n {
-            s = s + load(i);
-        }
-    }
-    return wg_sum(s, l);
 }
 
 @compute @workgroup_size(WG)

@@ -3,53 +3,26 @@
 // out as one vec4 store, as the copy kernel moves memory; west and east of the four are two
 // scalar reads from lines the neighbouring invocations load anyway. The additions are the scalar
 // kernel's, in its order: out = center * u + neighbor * ((west + east) + (north + south)).
-
-struct Params {
-    w: u32,
-    h: u32,
-    center: f32,
-    neighbor: f32,
-    fixed: f32,
-    pad0: u32,
-    pad1: u32,
-    pad2: u32,
-}
+#include "kernels/stencil/common.wgsl"
 
 @group(0) @binding(0) var<storage, read> src: array<vec4<f32>>;
 @group(0) @binding(1) var<storage, read_write> dst: array<vec4<f32>>;
-@group(0) @binding(2) var<uniform> p: Params;
 
-override WGX: u32 = 32;
-override WGY: u32 = 8;
-override BOUNDARY: u32 = 0;
-
-// Cell (x, y) of row y, x past either edge taken from the boundary.
+// Cell x of row y (y on the grid), x past either edge taken from the boundary.
 fn cell(x: i32, y: u32) -> f32 {
-    let w = i32(p.w);
-    var xx = x;
-    if BOUNDARY == 0u {
-        xx = clamp(x, 0, w - 1);
-    } else if BOUNDARY == 1u {
-        xx = select(select(x, x - w, x >= w), x + w, x < 0);
-    } else if x < 0 || x >= w {
+    if fixed_at(x, i32(p.w)) {
         return p.fixed;
     }
-    let i = y * p.w + u32(xx);
+    let i = y * p.w + u32(edge(x, i32(p.w)));
     return src[i >> 2u][i & 3u];
 }
 
 // The four cells of vec4 column c in row y, y past either edge taken from the boundary.
 fn quad(c: u32, y: i32) -> vec4<f32> {
-    let h = i32(p.h);
-    var yy = y;
-    if BOUNDARY == 0u {
-        yy = clamp(y, 0, h - 1);
-    } else if BOUNDARY == 1u {
-        yy = select(select(y, y - h, y >= h), y + h, y < 0);
-    } else if y < 0 || y >= h {
+    if fixed_at(y, i32(p.h)) {
         return vec4<f32>(p.fixed);
     }
-    return src[u32(yy) * (p.w >> 2u) + c];
+    return src[u32(edge(y, i32(p.h))) * (p.w >> 2u) + c];
 }
 
 @compute @workgroup_size(WGX, WGY)
