@@ -135,6 +135,20 @@ fn scan_own(l: Lane) -> E {
     return t;
 }
 
+struct Own {
+    // The invocation's ITEMS elements summed.
+    sum: E,
+    // Everything before them in the tile.
+    before: E,
+}
+
+// Stages the tile at `base` and scans it: `run` holds each invocation's own prefixes.
+fn scan_tile(base: u32, l: Lane) -> Own {
+    stage(base, l);
+    let t = scan_own(l);
+    return Own(t, wg_exclusive(t, l));
+}
+
 // Writes the tile at `base` with `off` (everything before the invocation's first element) added,
 // or, compacting, each set element's index; the last tile also writes the grand total.
 fn finish(base: u32, last: bool, off: E, t: E, l: Lane) {
@@ -186,9 +200,9 @@ fn downsweep(l: Lane) {
         return;
     }
     let base = g * TILE;
-    stage(base, l);
-    let t = scan_own(l);
-    let before = wg_exclusive(t, l);
+    let own = scan_tile(base, l);
+    let t = own.sum;
+    let before = own.before;
     var c = E(0);
     if (p.flags & CARRY) != 0u {
         c = carry[g];
@@ -233,9 +247,9 @@ fn chained(l: Lane) {
         return;
     }
     let base = g * TILE;
-    stage(base, l);
-    let t = scan_own(l);
-    let before = wg_exclusive(t, l);
+    let own = scan_tile(base, l);
+    let t = own.sum;
+    let before = own.before;
     if l.lid == WG - 1u {
         wg_word = bitcast<u32>(before + t);
     }
