@@ -14,7 +14,7 @@
 #   bench:F,G     the same for families F,G only (to split bench-full over calls if it runs long)
 #   render        the renderer at 1280x1024, 16 iterations, every method and view, 50 frames each
 #   reduce-sweep  gpgpu bench --only reduce --full under GPGPU_REDUCE_TUNING specs
-#   scan-sweep    gpgpu bench --only scan --full under GPGPU_SCAN_TUNING specs
+#   scan-sweep    gpgpu bench --only scan --full under GPGPU_SCAN_TUNING specs (chained or not)
 #   edt-sweep     gpgpu bench --only edt --full under GPGPU_EDT_TUNING specs, and both bakes
 #   edt-passes    gpgpu edt --repeat: each pass's GPU time, exact and 1+jfa, 4096^2 and 512x512x64
 set -uo pipefail
@@ -92,7 +92,7 @@ for arg in "$@"; do
         anchors
         ;;
     scan-sweep)
-        for spec in "" items=4 items=12 items=16 items=24; do
+        for spec in "" lookback=0 spins=0 items=16; do
             GPGPU_SCAN_TUNING=$spec step "scan-$(tag "$spec")" "$B" bench --only scan \
                 --full --out "$W/$job/scan-$(tag "$spec")" --force
         done

@@ -109,8 +109,9 @@ pub struct Tuning {
     /// Integer scans and compaction in one chained pass with decoupled look-back (else
     /// reduce-then-scan, as f32 always is).
     pub lookback: bool,
-    /// Polls of a predecessor tile's state before a waiting tile sums that tile's elements
-    /// itself (0 to 65536; 0 sums every predecessor found unpublished at once).
+    /// Polls a waiting tile repeats while its nearest predecessor is unpublished, before it sums
+    /// that tile's elements itself (0 to 65536; 0: at the first unpublished poll). Predecessors
+    /// are polled in windows of 256, one per invocation.
     pub spins: u32,
 }
 

@@ -219,7 +219,9 @@ struct Look {
 }
 
 var<workgroup> wg_word: u32;
-var<workgroup> wg_look: Look;
+// The look-back window's end: 2 i for the first tile not ready (at distance i + 1), 2 i + 1 for
+// the first inclusive sum; the smallest wins.
+var<workgroup> wg_stop: atomic<u32>;
 
 fn publish(t: u32, state: u32, bits: u32) {
     atomicStore(&status[1u + 2u * t], (state << 16u) | (bits & 0xffffu));
@@ -265,31 +267,51 @@ fn chained(l: Lane) {
         if l.lid == 0u {
             publish(g, ST_AGG, bitcast<u32>(agg));
         }
+        // Windows of WG predecessors at a time, one per invocation: the sums up to the nearest
+        // inclusive one are added; a tile not ready yet ends the window, and is polled again.
         var k = g;
         var spins = 0u;
         loop {
             if l.lid == 0u {
-                wg_look = peek(k - 1u);
+                atomicStore(&wg_stop, 2u * WG);
             }
-            let look = workgroupUniformLoad(&wg_look);
-            if look.state == ST_INC {
-                excl = excl + bitcast<E>(look.bits);
+            workgroupBarrier();
+            var look = Look(0u, 0u);
+            if l.lid < k {
+                look = peek(k - 1u - l.lid);
+                if look.state == ST_INC {
+                    atomicMin(&wg_stop, 2u * l.lid + 1u);
+                } else if look.state != ST_AGG {
+                    atomicMin(&wg_stop, 2u * l.lid);
+                }
+            } else {
+                atomicMin(&wg_stop, 2u * l.lid);
+            }
+            workgroupBarrier();
+            if l.lid == 0u {
+                wg_word = atomicLoad(&wg_stop);
+            }
+            let stop = workgroupUniformLoad(&wg_word);
+            let count = (stop >> 1u) + (stop & 1u);
+            if count > 0u {
+                var mine = E(0);
+                if l.lid < count {
+                    mine = bitcast<E>(look.bits);
+                }
+                excl = excl + wg_sum(mine, l);
+                k -= count;
+                spins = 0u;
+            } else {
+                spins += 1u;
+                if spins > SPINS {
+                    excl = excl + tile_sum(k - 1u, l);
+                    k -= 1u;
+                    spins = 0u;
+                }
+            }
+            if (stop & 1u) == 1u || k == 0u {
                 break;
             }
-            if look.state == ST_AGG || spins >= SPINS {
-                if look.state == ST_AGG {
-                    excl = excl + bitcast<E>(look.bits);
-                } else {
-                    excl = excl + tile_sum(k - 1u, l);
-                }
-                k -= 1u;
-                spins = 0u;
-                if k == 0u {
-                    break;
-                }
-                continue;
-            }
-            spins += 1u;
         }
         if l.lid == 0u {
             publish(g, ST_INC, bitcast<u32>(excl + agg));
