@@ -92,7 +92,7 @@ for arg in "$@"; do
         anchors
         ;;
     scan-sweep)
-        for spec in "" lookback=0 spins=0 items=16; do
+        for spec in "" lookback=1 lookback=1,window=8 lookback=1,window=1; do
             GPGPU_SCAN_TUNING=$spec step "scan-$(tag "$spec")" "$B" bench --only scan \
                 --full --out "$W/$job/scan-$(tag "$spec")" --force
         done

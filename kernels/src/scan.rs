@@ -2,18 +2,21 @@
 //!
 //! Tiles of 256 x [`Tuning::items`] elements (2048 by default), scanned two ways:
 //!
-//! - **f32: reduce-then-scan.** Per-tile sums, a recursive scan of those sums into per-tile
-//!   carries, then a pass that scans every tile and adds its carry: the input is read twice and
-//!   written once, and the additions come in a fixed tree order, so results repeat bit for bit on
-//!   one adapter (they differ in the last bits from a sequential CPU sum).
-//! - **i32, u32 and compaction: one chained pass with decoupled look-back** (Merrill and
-//!   Garland, 2016): each tile publishes its sum, then adds up its predecessors' published sums
-//!   back to the first published prefix. The input is read once and written once. Which sums a
-//!   tile finds published depends on timing, harmless for integer sums (they associate) but not
-//!   for f32's. Tiles are numbered in the order their workgroups start, so a tile waits only on
-//!   tiles that are running, and a tile that waits past [`Tuning::spins`] polls sums its
-//!   predecessor's elements itself: no hang on adapters without forward-progress guarantees
-//!   either. `lookback=0` in [`Tuning`] selects reduce-then-scan for integers too.
+//! - **Reduce-then-scan** (the default). Per-tile sums, a recursive scan of those sums into
+//!   per-tile carries, then a pass that scans every tile and adds its carry: the input is read
+//!   twice and written once, and the additions come in a fixed tree order, so f32 results repeat
+//!   bit for bit on one adapter (they differ in the last bits from a sequential CPU sum).
+//! - **One chained pass with decoupled look-back** (Merrill and Garland, 2016), for i32, u32 and
+//!   compaction with `lookback=1` in [`Tuning`]: each tile publishes its sum, then adds up its
+//!   predecessors' published sums, [`Tuning::window`] x 256 at a time, back to the first
+//!   published prefix. The input is read once and written once. Which sums a tile finds
+//!   published depends on timing, harmless for integer sums (they associate) but not for f32's,
+//!   which never take this path. Tiles are numbered in the order their workgroups start, so a
+//!   tile waits only on tiles that are running, and a tile that waits past [`Tuning::spins`]
+//!   polls sums its predecessor's elements itself: no hang on adapters without forward-progress
+//!   guarantees either. It is not the default because on an H100 it measured slower (run 10 in
+//!   `BENCHMARKS.md`: 2^28 u32 in 2.9 ms against 2.4 ms): the look-back's round trips, not the
+//!   memory traffic, bound it there.
 //!
 //! Integer sums wrap (as `wrapping_add`).
 //!
@@ -99,8 +102,8 @@ impl std::fmt::Debug for Scanner {
     }
 }
 
-/// Knobs of the scan. `GPGPU_SCAN_TUNING=items=N,lookback=0|1,spins=N` sets them without a
-/// rebuild, for sweeps on real hardware.
+/// Knobs of the scan. `GPGPU_SCAN_TUNING=items=N,lookback=0|1,spins=N,window=N` sets them
+/// without a rebuild, for sweeps on real hardware.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Tuning {
     /// Consecutive elements each invocation scans (1 to 32): a tile is 256 times this, staged in
@@ -110,17 +113,20 @@ pub struct Tuning {
     /// reduce-then-scan, as f32 always is).
     pub lookback: bool,
     /// Polls a waiting tile repeats while its nearest predecessor is unpublished, before it sums
-    /// that tile's elements itself (0 to 65536; 0: at the first unpublished poll). Predecessors
-    /// are polled in windows of 256, one per invocation.
+    /// that tile's elements itself (0 to 65536; 0: at the first unpublished poll).
     pub spins: u32,
+    /// Predecessor tiles each invocation reads per look-back window (1 to 8): a window is 256
+    /// times this.
+    pub window: u32,
 }
 
 impl Default for Tuning {
     fn default() -> Self {
         Self {
             items: 8,
-            lookback: true,
+            lookback: false,
             spins: 256,
+            window: 4,
         }
     }
 }
@@ -153,13 +159,15 @@ fn workgroup_bytes(tuning: Tuning, subgroups: bool) -> u64 {
 impl crate::tuning::Knobs for Tuning {
     const VAR: &'static str = "GPGPU_SCAN_TUNING";
     const WHAT: &'static str = "scan tuning";
-    const EXPECTED: &'static str = "items=N (1 to 32), lookback=0|1 or spins=N (0 to 65536)";
+    const EXPECTED: &'static str =
+        "items=N (1 to 32), lookback=0|1, spins=N (0 to 65536) or window=N (1 to 8)";
 
     fn set(&mut self, key: &str, v: u32) -> bool {
         match key {
             "items" if crate::tuning::ITEMS.contains(&v) => self.items = v,
             "lookback" if v <= 1 => self.lookback = v == 1,
             "spins" if v <= 65536 => self.spins = v,
+            "window" if (1..=8).contains(&v) => self.window = v,
             _ => return false,
         }
         true
@@ -297,6 +305,7 @@ impl Scanner {
         let _ = writeln!(src, "const WG: u32 = {WG}u;");
         let _ = writeln!(src, "const ITEMS: u32 = {}u;", self.tuning.items);
         let _ = writeln!(src, "const SPINS: u32 = {}u;", self.tuning.spins);
+        let _ = writeln!(src, "const LOOK: u32 = {}u;", self.tuning.window);
         let wg = if self.subgroups {
             "kernels/scan/wg_subgroup.wgsl"
         } else {
@@ -749,8 +758,9 @@ mod tests {
     fn tuning_parses_and_refuses_what_it_cannot_run() {
         assert_eq!(Tuning::parse("").unwrap(), Tuning::default());
         assert_eq!(Tuning::parse("items=16").unwrap().items, 16);
-        let t = Tuning::parse("lookback=0,spins=7").unwrap();
-        assert!(!t.lookback && t.spins == 7 && t.items == Tuning::default().items);
+        let t = Tuning::parse("lookback=1,spins=7,window=2").unwrap();
+        assert!(t.lookback && t.spins == 7 && t.window == 2);
+        assert_eq!(t.items, Tuning::default().items);
         for bad in [
             "items=0",
             "items=33",
@@ -758,6 +768,8 @@ mod tests {
             "items",
             "lookback=2",
             "spins=65537",
+            "window=0",
+            "window=9",
         ] {
             let e = Tuning::parse(bad).unwrap_err().to_string();
             assert!(e.contains("scan tuning"), "{bad}: {e}");
@@ -821,8 +833,13 @@ mod tests {
     fn chained_scan_and_its_fallback_match_reduce_then_scan() {
         let g = gpu();
         let mut rg = rng(9);
-        let two_level = Scanner::with_tuning(g, Tuning::parse("lookback=0").unwrap()).unwrap();
-        for spec in ["", "spins=0", "items=1,spins=1", "items=3,spins=0"] {
+        let two_level = Scanner::new(g).unwrap();
+        for spec in [
+            "lookback=1",
+            "lookback=1,spins=0",
+            "lookback=1,items=1,spins=1,window=1",
+            "lookback=1,items=3,spins=0,window=8",
+        ] {
             let s = Scanner::with_tuning(g, Tuning::parse(spec).unwrap()).unwrap();
             for n in [2049usize, 70_001, 300_007] {
                 let data: Vec<u32> = (0..n).map(|_| rg.random()).collect();
@@ -854,17 +871,20 @@ mod tests {
                 );
             }
         }
-        // f32 keeps its fixed order of additions: never chained.
+        // f32 keeps its fixed order of additions: never chained; integers only when asked.
         let f = Buffer::from_slice(g, &vec![1.0f32; 5000]).unwrap();
         let o = Buffer::<f32>::zeroed(g, 5000).unwrap();
+        let chained = Scanner::with_tuning(g, Tuning::parse("lookback=1").unwrap()).unwrap();
         assert!(
-            !two_level
+            !chained
                 .plan(&f, &o, ScanKind::Inclusive)
                 .unwrap()
                 .is_chained()
         );
-        let s = Scanner::new(g).unwrap();
-        assert!(!s.plan(&f, &o, ScanKind::Inclusive).unwrap().is_chained());
+        let u = Buffer::from_slice(g, &vec![1u32; 5000]).unwrap();
+        let v = Buffer::<u32>::zeroed(g, 5000).unwrap();
+        let plan = two_level.plan(&u, &v, ScanKind::Inclusive).unwrap();
+        assert!(!plan.is_chained() && plan.pass_count() == 3);
     }
 
     #[test]

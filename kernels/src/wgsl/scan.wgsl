@@ -13,7 +13,7 @@
 //
 // Every invocation owns ITEMS consecutive elements, staged through workgroup memory so that
 // global loads and stores stay coalesced. The header defines E (f32, i32 or u32), WG, ITEMS,
-// SPINS, and includes a wg_* file (Lane, wg_sum, wg_exclusive). i32 and u32 sums wrap, as integer
+// SPINS, LOOK, and includes a wg_* file (Lane, wg_sum, wg_exclusive). i32 and u32 sums wrap, as integer
 // addition does on the CPU with wrapping_add.
 #include "gpgpu/index.wgsl"
 
@@ -267,25 +267,30 @@ fn chained(l: Lane) {
         if l.lid == 0u {
             publish(g, ST_AGG, bitcast<u32>(agg));
         }
-        // Windows of WG predecessors at a time, one per invocation: the sums up to the nearest
-        // inclusive one are added; a tile not ready yet ends the window, and is polled again.
+        // Windows of LOOK * WG predecessors at a time, LOOK per invocation (the tile at distance
+        // p + 1 read by invocation p % WG): the sums up to the nearest inclusive one are added; a
+        // tile not ready yet ends the window, and is polled again.
         var k = g;
         var spins = 0u;
         loop {
             if l.lid == 0u {
-                atomicStore(&wg_stop, 2u * WG);
+                atomicStore(&wg_stop, 2u * WG * LOOK);
             }
             workgroupBarrier();
-            var look = Look(0u, 0u);
-            if l.lid < k {
-                look = peek(k - 1u - l.lid);
-                if look.state == ST_INC {
-                    atomicMin(&wg_stop, 2u * l.lid + 1u);
-                } else if look.state != ST_AGG {
-                    atomicMin(&wg_stop, 2u * l.lid);
+            var looks: array<u32, LOOK>;
+            for (var m = 0u; m < LOOK; m++) {
+                let pos = m * WG + l.lid;
+                if pos < k {
+                    let look = peek(k - 1u - pos);
+                    looks[m] = look.bits;
+                    if look.state == ST_INC {
+                        atomicMin(&wg_stop, 2u * pos + 1u);
+                    } else if look.state != ST_AGG {
+                        atomicMin(&wg_stop, 2u * pos);
+                    }
+                } else {
+                    atomicMin(&wg_stop, 2u * pos);
                 }
-            } else {
-                atomicMin(&wg_stop, 2u * l.lid);
             }
             workgroupBarrier();
             if l.lid == 0u {
@@ -295,8 +300,10 @@ fn chained(l: Lane) {
             let count = (stop >> 1u) + (stop & 1u);
             if count > 0u {
                 var mine = E(0);
-                if l.lid < count {
-                    mine = bitcast<E>(look.bits);
+                for (var m = 0u; m < LOOK; m++) {
+                    if m * WG + l.lid < count {
+                        mine = mine + bitcast<E>(looks[m]);
+                    }
                 }
                 excl = excl + wg_sum(mine, l);
                 k -= count;
