@@ -14,9 +14,9 @@
 //!   which never take this path. Tiles are numbered in the order their workgroups start, so a
 //!   tile waits only on tiles that are running, and a tile that waits past [`Tuning::spins`]
 //!   polls sums its predecessor's elements itself: no hang on adapters without forward-progress
-//!   guarantees either. It is not the default because on an H100 it measured slower (run 10 in
-//!   `BENCHMARKS.md`: 2^28 u32 in 2.9 ms against 2.4 ms): the look-back's round trips, not the
-//!   memory traffic, bound it there.
+//!   guarantees either. It is not the default because on an H100 it measured slower (runs 10 and
+//!   11 in `BENCHMARKS.md`: 2^28 u32 in 2.9 ms against 2.4 ms): the look-back, not the memory
+//!   traffic, bounds it there.
 //!
 //! Integer sums wrap (as `wrapping_add`).
 //!
@@ -116,7 +116,7 @@ pub struct Tuning {
     /// that tile's elements itself (0 to 65536; 0: at the first unpublished poll).
     pub spins: u32,
     /// Predecessor tiles each invocation reads per look-back window (1 to 8): a window is 256
-    /// times this.
+    /// times this (H100, run 11: 1 is fastest; 4 and 8 cost more per window than they save).
     pub window: u32,
 }
 
@@ -126,7 +126,7 @@ impl Default for Tuning {
             items: 8,
             lookback: false,
             spins: 256,
-            window: 4,
+            window: 1,
         }
     }
 }
