@@ -110,7 +110,8 @@ pub fn time_gpu<E: From<gpgpu_core::Error>>(
     scoped: bool,
     mut record: impl FnMut(&mut Recorder) -> std::result::Result<(), E>,
 ) -> std::result::Result<GpuTiming, E> {
-    let mut run = || -> std::result::Result<_, E> {
+    let run = |record: &mut dyn FnMut(&mut Recorder) -> std::result::Result<(), E>|
+     -> std::result::Result<_, E> {
         let t0 = Instant::now();
         let mut rec = gpu.recorder();
         if scoped {
@@ -126,17 +127,33 @@ pub fn time_gpu<E: From<gpgpu_core::Error>>(
     };
     // Warm up for a count and for a least wall time: a GPU left idle by a long CPU twin sits
     // at its idle clock (an H200: 345 MHz against 1980 MHz boost) and a few short submits do
-    // not bring it back, which made rows after a CPU phase read 4-5x slow.
+    // not bring it back, which made rows after a CPU phase read 4-5x slow. Short runs go in
+    // batches that grow until a submit keeps the GPU busy for a few milliseconds: one short
+    // run a submit leaves it idle between submits, and the first row of each family still read
+    // slow on an H100 (run 9).
     let t0 = Instant::now();
     let mut done = 0;
-    while done < warmup || (done < 10_000 && t0.elapsed() < WARMUP_TIME) {
-        run()?;
+    for _ in 0..warmup {
+        run(&mut record)?;
         done += 1;
+    }
+    let mut batch = 1usize;
+    while done < 10_000 && t0.elapsed() < WARMUP_TIME {
+        let t = Instant::now();
+        let mut rec = gpu.recorder();
+        for _ in 0..batch {
+            record(&mut rec)?;
+        }
+        rec.run()?;
+        done += batch;
+        if t.elapsed() < Duration::from_millis(5) && batch < 1024 {
+            batch *= 2;
+        }
     }
     let (mut g, mut w) = (Vec::new(), Vec::new());
     let mut source = TimingSource::Wall;
     for _ in 0..reps.max(1) {
-        let (gt, wt, s) = run()?;
+        let (gt, wt, s) = run(&mut record)?;
         g.push(gt);
         w.push(wt);
         source = s;
