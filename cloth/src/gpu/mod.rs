@@ -46,6 +46,9 @@ const ARG_PARTICLES: usize = 0;
 const ARG_CELLS: usize = 3;
 const ARG_PARTIALS: usize = 6;
 const ARG_ONE: usize = 9;
+const ARG_TILES: usize = 12;
+/// integrate_jacobi's tile of particles (`TILE_W`, `TILE_H` in step.wgsl).
+const TILE: (u32, u32) = (16, 8);
 
 const FLAG_AWAKE: u32 = 1;
 const FLAG_SCRIPTED: u32 = 2;
@@ -478,11 +481,13 @@ impl GpuSolver {
                 max: (max_dim as u64).pow(3),
             })
         };
-        let mut real = Vec::with_capacity(12);
+        let mut real = Vec::with_capacity(15);
         real.extend(fold((n as u64).div_ceil(WG as u64))?);
         real.extend(fold((cells as u64).div_ceil(WG as u64))?);
         real.extend(fold(partials as u64)?);
         real.extend([1, 1, 1]);
+        let tiles = w.div_ceil(TILE.0 as usize) as u64 * h.div_ceil(TILE.1 as usize) as u64;
+        real.extend(fold(tiles)?);
         let args_real = Buffer::from_slice(gpu, &real)?;
         let args = Buffer::<u32>::zeroed(gpu, real.len())?;
         let batch_bufs: Vec<Buffer<BatchParams>> = crate::cpu::kernels::BATCHES
@@ -689,10 +694,10 @@ impl GpuSolver {
                 ARG_PARTICLES,
             )?;
             for pass in &self.plan {
-                let arg = if pass.kind == PassKind::Wind {
-                    ARG_CELLS
-                } else {
-                    ARG_PARTICLES
+                let arg = match pass.kind {
+                    PassKind::Wind => ARG_CELLS,
+                    PassKind::IntegrateJacobi => ARG_TILES,
+                    _ => ARG_PARTICLES,
                 };
                 rec.dispatch_indirect_with_offsets(
                     self.kernel(pass.kind)?,

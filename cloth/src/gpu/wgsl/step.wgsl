@@ -153,20 +153,72 @@ fn integrate(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg
 
 // Integrate and the first Jacobi iteration in one pass (and tethers and collisions, where
 // FUSE_CONSTRAIN): the same arithmetic as integrate then jacobi, with each neighbour's
-// predicted position recomputed rather than stored and read back. Writes the new iterate to
-// pos_out and leaves pos_in (the next substep's previous positions) and prev as they are.
-@compute @workgroup_size(WG)
+// predicted position computed rather than stored and read back. A workgroup takes a tile of
+// TILE_W x TILE_H particles: it predicts the tile and a ring of HALO particles around it once
+// into workgroup memory, and every particle reads its neighbours there (instead of each
+// recomputing up to 12 of them from global memory). Writes the new iterate to pos_out and
+// leaves pos_in (the next substep's previous positions) and prev as they are.
+const TILE_W: u32 = 16u;
+const TILE_H: u32 = 8u;
+// Bending constraints reach two particles away.
+const HALO: u32 = 2u;
+const SPAN_W: u32 = TILE_W + 2u * HALO;
+const SPAN_H: u32 = TILE_H + 2u * HALO;
+const SPAN: u32 = SPAN_W * SPAN_H;
+
+var<workgroup> tile_pred: array<vec4<f32>, SPAN>;
+var<workgroup> tile_split: array<f32, SPAN>;
+
+@compute @workgroup_size(TILE_W * TILE_H)
 fn integrate_jacobi(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>,
                     @builtin(local_invocation_index) li: u32) {
-    let i = particle(wid, nwg, li);
-    if i == NONE { return; }
+    let w = p.width;
+    let hh = p.height;
+    let tiles_x = (w + TILE_W - 1u) / TILE_W;
+    let tile = gpgpu_group_index(wid, nwg);
+    if tile >= tiles_x * ((hh + TILE_H - 1u) / TILE_H) { return; }
+    let x0 = i32((tile % tiles_x) * TILE_W) - i32(HALO);
+    let y0 = i32((tile / tiles_x) * TILE_H) - i32(HALO);
+    for (var k = li; k < SPAN; k += TILE_W * TILE_H) {
+        let gx = x0 + i32(k % SPAN_W);
+        let gy = y0 + i32(k / SPAN_W);
+        if gx >= 0 && gy >= 0 && gx < i32(w) && gy < i32(hh) {
+            let j = u32(gy) * w + u32(gx);
+            tile_pred[k] = predict(j);
+            tile_split[k] = split[j];
+        }
+    }
+    workgroupBarrier();
+    let lx = li % TILE_W + HALO;
+    let ly = li / TILE_W + HALO;
+    let x = u32(x0 + i32(lx));
+    let y = u32(y0 + i32(ly));
+    if x >= w || y >= hh { return; }
+    let i = y * w + x;
     clear_lambda(i);
-    let pi = predict(i);
+    let c = ly * SPAN_W + lx;
+    let pi = tile_pred[c];
     if pi.w == 0.0 {
         pos_out[i] = pi;
         return;
     }
-    var xi = pi.xyz + jacobi_sum(i, pi, true);
+    // jacobi_sum's loop, with the neighbours read from the tile.
+    let m = alive[i];
+    let ki = tile_split[c];
+    var sum = vec3<f32>(0.0);
+    for (var d = 0u; d < DIRS; d++) {
+        if (m & (1u << d)) == 0u { continue; }
+        if neighbour(x, y, d, w, hh) == NONE { continue; }
+        let o = dir_offset(d);
+        let cj = u32(i32(c) + o.y * i32(SPAN_W) + o.x);
+        let pj = tile_pred[cj];
+        let t = d >> 2u;
+        let cr = correction(pi.xyz, pi.w, ki, pj.xyz, pj.w, tile_split[cj], p.rest_length[t],
+                            p.stiffness[t], p.alpha[t], 0.0, p.limits.x, p.omega);
+        if XPBD && p.alpha[t] >= 0.0 { lambda[i * DIRS + d] = cr.w; }
+        sum += cr.xyz;
+    }
+    var xi = pi.xyz + sum;
     if FUSE_CONSTRAIN { xi = constrain_at(i, xi, pos_in[i].xyz, true); }
     pos_out[i] = vec4<f32>(xi, pi.w);
 }
@@ -189,9 +241,8 @@ fn split_counts(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) 
 }
 
 // The sum of particle i's Jacobi corrections (pi: its position, w its inverse mass, not 0),
-// with its neighbours at their predicted positions (and the multipliers just cleared) where
-// `predicted`, at the last iterate otherwise.
-fn jacobi_sum(i: u32, pi: vec4<f32>, predicted: bool) -> vec3<f32> {
+// with its neighbours at the last iterate (integrate_jacobi has its own, from the tile).
+fn jacobi_sum(i: u32, pi: vec4<f32>) -> vec3<f32> {
     let w = p.width;
     let x = i % w;
     let y = i / w;
@@ -202,11 +253,10 @@ fn jacobi_sum(i: u32, pi: vec4<f32>, predicted: bool) -> vec3<f32> {
         if (m & (1u << d)) == 0u { continue; }
         let j = neighbour(x, y, d, w, p.height);
         if j == NONE { continue; }
-        var pj: vec4<f32>;
-        if predicted { pj = predict(j); } else { pj = pos_in[j]; }
+        let pj = pos_in[j];
         let t = d >> 2u;
         var lam = 0.0;
-        if XPBD && !predicted { lam = lambda[i * DIRS + d]; }
+        if XPBD { lam = lambda[i * DIRS + d]; }
         let c = correction(pi.xyz, pi.w, ki, pj.xyz, pj.w, split[j], p.rest_length[t], p.stiffness[t],
                            p.alpha[t], lam, p.limits.x, p.omega);
         if XPBD && p.alpha[t] >= 0.0 { lambda[i * DIRS + d] = lam + c.w; }
@@ -225,7 +275,7 @@ fn jacobi(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: v
         pos_out[i] = pi;
         return;
     }
-    pos_out[i] = vec4<f32>(pi.xyz + jacobi_sum(i, pi, false), pi.w);
+    pos_out[i] = vec4<f32>(pi.xyz + jacobi_sum(i, pi), pi.w);
 }
 
 fn batch_class(x: u32, y: u32, d: u32) -> u32 {
