@@ -70,7 +70,8 @@
 //!
 //! The GPU solver computes the same things in fewer passes: with the Jacobi solver, steps 2,
 //! the first iteration of 3 and (where no other pass comes between) 5 are one pass, which
-//! recomputes each neighbour's step 2 instead of reading it back ([`gpu`]).
+//! makes step 2 for a tile of particles and its ring in workgroup memory instead of storing it
+//! and reading it back ([`gpu`]).
 //!
 //! [`SimParams`]: model::SimParams
 //! [`GpuCollider`]: model::GpuCollider
