@@ -179,6 +179,20 @@ fn integrate_jacobi(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgrou
     if tile >= tiles_x * ((hh + TILE_H - 1u) / TILE_H) { return; }
     let x0 = i32((tile % tiles_x) * TILE_W) - i32(HALO);
     let y0 = i32((tile / tiles_x) * TILE_H) - i32(HALO);
+    let lx = li % TILE_W + HALO;
+    let ly = li / TILE_W + HALO;
+    let x = u32(x0 + i32(lx));
+    let y = u32(y0 + i32(ly));
+    let inside = x < w && y < hh;
+    let i = y * w + x;
+    // The particle's own inputs are read before the barrier, so their loads overlap the tile's
+    // (a small cloth's substep is all latency).
+    var m = 0u;
+    var pv = vec3<f32>(0.0);
+    if inside {
+        m = alive[i];
+        if FUSE_CONSTRAIN { pv = pos_in[i].xyz; }
+    }
     for (var k = li; k < SPAN; k += TILE_W * TILE_H) {
         let gx = x0 + i32(k % SPAN_W);
         let gy = y0 + i32(k / SPAN_W);
@@ -189,12 +203,7 @@ fn integrate_jacobi(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgrou
         }
     }
     workgroupBarrier();
-    let lx = li % TILE_W + HALO;
-    let ly = li / TILE_W + HALO;
-    let x = u32(x0 + i32(lx));
-    let y = u32(y0 + i32(ly));
-    if x >= w || y >= hh { return; }
-    let i = y * w + x;
+    if !inside { return; }
     clear_lambda(i);
     let c = ly * SPAN_W + lx;
     let pi = tile_pred[c];
@@ -203,7 +212,6 @@ fn integrate_jacobi(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgrou
         return;
     }
     // jacobi_sum's loop, with the neighbours read from the tile.
-    let m = alive[i];
     let ki = tile_split[c];
     var sum = vec3<f32>(0.0);
     for (var d = 0u; d < DIRS; d++) {
@@ -219,7 +227,7 @@ fn integrate_jacobi(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgrou
         sum += cr.xyz;
     }
     var xi = pi.xyz + sum;
-    if FUSE_CONSTRAIN { xi = constrain_at(i, xi, pos_in[i].xyz, true); }
+    if FUSE_CONSTRAIN { xi = constrain_at(i, xi, pv, true); }
     pos_out[i] = vec4<f32>(xi, pi.w);
 }
 
