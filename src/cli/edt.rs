@@ -3,9 +3,11 @@
 //! its distance to the nearest zero element.
 
 use std::path::{Path, PathBuf};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use clap::Args;
+use gpgpu::bench::harness::WARMUP_TIME;
+use gpgpu::bench::stats::Stats;
 use gpgpu::fsutil;
 use gpgpu_core::Gpu;
 use kernels::edt::{Edt, ErrorReport, MAX_AXIS, Mask, Method, Options, Transform, cpu};
@@ -185,42 +187,36 @@ fn summary(t: &Transform) -> String {
     }
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
-}
-
 /// Runs the CPU transform `reps` times and prints the median wall time.
 fn time_cpu(mask: &Mask, method: Method, opts: &Options, reps: usize) -> CliResult {
     let mut times = Vec::with_capacity(reps);
     for _ in 0..reps {
         let t0 = Instant::now();
         cpu::run(mask, method, opts)?;
-        times.push(t0.elapsed().as_secs_f64() * 1e3);
+        times.push(t0.elapsed());
     }
     println!(
         "CPU wall time, median of {reps} ({} threads): {:.3} ms",
         rayon::current_num_threads(),
-        median(times)
+        Stats::of(&times).median_ms()
     );
     Ok(())
 }
 
 /// Times the plan `reps` times, each pass in a scope of its own, and prints the median of every
 /// pass and of the whole run (the sum of its passes).
-fn time_gpu(mask: &Mask, method: Method, opts: &Options, reps: usize) -> CliResult {
-    let gpu = Gpu::new()?;
-    let edt = Edt::new(&gpu)?;
+fn time_gpu(edt: &Edt, mask: &Mask, method: Method, opts: &Options, reps: usize) -> CliResult {
+    let gpu = edt.gpu();
     let plan = edt.plan(mask.grid(), method, opts)?;
     plan.upload(mask)?;
     // An idle GPU runs its first submits at a low clock: spend a moment on untimed runs first.
     let t0 = Instant::now();
-    while t0.elapsed() < std::time::Duration::from_millis(200) {
+    while t0.elapsed() < WARMUP_TIME {
         let mut rec = gpu.recorder();
         plan.record(&mut rec)?;
         rec.run()?;
     }
-    let mut per_pass: Vec<(String, Vec<f64>)> = Vec::new();
+    let mut per_pass: Vec<(String, Vec<Duration>)> = Vec::new();
     let mut totals = Vec::with_capacity(reps);
     let mut source = None;
     for _ in 0..reps {
@@ -228,7 +224,7 @@ fn time_gpu(mask: &Mask, method: Method, opts: &Options, reps: usize) -> CliResu
         plan.record_passes(&mut rec)?;
         let t = rec.run()?;
         source = Some(t.source);
-        totals.push(t.total().as_secs_f64() * 1e3);
+        totals.push(t.total());
         if per_pass.is_empty() {
             per_pass = t
                 .scopes
@@ -237,7 +233,7 @@ fn time_gpu(mask: &Mask, method: Method, opts: &Options, reps: usize) -> CliResu
                 .collect();
         }
         for (p, s) in per_pass.iter_mut().zip(&t.scopes) {
-            p.1.push(s.duration.as_secs_f64() * 1e3);
+            p.1.push(s.duration);
         }
     }
     let clock = match source {
@@ -248,10 +244,10 @@ fn time_gpu(mask: &Mask, method: Method, opts: &Options, reps: usize) -> CliResu
         "{} passes on {}, median of {reps} ({clock}): {:.3} ms",
         per_pass.len(),
         gpu.info().name,
-        median(totals)
+        Stats::of(&totals).median_ms()
     );
     for (name, v) in per_pass {
-        println!("  {:>9.3} ms  {name}", median(v));
+        println!("  {:>9.3} ms  {name}", Stats::of(&v).median_ms());
     }
     Ok(())
 }
@@ -274,12 +270,15 @@ pub fn run(a: EdtArgs) -> CliResult {
         eprintln!("note: the Danielsson sweep runs on the CPU");
     }
     let t0 = Instant::now();
-    let (t, device) = if on_cpu {
-        (cpu::run(&mask, a.method, &opts)?, "CPU".to_string())
+    // The GPU path's context and kernels, kept for --repeat.
+    let edt = if on_cpu {
+        None
     } else {
-        let gpu = Gpu::new()?;
-        let edt = Edt::new(&gpu)?;
-        (edt.run(&mask, a.method, &opts)?, gpu.info().name.clone())
+        Some(Edt::new(&Gpu::new()?)?)
+    };
+    let (t, device) = match &edt {
+        None => (cpu::run(&mask, a.method, &opts)?, "CPU".to_string()),
+        Some(e) => (e.run(&mask, a.method, &opts)?, e.gpu().info().name.clone()),
     };
     let elapsed = t0.elapsed();
 
@@ -295,10 +294,9 @@ pub fn run(a: EdtArgs) -> CliResult {
         summary(&t)
     );
     if a.repeat > 0 {
-        if on_cpu {
-            time_cpu(&mask, a.method, &opts, a.repeat)?;
-        } else {
-            time_gpu(&mask, a.method, &opts, a.repeat)?;
+        match &edt {
+            None => time_cpu(&mask, a.method, &opts, a.repeat)?,
+            Some(e) => time_gpu(e, &mask, a.method, &opts, a.repeat)?,
         }
     }
     if a.report {
