@@ -11,7 +11,8 @@
 #
 # Jobs (each under ten minutes on an H100; the device allows ten a call):
 #   bench-full    gpgpu bench --full (every family), then anchors.py          (BENCHMARKS.md table)
-#   bench:F,G     the same for families F,G only (to split bench-full over calls if it runs long)
+#   bench:F,G     the same for families F,G only (to split bench-full over calls if it runs long),
+#                 and again with .bin/gpgpu-base where that exists (an A/B of two builds)
 #   render        the renderer at 1280x1024, 16 iterations, every method and view, 50 frames each
 #   reduce-sweep  gpgpu bench --only reduce --full under GPGPU_REDUCE_TUNING specs
 #   scan-sweep    gpgpu bench --only scan --full under GPGPU_SCAN_TUNING specs (chained or not)
@@ -68,6 +69,12 @@ for arg in "$@"; do
     case $arg in
     bench:*)
         step bench "$B" bench --full --only "${arg#bench:}" --out "$W/$job/bench" --force
+        # A second build in .bin/gpgpu-base (say, the commit before a kernel change) runs the
+        # same families, for an A/B in one call.
+        if [ -x .bin/gpgpu-base ]; then
+            step bench-base .bin/gpgpu-base bench --full --only "${arg#bench:}" \
+                --out "$W/$job/bench-base" --force
+        fi
         anchors
         ;;
     bench-full)

@@ -26,6 +26,7 @@ const INCLUDES: &[(&str, &str)] = &[
     ("edt/env_shared.wgsl", include_str!("wgsl/env_shared.wgsl")),
     ("edt/env_global.wgsl", include_str!("wgsl/env_global.wgsl")),
     ("edt/jfa.wgsl", include_str!("wgsl/jfa.wgsl")),
+    ("edt/jfa4.wgsl", include_str!("wgsl/jfa4.wgsl")),
 ];
 
 const AXES: [&str; 3] = ["x", "y", "z"];
@@ -87,6 +88,9 @@ pub struct Tuning {
     /// Search the splits of the merge tree's upper levels (fewer nodes than invocations) with
     /// all of a line's invocations at once, rather than one invocation per node.
     pub parallel_splits: bool,
+    /// Jump flooding takes four elements along x per invocation where the width is a multiple
+    /// of 4 (`jfa4.wgsl`).
+    pub quads: bool,
 }
 
 impl Default for Tuning {
@@ -100,6 +104,7 @@ impl Default for Tuning {
             workgroup_bytes: 16 << 10,
             force_global: false,
             parallel_splits: true,
+            quads: true,
         }
     }
 }
@@ -111,7 +116,7 @@ impl Tuning {
     }
 
     /// The defaults, overridden by a comma list of `band=N`, `scan_band=N`, `workgroup_bytes=N`,
-    /// `global=0|1` and `parallel=0|1`.
+    /// `global=0|1`, `parallel=0|1` and `quads=0|1`.
     pub fn parse(spec: &str) -> Result<Self> {
         crate::tuning::parse(spec)
     }
@@ -121,7 +126,7 @@ impl crate::tuning::Knobs for Tuning {
     const VAR: &'static str = "GPGPU_EDT_TUNING";
     const WHAT: &'static str = "edt tuning";
     const EXPECTED: &'static str =
-        "band=N, scan_band=N, workgroup_bytes=N, global=0|1 or parallel=0|1";
+        "band=N, scan_band=N, workgroup_bytes=N, global=0|1, parallel=0|1 or quads=0|1";
 
     fn set(&mut self, key: &str, v: u32) -> bool {
         match key {
@@ -130,6 +135,7 @@ impl crate::tuning::Knobs for Tuning {
             "workgroup_bytes" => self.workgroup_bytes = v,
             "global" if v <= 1 => self.force_global = v == 1,
             "parallel" if v <= 1 => self.parallel_splits = v == 1,
+            "quads" if v <= 1 => self.quads = v == 1,
             _ => return false,
         }
         true
@@ -314,16 +320,33 @@ impl Edt {
         self.kernel("edt/envelope", &src, "envelope")
     }
 
-    fn jfa_kernel(&self, geo: &Geo, from_mask: bool) -> Result<Kernel> {
-        let src = format!(
-            "{}const FROM_MASK: bool = {from_mask};\nconst RX: i32 = {};\nconst RY: i32 = {};\nconst RZ: i32 = {};\n\
-             #include \"gpgpu/index.wgsl\"\n#include \"edt/common.wgsl\"\n#include \"edt/jfa.wgsl\"\n",
+    /// The kernel of a jump-flooding pass of step `step` and how it covers the grid: four
+    /// elements an invocation where the width allows (`jfa4.wgsl`), else one.
+    fn jfa_kernel(&self, geo: &Geo, from_mask: bool, step: u32) -> Result<(Kernel, Cover)> {
+        let head = format!(
+            "{}const FROM_MASK: bool = {from_mask};\nconst RX: i32 = {};\nconst RY: i32 = {};\nconst RZ: i32 = {};\n",
             self.header(geo),
             (geo.n[0] > 1) as i32,
             (geo.n[1] > 1) as i32,
             (geo.n[2] > 1) as i32,
         );
-        self.kernel("edt/jfa", &src, "jfa_pass")
+        if self.tuning.quads && geo.n[0] % 4 == 0 {
+            let small = if step % 4 == 0 { 0 } else { step };
+            debug_assert!(small <= 2, "jump-flooding steps are powers of two");
+            let src = format!(
+                "{head}const SMALL: u32 = {small}u;\n\
+                 #include \"gpgpu/index.wgsl\"\n#include \"edt/common.wgsl\"\n#include \"edt/jfa4.wgsl\"\n"
+            );
+            let k = self.kernel("edt/jfa4", &src, "jfa_pass4")?;
+            return Ok((k, Cover::Grid([geo.n[0] / 4, geo.n[1], geo.n[2]])));
+        }
+        let src = format!(
+            "{head}#include \"gpgpu/index.wgsl\"\n#include \"edt/common.wgsl\"\n#include \"edt/jfa.wgsl\"\n"
+        );
+        Ok((
+            self.kernel("edt/jfa", &src, "jfa_pass")?,
+            Cover::Grid(geo.n),
+        ))
     }
 }
 
@@ -527,8 +550,6 @@ impl EdtPlan {
                 Method::Jfa(variant) => {
                     let ks = jfa_steps(grid, opts, variant);
                     passes_per_run = ks.len();
-                    let (first, later) =
-                        (edt.jfa_kernel(&geo, true)?, edt.jfa_kernel(&geo, false)?);
                     for (i, &k) in ks.iter().enumerate() {
                         let last = i + 1 == ks.len();
                         let flags = run_flags | if last { last_flags } else { 0 };
@@ -543,14 +564,15 @@ impl EdtPlan {
                                 ..base
                             }],
                         )?);
+                        let (kernel, cover) = edt.jfa_kernel(&geo, i == 0, k)?;
                         pending.push(Pending {
                             name: format!("{run}jfa step {k}"),
                             param: params.len() - 1,
-                            kernel: if i == 0 { first.clone() } else { later.clone() },
+                            kernel,
                             // The first pass reads the mask; its input binding is a stand-in.
                             bind: Bind::Jfa { input: (i + 1) % 2 },
                             out: out_of(i, last),
-                            cover: Cover::Grid(geo.n),
+                            cover,
                         });
                     }
                 }

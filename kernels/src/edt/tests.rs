@@ -375,14 +375,56 @@ fn edt_gpu_jump_flooding_equals_cpu_twin() {
                 ..Options::default()
             },
         ),
+        // Widths that are multiples of 4 (four elements an invocation), wrapped along x too:
+        // the small steps' taps then cross from the first quad to the last.
+        (
+            Grid::new2(44, 38),
+            0.01,
+            Options {
+                wrap: [true, true, false],
+                ..Options::default()
+            },
+        ),
+        (
+            Grid::new2(4, 9),
+            0.1,
+            Options {
+                wrap: [true, false, false],
+                ..Options::default()
+            },
+        ),
+        (
+            Grid::new3(8, 6, 5),
+            0.03,
+            Options {
+                wrap: [true, false, true],
+                signed: true,
+                ..Options::default()
+            },
+        ),
+        (
+            Grid::new2(16, 3),
+            0.1,
+            Options {
+                sampling: [0.7, 1.3, 1.0],
+                ..Options::default()
+            },
+        ),
     ];
-    let e = edt(Tuning::default());
-    for (i, (grid, density, opts)) in cases.iter().enumerate() {
-        let mask = random_mask(*grid, *density, 7 + i as u64);
-        for v in variants {
-            let c = cpu::jfa(&mask, v, opts).unwrap();
-            let g = e.jfa(&mask, v, opts).unwrap();
-            assert_same(&format!("{v:?} {grid:?} {opts:?}"), &g, &c);
+    let quads = Tuning::default();
+    let singles = Tuning {
+        quads: false,
+        ..Tuning::default()
+    };
+    for tuning in [quads, singles] {
+        let e = edt(tuning);
+        for (i, (grid, density, opts)) in cases.iter().enumerate() {
+            let mask = random_mask(*grid, *density, 7 + i as u64);
+            for v in variants {
+                let c = cpu::jfa(&mask, v, opts).unwrap();
+                let g = e.jfa(&mask, v, opts).unwrap();
+                assert_same(&format!("{v:?} {grid:?} {opts:?} {tuning:?}"), &g, &c);
+            }
         }
     }
 }
@@ -569,8 +611,8 @@ fn edt_time_case_reports_a_median() {
 #[test]
 fn edt_tuning_specs_parse_or_fail() {
     assert_eq!(Tuning::parse("").unwrap(), Tuning::default());
-    let t =
-        Tuning::parse("band=64, scan_band=16,workgroup_bytes=8192,global=1,parallel=0").unwrap();
+    let t = Tuning::parse("band=64, scan_band=16,workgroup_bytes=8192,global=1,parallel=0,quads=0")
+        .unwrap();
     assert_eq!(
         t,
         Tuning {
@@ -579,6 +621,7 @@ fn edt_tuning_specs_parse_or_fail() {
             workgroup_bytes: 8192,
             force_global: true,
             parallel_splits: false,
+            quads: false,
         }
     );
     for bad in [
@@ -587,6 +630,7 @@ fn edt_tuning_specs_parse_or_fail() {
         "band=0",
         "global=2",
         "parallel=7",
+        "quads=2",
         "colour=3",
         "band=-1",
     ] {

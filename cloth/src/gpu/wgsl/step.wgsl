@@ -169,6 +169,16 @@ const SPAN: u32 = SPAN_W * SPAN_H;
 var<workgroup> tile_pred: array<vec4<f32>, SPAN>;
 var<workgroup> tile_split: array<f32, SPAN>;
 
+const_assert SPAN <= 2u * TILE_W * TILE_H;
+
+// The particle at slot k of the span whose corner is (x0, y0), or NONE outside the cloth.
+fn span_index(x0: i32, y0: i32, k: u32) -> u32 {
+    let gx = x0 + i32(k % SPAN_W);
+    let gy = y0 + i32(k / SPAN_W);
+    if gx < 0 || gy < 0 || gx >= i32(p.width) || gy >= i32(p.height) { return NONE; }
+    return u32(gy) * p.width + u32(gx);
+}
+
 @compute @workgroup_size(TILE_W * TILE_H)
 fn integrate_jacobi(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>,
                     @builtin(local_invocation_index) li: u32) {
@@ -193,14 +203,30 @@ fn integrate_jacobi(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgrou
         m = alive[i];
         if FUSE_CONSTRAIN { pv = pos_in[i].xyz; }
     }
-    for (var k = li; k < SPAN; k += TILE_W * TILE_H) {
-        let gx = x0 + i32(k % SPAN_W);
-        let gy = y0 + i32(k / SPAN_W);
-        if gx >= 0 && gy >= 0 && gx < i32(w) && gy < i32(hh) {
-            let j = u32(gy) * w + u32(gx);
-            tile_pred[k] = predict(j);
-            tile_split[k] = split[j];
-        }
+    // The span is less than twice the tile: each invocation fills slot li and maybe li + the
+    // tile, with both slots' loads issued before either is stored (one round trip, not two).
+    let k1 = li + TILE_W * TILE_H;
+    let j0 = span_index(x0, y0, li);
+    let j1 = select(NONE, span_index(x0, y0, k1), k1 < SPAN);
+    var pred0 = vec4<f32>(0.0);
+    var pred1 = vec4<f32>(0.0);
+    var split0 = 0.0;
+    var split1 = 0.0;
+    if j0 != NONE {
+        pred0 = predict(j0);
+        split0 = split[j0];
+    }
+    if j1 != NONE {
+        pred1 = predict(j1);
+        split1 = split[j1];
+    }
+    if j0 != NONE {
+        tile_pred[li] = pred0;
+        tile_split[li] = split0;
+    }
+    if j1 != NONE {
+        tile_pred[k1] = pred1;
+        tile_split[k1] = split1;
     }
     workgroupBarrier();
     if !inside { return; }

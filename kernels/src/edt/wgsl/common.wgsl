@@ -43,6 +43,24 @@ fn wraps(axis: u32) -> bool {
     return ((WRAP >> axis) & 1u) != 0u;
 }
 
+// Jump flooding: coordinate c + o * step (o in -1, 0, 1) along an axis of n elements, km =
+// step % n: wrapped, or -1 outside. No remainder of a negative number (GLSL leaves those undefined).
+fn tap(c: u32, o: i32, n: u32, km: u32, wrap: bool) -> i32 {
+    if (o == 0) {
+        return i32(c);
+    }
+    if (wrap) {
+        if (o > 0) {
+            let t = c + km;
+            return i32(select(t, t - n, t >= n));
+        }
+        let t = c + n - km;
+        return i32(select(t, t - n, t >= n));
+    }
+    let t = i32(c) + o * i32(P.step);
+    return select(-1, t, t >= 0 && t < i32(n));
+}
+
 fn code_of(x: u32, y: u32, z: u32) -> u32 {
     return (x << (BY + BZ)) | (y << BZ) | z;
 }

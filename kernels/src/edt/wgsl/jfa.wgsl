@@ -8,24 +8,6 @@
 
 @group(0) @binding(5) var<storage, read> in_feat: array<u32>;
 
-// Coordinate c + o * step (o in -1, 0, 1) along an axis of n elements, km = step % n: wrapped,
-// or -1 outside. No remainder of a negative number (GLSL leaves those undefined).
-fn tap(c: u32, o: i32, n: u32, km: u32, wrap: bool) -> i32 {
-    if (o == 0) {
-        return i32(c);
-    }
-    if (wrap) {
-        if (o > 0) {
-            let t = c + km;
-            return i32(select(t, t - n, t >= n));
-        }
-        let t = c + n - km;
-        return i32(select(t, t - n, t >= n));
-    }
-    let t = i32(c) + o * i32(P.step);
-    return select(-1, t, t >= 0 && t < i32(n));
-}
-
 @compute @workgroup_size(64, 4, 1)
 fn jfa_pass(@builtin(global_invocation_id) gid: vec3<u32>) {
     let x = gid.x;
