@@ -79,7 +79,8 @@ struct Params {
     group_size: u32,
     max_dim: u32,
     groups: u32,
-    pad: [u32; 3],
+    n4: u32,
+    pad: [u32; 2],
 }
 
 /// Compiles and caches the scan kernels of one Gpu.
@@ -90,6 +91,8 @@ pub struct Scanner {
     dummy_read: Buffer<u32>,
     dummy_write: Buffer<u32>,
     dummy_status: Buffer<u32>,
+    // Stands in for the vec4 view of an input of fewer than four elements.
+    dummy_vec4: Buffer<u32>,
     kernels: Mutex<HashMap<(ElemKind, &'static str), Kernel>>,
 }
 
@@ -277,6 +280,7 @@ impl Scanner {
             dummy_read: Buffer::zeroed(gpu, 4)?,
             dummy_write: Buffer::zeroed(gpu, 4)?,
             dummy_status: Buffer::zeroed(gpu, 4)?,
+            dummy_vec4: Buffer::zeroed(gpu, 4)?,
             kernels: Mutex::new(HashMap::new()),
         })
     }
@@ -470,7 +474,8 @@ impl Scanner {
                     },
                     max_dim,
                     groups: groups as u32,
-                    pad: [0; 3],
+                    n4: (n / 4) as u32,
+                    pad: [0; 2],
                 }],
             )?;
             let carry = carry
@@ -481,6 +486,14 @@ impl Scanner {
             } else {
                 &self.dummy_write
             };
+            // The vec4 view covers the whole vec4s only (a binding of fewer than 16 bytes would
+            // not validate).
+            let n4 = (n / 4) as usize;
+            let src4 = if n4 > 0 {
+                src.binding_range(0, 4 * n4)?
+            } else {
+                self.dummy_vec4.binding()
+            };
             let bind = kernel.bind(&[
                 src.binding(),
                 dst.binding(),
@@ -488,6 +501,7 @@ impl Scanner {
                 out.binding(),
                 params.binding(),
                 status.as_ref().unwrap_or(&self.dummy_status).binding(),
+                src4,
             ])?;
             passes.push(Pass {
                 kernel: kernel.clone(),

@@ -11,8 +11,9 @@
 //   than SPINS polls sums the tile it waits on itself, so nothing hangs without forward-progress
 //   guarantees either.
 //
-// Every invocation owns ITEMS consecutive elements, staged through workgroup memory so that
-// global loads and stores stay coalesced. The header defines E (f32, i32 or u32), WG, ITEMS,
+// Every invocation owns ITEMS consecutive elements, loaded straight into registers (vec4 loads
+// where ITEMS is a multiple of 4: a subgroup's loads then cover whole cache lines between them)
+// and stored through workgroup memory, so that the stores stay coalesced. The header defines E (f32, i32 or u32), WG, ITEMS,
 // SPINS, LOOK, and includes a wg_* file (Lane, wg_sum, wg_exclusive). i32 and u32 sums wrap, as integer
 // addition does on the CPU with wrapping_add.
 #include "gpgpu/index.wgsl"
@@ -27,7 +28,8 @@ struct Params {
     max_dim: u32,
     // Workgroups that do work (a folded grid may have a few more).
     groups: u32,
-    pad0: u32,
+    // Whole vec4s in src (src4 covers those).
+    n4: u32,
     pad1: u32,
     pad2: u32,
 }
@@ -55,6 +57,8 @@ const TILE: u32 = WG * ITEMS;
 // value) and 2 + 2t (high 16 bits), each with the state in its upper half. The halves are
 // separate atomics, so a reader trusts a value only when both halves carry the same state.
 @group(0) @binding(5) var<storage, read_write> status: array<atomic<u32>>;
+// src's whole vec4s.
+@group(0) @binding(6) var<storage, read> src4: array<vec4<E>>;
 
 // Padded so that invocations reading ITEMS consecutive elements hit distinct banks.
 var<workgroup> tile: array<E, TILE + TILE / 32u>;
@@ -71,6 +75,32 @@ fn load(i: u32) -> E {
     return v;
 }
 
+// The four elements from i (a multiple of 4), zeros past the end.
+fn load4(i: u32) -> vec4<E> {
+    var v = vec4<E>(E(0));
+    if i / 4u < p.n4 {
+        v = src4[i / 4u];
+    } else {
+        for (var j = 0u; j < 4u; j++) {
+            if i + j < p.n {
+                v[j] = src[i + j];
+            }
+        }
+    }
+    if (p.flags & PREDICATE) != 0u {
+        return select(vec4<E>(E(0)), vec4<E>(E(1)), v != vec4<E>(E(0)));
+    }
+    return v;
+}
+
+// Element i, zero past the end.
+fn load_or_zero(i: u32) -> E {
+    if i < p.n {
+        return load(i);
+    }
+    return E(0);
+}
+
 fn ceil_div(a: u32, b: u32) -> u32 {
     return a / b + select(0u, 1u, a % b != 0u);
 }
@@ -78,12 +108,16 @@ fn ceil_div(a: u32, b: u32) -> u32 {
 // The sum of tile t's elements, by the whole workgroup (`reduce_blocks`, and the look-back's
 // fallback).
 fn tile_sum(t: u32, l: Lane) -> E {
-    let base = t * TILE;
+    let first = t * TILE + l.lid * ITEMS;
     var s = E(0);
-    for (var k = 0u; k < ITEMS; k++) {
-        let i = base + k * WG + l.lid;
-        if i < p.n {
-            s = s + load(i);
+    if ITEMS % 4u == 0u {
+        for (var k = 0u; k < ITEMS; k += 4u) {
+            let v = load4(first + k);
+            s = s + ((v.x + v.y) + (v.z + v.w));
+        }
+    } else {
+        for (var j = 0u; j < ITEMS; j++) {
+            s = s + load_or_zero(first + j);
         }
     }
     return wg_sum(s, l);
@@ -101,29 +135,35 @@ fn reduce_blocks(l: Lane) {
     }
 }
 
-// Tile staging and the per-invocation scan, shared by `downsweep` and `chained`: run[j] is the
-// invocation's own prefix of its ITEMS elements.
+// The per-invocation scan, shared by `downsweep` and `chained`: own[j] is the invocation's j-th
+// element, run[j] its own prefix of its ITEMS elements.
+var<private> own: array<E, ITEMS>;
 var<private> run: array<E, ITEMS>;
 
-fn stage(base: u32, l: Lane) {
-    for (var k = 0u; k < ITEMS; k++) {
-        let j = k * WG + l.lid;
-        var v = E(0);
-        if base + j < p.n {
-            v = load(base + j);
+// Loads the invocation's ITEMS elements of the tile at `base` into `own`.
+fn load_own(base: u32, l: Lane) {
+    let first = base + l.lid * ITEMS;
+    if ITEMS % 4u == 0u {
+        for (var k = 0u; k < ITEMS; k += 4u) {
+            let v = load4(first + k);
+            own[k] = v.x;
+            own[k + 1u] = v.y;
+            own[k + 2u] = v.z;
+            own[k + 3u] = v.w;
         }
-        tile[slot(j)] = v;
+    } else {
+        for (var j = 0u; j < ITEMS; j++) {
+            own[j] = load_or_zero(first + j);
+        }
     }
-    workgroupBarrier();
 }
 
-// Scans the invocation's ITEMS staged elements into `run`; returns their sum.
-fn scan_own(l: Lane) -> E {
-    let first = l.lid * ITEMS;
+// Scans `own` into `run`; returns its sum.
+fn scan_own() -> E {
     let inclusive = (p.flags & INCLUSIVE) != 0u;
     var t = E(0);
     for (var j = 0u; j < ITEMS; j++) {
-        let x = tile[slot(first + j)];
+        let x = own[j];
         if inclusive {
             t = t + x;
             run[j] = t;
@@ -142,10 +182,10 @@ struct Own {
     before: E,
 }
 
-// Stages the tile at `base` and scans it: `run` holds each invocation's own prefixes.
+// Loads the tile at `base` and scans it: `run` holds each invocation's own prefixes.
 fn scan_tile(base: u32, l: Lane) -> Own {
-    stage(base, l);
-    let t = scan_own(l);
+    load_own(base, l);
+    let t = scan_own();
     return Own(t, wg_exclusive(t, l));
 }
 
@@ -156,12 +196,12 @@ fn finish(base: u32, last: bool, off: E, t: E, l: Lane) {
     if (p.flags & COMPACT) != 0u {
         for (var j = 0u; j < ITEMS; j++) {
             let i = base + first + j;
-            if i < p.n && tile[slot(first + j)] != E(0) {
+            if i < p.n && own[j] != E(0) {
                 dst[u32(off + run[j])] = E(i);
             }
         }
     } else {
-        workgroupBarrier();
+        // No barrier first: nothing reads `tile` before this.
         for (var j = 0u; j < ITEMS; j++) {
             tile[slot(first + j)] = off + run[j];
         }
