@@ -186,6 +186,42 @@ fn a_rope_and_a_grid_past_one_workgroup_match() {
 }
 
 #[test]
+fn every_tile_of_the_fused_pass_gives_the_same_bits() {
+    // A tile changes which workgroup predicts a particle, never the arithmetic: tiles smaller
+    // than the ring (each invocation fills several span slots), odd ones, and one wider than
+    // the cloth must all give the default tile's positions bit for bit.
+    let tilings = [(4, 4), (5, 3), (1, 1), (32, 16), (64, 2)];
+    for (name, w, h) in [("drape", 23, 17), ("curtain", 19, 9), ("tear", 21, 13)] {
+        let s = small(name, w, h);
+        let frames = frames_for(&s, 60);
+        let run = |t: cloth::Tuning| {
+            let mut g = GpuSolver::with_tuning(gpu(), cloth::Cloth::build(&s).unwrap(), t).unwrap();
+            g.step_frames(frames, &mut Vec::new()).unwrap();
+            g.sync().unwrap().pos.clone()
+        };
+        let want = run(cloth::Tuning::default());
+        for (tw, th) in tilings {
+            let t = cloth::Tuning::parse(&format!("tile_w={tw},tile_h={th}")).unwrap();
+            assert!(run(t) == want, "{name} {w}x{h}: tile {tw}x{th} differs");
+        }
+    }
+    for bad in ["tile_w=0", "tile_h=65", "tile=8"] {
+        let e = cloth::Tuning::parse(bad).unwrap_err().to_string();
+        assert!(e.contains(bad), "{e}");
+    }
+    let too_big = cloth::Tuning::parse("tile_w=64,tile_h=64").unwrap();
+    let e = GpuSolver::with_tuning(
+        gpu(),
+        cloth::Cloth::build(&small("hang", 8, 8)).unwrap(),
+        too_big,
+    )
+    .err()
+    .expect("a 4096-invocation workgroup is refused")
+    .to_string();
+    assert!(e.contains("64 x 64 tile"), "{e}");
+}
+
+#[test]
 fn sleeping_is_decided_on_the_gpu_like_the_cpu() {
     // hang comes to rest and sleeps; both solvers must skip exactly the same frames.
     let mut s = small("hang", 8, 8);

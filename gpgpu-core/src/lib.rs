@@ -27,6 +27,7 @@ mod kernel;
 mod pingpong;
 mod recorder;
 mod texture;
+pub mod tuning;
 
 pub use buffer::{Buffer, ReadFuture};
 pub use error::{Error, Result, SourceLocation};

@@ -109,7 +109,7 @@ pub struct Context {
     /// How hard it measured: mode, warm-up runs, repetitions, the CPU budget.
     pub method: String,
     /// The kernels' tuning variables in effect (`GPGPU_EDT_TUNING`, `GPGPU_REDUCE_TUNING`,
-    /// `GPGPU_SCAN_TUNING`), or "defaults".
+    /// `GPGPU_SCAN_TUNING`, `GPGPU_CLOTH_TUNING`), or "defaults".
     pub tuning: String,
 }
 
@@ -227,6 +227,7 @@ fn tuning_vars() -> String {
         "GPGPU_EDT_TUNING",
         "GPGPU_REDUCE_TUNING",
         "GPGPU_SCAN_TUNING",
+        "GPGPU_CLOTH_TUNING",
     ]
     .iter()
     .filter_map(|k| {

@@ -47,8 +47,71 @@ const ARG_CELLS: usize = 3;
 const ARG_PARTIALS: usize = 6;
 const ARG_ONE: usize = 9;
 const ARG_TILES: usize = 12;
-/// integrate_jacobi's tile of particles (`TILE_W`, `TILE_H` in step.wgsl).
-const TILE: (u32, u32) = (16, 8);
+
+/// Knobs of the GPU solver. `GPGPU_CLOTH_TUNING` (see [`Tuning::parse`]) sets them without a
+/// rebuild, for sweeps on real hardware.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Tuning {
+    /// Width of the fused pass's tile of particles (`TILE_W` in step.wgsl): a workgroup
+    /// predicts its tile and a two-particle ring around it once, in workgroup memory.
+    pub tile_w: u32,
+    /// Height of that tile.
+    pub tile_h: u32,
+}
+
+impl Default for Tuning {
+    fn default() -> Self {
+        Self {
+            tile_w: 16,
+            tile_h: 8,
+        }
+    }
+}
+
+impl Tuning {
+    /// The defaults, overridden by `GPGPU_CLOTH_TUNING` where it is set.
+    pub fn from_env() -> Result<Self> {
+        gpgpu_core::tuning::from_env().map_err(gerr)
+    }
+
+    /// The defaults, overridden by a comma list of `tile_w=N` and `tile_h=N` (1 to 64 each).
+    pub fn parse(spec: &str) -> Result<Self> {
+        gpgpu_core::tuning::parse(spec).map_err(gerr)
+    }
+
+    /// The tile's invocations, checked against the adapter's workgroup limits.
+    fn invocations(&self, gpu: &Gpu) -> gpgpu_core::Result<u32> {
+        let l = gpu.limits();
+        let n = self.tile_w * self.tile_h;
+        if n > l.max_compute_invocations_per_workgroup
+            || self.tile_w > l.max_compute_workgroup_size_x
+        {
+            return Err(gpgpu_core::Error::invalid(format!(
+                "cloth tuning: a {} x {} tile is {n} invocations a workgroup; this adapter allows {} ({} along x)",
+                self.tile_w,
+                self.tile_h,
+                l.max_compute_invocations_per_workgroup,
+                l.max_compute_workgroup_size_x
+            )));
+        }
+        Ok(n)
+    }
+}
+
+impl gpgpu_core::tuning::Knobs for Tuning {
+    const VAR: &'static str = "GPGPU_CLOTH_TUNING";
+    const WHAT: &'static str = "cloth tuning";
+    const EXPECTED: &'static str = "tile_w=N or tile_h=N (1 to 64)";
+
+    fn set(&mut self, key: &str, v: u32) -> bool {
+        match key {
+            "tile_w" if (1..=64).contains(&v) => self.tile_w = v,
+            "tile_h" if (1..=64).contains(&v) => self.tile_h = v,
+            _ => return false,
+        }
+        true
+    }
+}
 
 const FLAG_AWAKE: u32 = 1;
 const FLAG_SCRIPTED: u32 = 2;
@@ -303,17 +366,23 @@ fn align_up(v: u64, a: u64) -> u64 {
 }
 
 impl GpuSolver {
-    /// Validates the scene, builds the cloth and uploads it.
+    /// Validates the scene, builds the cloth and uploads it (knobs from `GPGPU_CLOTH_TUNING`).
     pub fn new(gpu: &Gpu, scene: &Scene) -> Result<GpuSolver> {
         Self::from_cloth(gpu, Cloth::build(scene)?)
     }
 
     /// Uploads an already built cloth (so CPU and GPU can start from the same state).
     pub fn from_cloth(gpu: &Gpu, cloth: Cloth) -> Result<GpuSolver> {
-        Self::build(gpu, cloth).map_err(gerr)
+        Self::with_tuning(gpu, cloth, Tuning::from_env()?)
     }
 
-    fn build(gpu: &Gpu, cloth: Cloth) -> gpgpu_core::Result<GpuSolver> {
+    /// Uploads a built cloth, with the given knobs.
+    pub fn with_tuning(gpu: &Gpu, cloth: Cloth, tuning: Tuning) -> Result<GpuSolver> {
+        Self::build(gpu, cloth, tuning).map_err(gerr)
+    }
+
+    fn build(gpu: &Gpu, cloth: Cloth, tuning: Tuning) -> gpgpu_core::Result<GpuSolver> {
+        tuning.invocations(gpu)?;
         cloth
             .check_buffers()
             .map_err(|e| gpgpu_core::Error::invalid(e.to_string()))?;
@@ -347,6 +416,10 @@ impl GpuSolver {
                 &dynamic,
             )
         };
+        let step_src = format!(
+            "const TILE_W: u32 = {}u;\nconst TILE_H: u32 = {}u;\n{STEP}",
+            tuning.tile_w, tuning.tile_h
+        );
         let step = |kind: PassKind| {
             let mut consts = step_consts.to_vec();
             match kind {
@@ -366,7 +439,7 @@ impl GpuSolver {
                 }
                 _ => {}
             }
-            kernel("cloth/step.wgsl", STEP, kind.entry(), &consts)
+            kernel("cloth/step.wgsl", &step_src, kind.entry(), &consts)
         };
         // Split counts are made once up front where the topology cannot change.
         let needed = |kind: PassKind| {
@@ -486,7 +559,8 @@ impl GpuSolver {
         real.extend(fold((cells as u64).div_ceil(WG as u64))?);
         real.extend(fold(partials as u64)?);
         real.extend([1, 1, 1]);
-        let tiles = w.div_ceil(TILE.0 as usize) as u64 * h.div_ceil(TILE.1 as usize) as u64;
+        let tiles =
+            w.div_ceil(tuning.tile_w as usize) as u64 * h.div_ceil(tuning.tile_h as usize) as u64;
         real.extend(fold(tiles)?);
         let args_real = Buffer::from_slice(gpu, &real)?;
         let args = Buffer::<u32>::zeroed(gpu, real.len())?;

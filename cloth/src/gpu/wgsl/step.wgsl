@@ -1,5 +1,6 @@
 // The passes of one substep, one invocation per particle (or per cell), ported line by line from
 // cloth::cpu::kernels. Feature switches are overrides, so a scene compiles only what it uses.
+// The including header defines TILE_W and TILE_H, integrate_jacobi's tile (cloth::gpu::Tuning).
 #include "gpgpu/index.wgsl"
 #include "cloth/inputs.wgsl"
 
@@ -158,18 +159,17 @@ fn integrate(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg
 // into workgroup memory, and every particle reads its neighbours there (instead of each
 // recomputing up to 12 of them from global memory). Writes the new iterate to pos_out and
 // leaves pos_in (the next substep's previous positions) and prev as they are.
-const TILE_W: u32 = 16u;
-const TILE_H: u32 = 8u;
 // Bending constraints reach two particles away.
 const HALO: u32 = 2u;
 const SPAN_W: u32 = TILE_W + 2u * HALO;
 const SPAN_H: u32 = TILE_H + 2u * HALO;
 const SPAN: u32 = SPAN_W * SPAN_H;
+// Span slots each invocation fills.
+const SLOTS: u32 = (SPAN + TILE_W * TILE_H - 1u) / (TILE_W * TILE_H);
 
 var<workgroup> tile_pred: array<vec4<f32>, SPAN>;
 var<workgroup> tile_split: array<f32, SPAN>;
 
-const_assert SPAN <= 2u * TILE_W * TILE_H;
 
 // The particle at slot k of the span whose corner is (x0, y0), or NONE outside the cloth.
 fn span_index(x0: i32, y0: i32, k: u32) -> u32 {
@@ -203,30 +203,25 @@ fn integrate_jacobi(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgrou
         m = alive[i];
         if FUSE_CONSTRAIN { pv = pos_in[i].xyz; }
     }
-    // The span is less than twice the tile: each invocation fills slot li and maybe li + the
-    // tile, with both slots' loads issued before either is stored (one round trip, not two).
-    let k1 = li + TILE_W * TILE_H;
-    let j0 = span_index(x0, y0, li);
-    let j1 = select(NONE, span_index(x0, y0, k1), k1 < SPAN);
-    var pred0 = vec4<f32>(0.0);
-    var pred1 = vec4<f32>(0.0);
-    var split0 = 0.0;
-    var split1 = 0.0;
-    if j0 != NONE {
-        pred0 = predict(j0);
-        split0 = split[j0];
+    // Each invocation fills span slots li, li + the tile, ...: every slot's loads are issued
+    // before any slot is stored (one round trip to memory, not SLOTS of them).
+    var js: array<u32, SLOTS>;
+    var preds: array<vec4<f32>, SLOTS>;
+    var splits: array<f32, SLOTS>;
+    for (var s = 0u; s < SLOTS; s++) {
+        let k = li + s * TILE_W * TILE_H;
+        js[s] = select(NONE, span_index(x0, y0, k), k < SPAN);
+        if js[s] != NONE {
+            preds[s] = predict(js[s]);
+            splits[s] = split[js[s]];
+        }
     }
-    if j1 != NONE {
-        pred1 = predict(j1);
-        split1 = split[j1];
-    }
-    if j0 != NONE {
-        tile_pred[li] = pred0;
-        tile_split[li] = split0;
-    }
-    if j1 != NONE {
-        tile_pred[k1] = pred1;
-        tile_split[k1] = split1;
+    for (var s = 0u; s < SLOTS; s++) {
+        if js[s] != NONE {
+            let k = li + s * TILE_W * TILE_H;
+            tile_pred[k] = preds[s];
+            tile_split[k] = splits[s];
+        }
     }
     workgroupBarrier();
     if !inside { return; }
