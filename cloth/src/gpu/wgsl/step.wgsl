@@ -232,24 +232,45 @@ fn integrate_jacobi(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgrou
         pos_out[i] = pi;
         return;
     }
-    // jacobi_sum's loop, with the neighbours read from the tile.
+    // jacobi_sum's loop, with the neighbours read from the tile, written out direction by
+    // direction (dir_offset's table): constant offsets, and twelve independent corrections the
+    // compiler can interleave instead of a loop of dependent iterations. A skipped direction
+    // adds +0.0, which leaves the sum's bits as they are (it is never -0.0).
     let ki = tile_split[c];
     var sum = vec3<f32>(0.0);
-    for (var d = 0u; d < DIRS; d++) {
-        if (m & (1u << d)) == 0u { continue; }
-        if neighbour(x, y, d, w, hh) == NONE { continue; }
-        let o = dir_offset(d);
-        let cj = u32(i32(c) + o.y * i32(SPAN_W) + o.x);
-        let pj = tile_pred[cj];
-        let t = d >> 2u;
-        let cr = correction(pi.xyz, pi.w, ki, pj.xyz, pj.w, tile_split[cj], p.rest_length[t],
-                            p.stiffness[t], p.alpha[t], 0.0, p.limits.x, p.omega);
-        if XPBD && p.alpha[t] >= 0.0 { lambda[i * DIRS + d] = cr.w; }
-        sum += cr.xyz;
-    }
+    sum += tile_correction(0u, 1, 0, m, x, y, c, i, pi, ki);
+    sum += tile_correction(1u, -1, 0, m, x, y, c, i, pi, ki);
+    sum += tile_correction(2u, 0, 1, m, x, y, c, i, pi, ki);
+    sum += tile_correction(3u, 0, -1, m, x, y, c, i, pi, ki);
+    sum += tile_correction(4u, 1, 1, m, x, y, c, i, pi, ki);
+    sum += tile_correction(5u, -1, -1, m, x, y, c, i, pi, ki);
+    sum += tile_correction(6u, 1, -1, m, x, y, c, i, pi, ki);
+    sum += tile_correction(7u, -1, 1, m, x, y, c, i, pi, ki);
+    sum += tile_correction(8u, 2, 0, m, x, y, c, i, pi, ki);
+    sum += tile_correction(9u, -2, 0, m, x, y, c, i, pi, ki);
+    sum += tile_correction(10u, 0, 2, m, x, y, c, i, pi, ki);
+    sum += tile_correction(11u, 0, -2, m, x, y, c, i, pi, ki);
     var xi = pi.xyz + sum;
     if FUSE_CONSTRAIN { xi = constrain_at(i, xi, pv, true); }
     pos_out[i] = vec4<f32>(xi, pi.w);
+}
+
+// Particle i's correction (at (x, y), span slot c, predicted at pi, split ki) from its
+// constraint in direction d, whose grid offset is (ox, oy) = dir_offset(d); zero where the
+// constraint is gone or its other end is outside the cloth.
+fn tile_correction(d: u32, ox: i32, oy: i32, m: u32, x: u32, y: u32, c: u32, i: u32,
+                   pi: vec4<f32>, ki: f32) -> vec3<f32> {
+    // Negative offsets wrap to large unsigned values, outside the cloth.
+    if (m & (1u << d)) == 0u || x + u32(ox) >= p.width || y + u32(oy) >= p.height {
+        return vec3<f32>(0.0);
+    }
+    let cj = u32(i32(c) + oy * i32(SPAN_W) + ox);
+    let pj = tile_pred[cj];
+    let t = d >> 2u;
+    let cr = correction(pi.xyz, pi.w, ki, pj.xyz, pj.w, tile_split[cj], p.rest_length[t],
+                        p.stiffness[t], p.alpha[t], 0.0, p.limits.x, p.omega);
+    if XPBD && p.alpha[t] >= 0.0 { lambda[i * DIRS + d] = cr.w; }
+    return cr.xyz;
 }
 
 fn split_count(m: u32) -> f32 {
