@@ -17,15 +17,14 @@ struct Best {
     v: u32,
 }
 
+// Keeps the least (value, code) of b and candidate f. Branch-free: a pass is bound by the
+// instructions it issues, and the four elements of a quad seldom agree on skipping a
+// candidate, so a skip saved nothing. No seed (NONE) gets the largest value, VNONE, which never
+// beats b, whose value starts at VNONE with the code NONE.
 fn consider(b: Best, x: u32, y: u32, z: u32, f: u32) -> Best {
-    if (f == NONE || f == b.f) {
-        return b;
-    }
-    let v = dist2_code(x, y, z, f);
-    if (b.f == NONE || v < b.v || (v == b.v && f < b.f)) {
-        return Best(f, v);
-    }
-    return b;
+    let v = select(dist2_code(x, y, z, f), VNONE, f == NONE);
+    let better = (v < b.v) | ((v == b.v) & (f < b.f));
+    return Best(select(b.f, f, better), select(b.v, v, better));
 }
 
 // The four codes of quad qx on the row starting at element `row` (a multiple of 4).
@@ -78,10 +77,10 @@ fn jfa_pass4(@builtin(global_invocation_id) gid: vec3<u32>) {
             rq = select(qx, qx + 1u, rok);
         }
     }
-    var b0 = Best(NONE, 0u);
-    var b1 = Best(NONE, 0u);
-    var b2 = Best(NONE, 0u);
-    var b3 = Best(NONE, 0u);
+    var b0 = Best(NONE, VNONE);
+    var b1 = Best(NONE, VNONE);
+    var b2 = Best(NONE, VNONE);
+    var b3 = Best(NONE, VNONE);
     for (var oz = -RZ; oz <= RZ; oz++) {
         let nz = tap(z, oz, P.d, P.kz, wraps(2u));
         if (nz < 0) {
