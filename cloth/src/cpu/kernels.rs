@@ -133,7 +133,9 @@ pub fn correction(
     if wsum <= 0.0 || len.is_nan() || len <= EPS_LEN {
         return (Vec3::ZERO, 0.0);
     }
-    let n = d / len;
+    // One division, not three: the GPU's constraint pass is bound by the instructions it
+    // issues, and the twin keeps its arithmetic.
+    let n = d * (1.0 / len);
     let c = len - rest;
     let (mut s, dl) = if alpha < 0.0 {
         (omega * stiffness * c / wsum, 0.0)

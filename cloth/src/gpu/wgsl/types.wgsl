@@ -61,7 +61,8 @@ fn correction(xi: vec3<f32>, wi: f32, ki: f32, xj: vec3<f32>, wj: f32, kj: f32, 
     let dv = xj - xi;
     let len = length(dv);
     if wsum <= 0.0 || !(len > EPS_LEN) { return vec4<f32>(0.0); }
-    let n = dv / len;
+    // One division for the three components (the CPU twin does the same).
+    let n = dv * (1.0 / len);
     let c = len - rest;
     var s: f32;
     var dl = 0.0;
