@@ -416,8 +416,9 @@ impl GpuSolver {
                 &dynamic,
             )
         };
+        // On the file's first line (a comment), so compile errors keep step.wgsl's line numbers.
         let step_src = format!(
-            "const TILE_W: u32 = {}u;\nconst TILE_H: u32 = {}u;\n{STEP}",
+            "const TILE_W: u32 = {}u; const TILE_H: u32 = {}u; {STEP}",
             tuning.tile_w, tuning.tile_h
         );
         let step = |kind: PassKind| {
