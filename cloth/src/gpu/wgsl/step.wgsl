@@ -273,6 +273,123 @@ fn tile_correction(d: u32, ox: i32, oy: i32, m: u32, x: u32, y: u32, c: u32, i: 
     return cr.xyz;
 }
 
+// integrate_jacobi with each constraint worked out once for both of its ends (tuning
+// `shared=1`, scenes without XPBD): a constraint's owner is its end in an even direction 2e
+// (dir_offset(2e) = (ox, oy), ox >= 0), and the owners a tile needs lie in a box of
+// (TILE_W + ox) x (TILE_H + |oy|) span slots, the tile and the tile shifted back by the offset.
+// The workgroup fills those boxes' (n, s) records, then every particle sums its twelve
+// corrections from them: n * (w * s) at the owner, -n * (w * s) at the other end. Half the
+// square roots and divisions of integrate_jacobi, for a barrier and 23 KiB of workgroup memory.
+var<workgroup> tile_alive: array<u32, SPAN>;
+var<workgroup> tile_rec: array<vec4<f32>, 6u * SPAN>;
+
+// dir_offset(2e).
+fn owner_offset(e: u32) -> vec2<i32> {
+    switch e {
+        case 0u: { return vec2<i32>(1, 0); }
+        case 1u: { return vec2<i32>(0, 1); }
+        case 2u: { return vec2<i32>(1, 1); }
+        case 3u: { return vec2<i32>(1, -1); }
+        case 4u: { return vec2<i32>(2, 0); }
+        default: { return vec2<i32>(0, 2); }
+    }
+}
+
+@compute @workgroup_size(TILE_W * TILE_H)
+fn integrate_jacobi_shared(@builtin(workgroup_id) wid: vec3<u32>,
+                           @builtin(num_workgroups) nwg: vec3<u32>,
+                           @builtin(local_invocation_index) li: u32) {
+    let w = p.width;
+    let hh = p.height;
+    let tiles_x = (w + TILE_W - 1u) / TILE_W;
+    let tile = gpgpu_group_index(wid, nwg);
+    if tile >= tiles_x * ((hh + TILE_H - 1u) / TILE_H) { return; }
+    let x0 = i32((tile % tiles_x) * TILE_W) - i32(HALO);
+    let y0 = i32((tile / tiles_x) * TILE_H) - i32(HALO);
+    let lx = li % TILE_W + HALO;
+    let ly = li / TILE_W + HALO;
+    let x = u32(x0 + i32(lx));
+    let y = u32(y0 + i32(ly));
+    let inside = x < w && y < hh;
+    let i = y * w + x;
+    var pv = vec3<f32>(0.0);
+    if inside && FUSE_CONSTRAIN { pv = pos_in[i].xyz; }
+    // integrate_jacobi's span loads, with the masks too (the owners' in the halo).
+    var js: array<u32, SLOTS>;
+    var preds: array<vec4<f32>, SLOTS>;
+    var splits: array<f32, SLOTS>;
+    var masks: array<u32, SLOTS>;
+    for (var s = 0u; s < SLOTS; s++) {
+        let k = li + s * TILE_W * TILE_H;
+        js[s] = select(NONE, span_index(x0, y0, k), k < SPAN);
+        if js[s] != NONE {
+            preds[s] = predict(js[s]);
+            splits[s] = split[js[s]];
+            masks[s] = alive[js[s]];
+        }
+    }
+    for (var s = 0u; s < SLOTS; s++) {
+        let k = li + s * TILE_W * TILE_H;
+        // Slots outside the cloth get no mask bits, so no record reads them.
+        if k < SPAN { tile_alive[k] = select(0u, masks[s], js[s] != NONE); }
+        if js[s] != NONE {
+            tile_pred[k] = preds[s];
+            tile_split[k] = splits[s];
+        }
+    }
+    workgroupBarrier();
+    for (var e = 0u; e < 6u; e++) {
+        let o = owner_offset(e);
+        let bw = TILE_W + u32(o.x);
+        let bx0 = HALO - u32(o.x);
+        let by0 = HALO - u32(max(o.y, 0));
+        let items = bw * (TILE_H + u32(abs(o.y)));
+        let t = e >> 1u;
+        for (var q = li; q < items; q += TILE_W * TILE_H) {
+            let bx = bx0 + q % bw;
+            let by = by0 + q / bw;
+            let k = by * SPAN_W + bx;
+            // Slots outside the cloth hold no mask bits; the other end must be inside too.
+            let gx = x0 + i32(bx) + o.x;
+            let gy = y0 + i32(by) + o.y;
+            if (tile_alive[k] & (1u << (2u * e))) == 0u || gx >= i32(w) || gy < 0 || gy >= i32(hh) {
+                continue;
+            }
+            let kp = u32(i32(k) + o.y * i32(SPAN_W) + o.x);
+            let a = tile_pred[k];
+            let b = tile_pred[kp];
+            tile_rec[e * SPAN + k] = constraint_ns(a.xyz, a.w, tile_split[k], b.xyz, b.w,
+                                                   tile_split[kp], p.rest_length[t],
+                                                   p.stiffness[t], p.limits.x, p.omega);
+        }
+    }
+    workgroupBarrier();
+    if !inside { return; }
+    let c = ly * SPAN_W + lx;
+    let pi = tile_pred[c];
+    if pi.w == 0.0 {
+        pos_out[i] = pi;
+        return;
+    }
+    let m = tile_alive[c];
+    var sum = vec3<f32>(0.0);
+    for (var d = 0u; d < DIRS; d++) {
+        if (m & (1u << d)) == 0u || neighbour(x, y, d, w, hh) == NONE { continue; }
+        let e = d >> 1u;
+        if (d & 1u) == 0u {
+            let r = tile_rec[e * SPAN + c];
+            sum += r.xyz * (pi.w * r.w);
+        } else {
+            let o = owner_offset(e);
+            let r = tile_rec[e * SPAN + u32(i32(c) - o.y * i32(SPAN_W) - o.x)];
+            sum += -r.xyz * (pi.w * r.w);
+        }
+    }
+    var xi = pi.xyz + sum;
+    if FUSE_CONSTRAIN { xi = constrain_at(i, xi, pv, true); }
+    pos_out[i] = vec4<f32>(xi, pi.w);
+}
+
 fn split_count(m: u32) -> f32 {
     var k = 0.0;
     for (var t = 0u; t < 3u; t++) {
