@@ -16,8 +16,7 @@
 #   render        the renderer at 1280x1024, 16 iterations, every method and view, 50 frames each
 #   reduce-sweep  gpgpu bench --only reduce --full under GPGPU_REDUCE_TUNING specs
 #   scan-sweep    gpgpu bench --only scan --full under GPGPU_SCAN_TUNING specs (chained or not)
-#   cloth-sweep   gpgpu bench --only cloth --full under GPGPU_CLOTH_TUNING specs (tile shapes,
-#                 and the shared-constraint pass)
+#   cloth-sweep   gpgpu bench --only cloth --full under GPGPU_CLOTH_TUNING specs (tile shapes)
 #   edt-sweep     gpgpu bench --only edt --full under GPGPU_EDT_TUNING specs, and both bakes
 #   edt-passes    gpgpu edt --repeat: each pass's GPU time, exact and 1+jfa, 4096^2 and 512x512x64
 set -uo pipefail
@@ -109,7 +108,7 @@ for arg in "$@"; do
         ;;
     cloth-sweep)
         for spec in "" tile_w=32,tile_h=8 tile_w=16,tile_h=16 tile_w=32,tile_h=16 tile_w=8,tile_h=8 \
-            tile_w=64,tile_h=4 shared=1 shared=1,tile_w=32,tile_h=8; do
+            tile_w=64,tile_h=4; do
             GPGPU_CLOTH_TUNING=$spec step "cloth-$(tag "$spec")" "$B" bench --only cloth \
                 --full --out "$W/$job/cloth-$(tag "$spec")" --force
         done

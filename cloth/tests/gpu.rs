@@ -222,50 +222,6 @@ fn every_tile_of_the_fused_pass_gives_the_same_bits() {
 }
 
 #[test]
-fn the_shared_constraint_pass_matches_the_twin_and_any_tile() {
-    // shared=1 works each constraint out once for both ends: not the plain pass's bits (the
-    // ends' mass sums round in another order), but the twin's within the tolerance, and the
-    // same bits whatever the tile.
-    for (name, w, h) in [
-        ("drape", 23, 17),
-        ("curtain", 19, 9),
-        ("tear", 21, 13),
-        ("hang", 9, 7),
-    ] {
-        let s = small(name, w, h);
-        let frames = frames_for(&s, 100);
-        let run = |spec: &str| {
-            let t = cloth::Tuning::parse(spec).unwrap();
-            let mut g = GpuSolver::with_tuning(gpu(), cloth::Cloth::build(&s).unwrap(), t).unwrap();
-            g.step_frames(frames, &mut Vec::new()).unwrap();
-            g.sync().unwrap().positions_world()
-        };
-        let shared = run("shared=1");
-        let mut c = CpuSolver::new(&s).unwrap();
-        c.step_frames(frames, &mut Vec::new()).unwrap();
-        let cpu = c.positions_world();
-        let diff = cpu
-            .iter()
-            .zip(&shared)
-            .map(|(p, q)| (0..3).map(|k| (p[k] - q[k]).abs()).fold(0.0, f64::max))
-            .fold(0.0, f64::max);
-        assert!(diff < TOL_100_STEPS, "{name}: shared pass vs twin {diff:e}");
-        for spec in ["shared=1,tile_w=5,tile_h=3", "shared=1,tile_w=8,tile_h=16"] {
-            assert!(run(spec) == shared, "{name}: {spec} differs from shared=1");
-        }
-    }
-    // It reads each record from the owner end, so a mask held by one end only is refused.
-    let mut one_sided = cloth::Cloth::build(&small("hang", 6, 5)).unwrap();
-    one_sided.alive[7] &= !1;
-    let t = cloth::Tuning::parse("shared=1").unwrap();
-    let e = GpuSolver::with_tuning(gpu(), one_sided, t)
-        .err()
-        .expect("refused")
-        .to_string();
-    assert!(e.contains("not symmetric"), "{e}");
-}
-
-#[test]
 fn sleeping_is_decided_on_the_gpu_like_the_cpu() {
     // hang comes to rest and sleeps; both solvers must skip exactly the same frames.
     let mut s = small("hang", 8, 8);

@@ -57,9 +57,6 @@ pub struct Tuning {
     pub tile_w: u32,
     /// Height of that tile.
     pub tile_h: u32,
-    /// Work each constraint out once for both of its ends, in workgroup memory
-    /// (`integrate_jacobi_shared`), in scenes without XPBD; the plain fused pass otherwise.
-    pub shared: bool,
 }
 
 impl Default for Tuning {
@@ -67,7 +64,6 @@ impl Default for Tuning {
         Self {
             tile_w: 16,
             tile_h: 8,
-            shared: false,
         }
     }
 }
@@ -78,15 +74,13 @@ impl Tuning {
         gpgpu_core::tuning::from_env().map_err(gerr)
     }
 
-    /// The defaults, overridden by a comma list of `tile_w=N`, `tile_h=N` (1 to 64 each) and
-    /// `shared=0|1`.
+    /// The defaults, overridden by a comma list of `tile_w=N` and `tile_h=N` (1 to 64 each).
     pub fn parse(spec: &str) -> Result<Self> {
         gpgpu_core::tuning::parse(spec).map_err(gerr)
     }
 
-    /// Checks the tile against the adapter's workgroup limits (`shared`: with the shared
-    /// pass's records).
-    fn check(&self, gpu: &Gpu, shared: bool) -> gpgpu_core::Result<()> {
+    /// The tile's invocations, checked against the adapter's workgroup limits.
+    fn invocations(&self, gpu: &Gpu) -> gpgpu_core::Result<u32> {
         let l = gpu.limits();
         let n = self.tile_w * self.tile_h;
         if n > l.max_compute_invocations_per_workgroup
@@ -100,33 +94,19 @@ impl Tuning {
                 l.max_compute_workgroup_size_x
             )));
         }
-        // step.wgsl's span: a prediction and a split a slot, and a mask and six records more
-        // for the shared pass.
-        let span = ((self.tile_w + 4) * (self.tile_h + 4)) as u64;
-        let bytes = span * if shared { 16 + 4 + 4 + 6 * 16 } else { 16 + 4 };
-        let limit = l.max_compute_workgroup_storage_size as u64;
-        if bytes > limit {
-            return Err(gpgpu_core::Error::invalid(format!(
-                "cloth tuning: a {} x {} tile{} needs {bytes} bytes of workgroup memory; this adapter allows {limit}",
-                self.tile_w,
-                self.tile_h,
-                if shared { " with shared=1" } else { "" }
-            )));
-        }
-        Ok(())
+        Ok(n)
     }
 }
 
 impl gpgpu_core::tuning::Knobs for Tuning {
     const VAR: &'static str = "GPGPU_CLOTH_TUNING";
     const WHAT: &'static str = "cloth tuning";
-    const EXPECTED: &'static str = "tile_w=N or tile_h=N (1 to 64), or shared=0|1";
+    const EXPECTED: &'static str = "tile_w=N or tile_h=N (1 to 64)";
 
     fn set(&mut self, key: &str, v: u32) -> bool {
         match key {
             "tile_w" if (1..=64).contains(&v) => self.tile_w = v,
             "tile_h" if (1..=64).contains(&v) => self.tile_h = v,
-            "shared" if v <= 1 => self.shared = v == 1,
             _ => return false,
         }
         true
@@ -402,14 +382,7 @@ impl GpuSolver {
     }
 
     fn build(gpu: &Gpu, cloth: Cloth, tuning: Tuning) -> gpgpu_core::Result<GpuSolver> {
-        let shared = tuning.shared && cloth.flags() & flags::XPBD == 0;
-        tuning.check(gpu, shared)?;
-        // The shared pass reads each constraint's record from its owner end.
-        if shared && !cloth.topology_is_symmetric() {
-            return Err(gpgpu_core::Error::invalid(
-                "cloth tuning shared=1: the alive masks are not symmetric (a constraint held by one end only)",
-            ));
-        }
+        tuning.invocations(gpu)?;
         cloth
             .check_buffers()
             .map_err(|e| gpgpu_core::Error::invalid(e.to_string()))?;
@@ -467,11 +440,7 @@ impl GpuSolver {
                 }
                 _ => {}
             }
-            let entry = match kind {
-                PassKind::IntegrateJacobi if shared => "integrate_jacobi_shared",
-                _ => kind.entry(),
-            };
-            kernel("cloth/step.wgsl", &step_src, entry, &consts)
+            kernel("cloth/step.wgsl", &step_src, kind.entry(), &consts)
         };
         // Split counts are made once up front where the topology cannot change.
         let needed = |kind: PassKind| {

@@ -80,24 +80,6 @@ fn correction(xi: vec3<f32>, wi: f32, ki: f32, xj: vec3<f32>, wj: f32, kj: f32, 
     return vec4<f32>(n * (wi * s), dl);
 }
 
-// The direction n (xyz) and scale s (w) of a constraint from i to j without XPBD, for both of
-// its ends: i moves by n * (wi * s) and j by -n * (wj * s) (correction()'s arithmetic, with
-// lambda 0 and no multiplier). Zero where the constraint does nothing.
-fn constraint_ns(xi: vec3<f32>, wi: f32, ki: f32, xj: vec3<f32>, wj: f32, kj: f32, rest: f32,
-                 stiffness: f32, stretch_limit: f32, omega: f32) -> vec4<f32> {
-    let wsum = ki * wi + kj * wj;
-    let dv = xj - xi;
-    let len = length(dv);
-    if wsum <= 0.0 || !(len > EPS_LEN) { return vec4<f32>(0.0); }
-    let n = dv * (1.0 / len);
-    var s = omega * stiffness * (len - rest) / wsum;
-    if stretch_limit >= 0.0 {
-        let excess = len - rest * (1.0 + stretch_limit);
-        if excess > 0.0 { s = max(s, excess / wsum); }
-    }
-    return vec4<f32>(n, s);
-}
-
 fn round_sdf(d: vec3<f32>, r: f32) -> vec4<f32> {
     let l = length(d);
     if !(l > EPS_LEN) { return vec4<f32>(0.0, 1.0, 0.0, -r); }
