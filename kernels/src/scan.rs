@@ -462,6 +462,9 @@ impl Scanner {
                         n: u64|
          -> Result<()> {
             let groups = n.div_ceil(tile).max(1);
+            // Whole vec4s of src; the vec4 view covers those only (a binding of fewer than 16
+            // bytes would not validate).
+            let n4 = n / 4;
             let params = Buffer::from_slice(
                 gpu,
                 &[Params {
@@ -474,7 +477,7 @@ impl Scanner {
                     },
                     max_dim,
                     groups: groups as u32,
-                    n4: (n / 4) as u32,
+                    n4: n4 as u32,
                     pad: [0; 2],
                 }],
             )?;
@@ -486,11 +489,8 @@ impl Scanner {
             } else {
                 &self.dummy_write
             };
-            // The vec4 view covers the whole vec4s only (a binding of fewer than 16 bytes would
-            // not validate).
-            let n4 = (n / 4) as usize;
             let src4 = if n4 > 0 {
-                src.binding_range(0, 4 * n4)?
+                src.binding_range(0, 4 * n4 as usize)?
             } else {
                 self.dummy_vec4.binding()
             };

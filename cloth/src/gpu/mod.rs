@@ -79,8 +79,8 @@ impl Tuning {
         gpgpu_core::tuning::parse(spec).map_err(gerr)
     }
 
-    /// The tile's invocations, checked against the adapter's workgroup limits.
-    fn invocations(&self, gpu: &Gpu) -> gpgpu_core::Result<u32> {
+    /// Checks the tile against the adapter's workgroup limits.
+    fn check(&self, gpu: &Gpu) -> gpgpu_core::Result<()> {
         let l = gpu.limits();
         let n = self.tile_w * self.tile_h;
         if n > l.max_compute_invocations_per_workgroup
@@ -94,7 +94,7 @@ impl Tuning {
                 l.max_compute_workgroup_size_x
             )));
         }
-        Ok(n)
+        Ok(())
     }
 }
 
@@ -382,7 +382,7 @@ impl GpuSolver {
     }
 
     fn build(gpu: &Gpu, cloth: Cloth, tuning: Tuning) -> gpgpu_core::Result<GpuSolver> {
-        tuning.invocations(gpu)?;
+        tuning.check(gpu)?;
         cloth
             .check_buffers()
             .map_err(|e| gpgpu_core::Error::invalid(e.to_string()))?;

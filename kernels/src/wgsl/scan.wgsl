@@ -13,9 +13,9 @@
 //
 // Every invocation owns ITEMS consecutive elements, loaded straight into registers (vec4 loads
 // where ITEMS is a multiple of 4: a subgroup's loads then cover whole cache lines between them)
-// and stored through workgroup memory, so that the stores stay coalesced. The header defines E (f32, i32 or u32), WG, ITEMS,
-// SPINS, LOOK, and includes a wg_* file (Lane, wg_sum, wg_exclusive). i32 and u32 sums wrap, as integer
-// addition does on the CPU with wrapping_add.
+// and stored through workgroup memory, so that the stores stay coalesced. The header defines E
+// (f32, i32 or u32), WG, ITEMS, SPINS, LOOK, and includes a wg_* file (Lane, wg_sum,
+// wg_exclusive). i32 and u32 sums wrap, as integer addition does on the CPU with wrapping_add.
 #include "gpgpu/index.wgsl"
 
 struct Params {

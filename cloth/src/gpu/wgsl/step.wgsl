@@ -170,7 +170,6 @@ const SLOTS: u32 = (SPAN + TILE_W * TILE_H - 1u) / (TILE_W * TILE_H);
 var<workgroup> tile_pred: array<vec4<f32>, SPAN>;
 var<workgroup> tile_split: array<f32, SPAN>;
 
-
 // The particle at slot k of the span whose corner is (x0, y0), or NONE outside the cloth.
 fn span_index(x0: i32, y0: i32, k: u32) -> u32 {
     let gx = x0 + i32(k % SPAN_W);
