@@ -427,6 +427,20 @@ impl Cloth {
                 "tether anchor {a} is outside the {n} particles"
             )));
         }
+        // The GPU's constraint pass trusts the mask's bits to stay inside the grid.
+        let (w, h) = (self.width as i64, self.height as i64);
+        for (i, &m) in self.alive.iter().enumerate() {
+            let (x, y) = (i as i64 % w, i as i64 / w);
+            for (d, o) in OFFSETS.iter().enumerate() {
+                let (nx, ny) = (x + o[0] as i64, y + o[1] as i64);
+                if m & (1 << d) != 0 && (nx < 0 || ny < 0 || nx >= w || ny >= h) {
+                    return Err(Error::InvalidArgument(format!(
+                        "alive bit {d} of particle ({x}, {y}) names a constraint to ({nx}, {ny}), \
+                         outside the {w} x {h} grid"
+                    )));
+                }
+            }
+        }
         Ok(())
     }
 
@@ -904,6 +918,19 @@ mod tests {
         assert!(c.topology_is_symmetric());
         // 5x4: structural 4*4 + 5*3 = 31, shear 2 * 4*3 = 24, bending 3*4 + 5*2 = 22.
         assert_eq!(c.alive_count(), [31, 24, 22]);
+    }
+
+    #[test]
+    fn a_mask_bit_pointing_outside_the_grid_is_refused() {
+        let mut c = Cloth::build(&Scene::minimal(5, 4)).unwrap();
+        assert!(c.check_buffers().is_ok());
+        // Particle (4, 1) is on the right edge: direction 8 reaches (6, 1).
+        c.alive[5 + 4] |= 1 << 8;
+        let e = c.check_buffers().unwrap_err().to_string();
+        assert!(
+            e.contains("alive bit 8 of particle (4, 1)") && e.contains("(6, 1)"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -25,6 +25,8 @@ const PAR_MIN: usize = 1 << 14;
 /// Lengths below this are treated as zero: the constraint has no direction and is skipped, which
 /// is what keeps zero-length constraints (spacing 0) free of NaN.
 pub const EPS_LEN: f32 = 1e-12;
+/// [`EPS_LEN`] squared, for tests on a squared length.
+pub const EPS_LEN2: f32 = 1e-24;
 
 #[inline]
 pub(crate) fn v3(p: [f32; 4]) -> Vec3 {
@@ -129,13 +131,19 @@ pub fn correction(
 ) -> (Vec3, f32) {
     let wsum = ki * wi + kj * wj;
     let d = xj - xi;
-    let len = d.length();
-    if wsum <= 0.0 || len.is_nan() || len <= EPS_LEN {
+    let d2 = d.length_squared();
+    if wsum <= 0.0 || d2.is_nan() || d2 <= EPS_LEN2 {
         return (Vec3::ZERO, 0.0);
     }
-    // One division, not three: the GPU's constraint pass is bound by the instructions it
-    // issues, and the twin keeps its arithmetic.
-    let n = d * (1.0 / len);
+    // One reciprocal square root for the length and the direction, as on the GPU: its
+    // constraint pass is bound by the instructions it issues, and the twin keeps its arithmetic.
+    let r = 1.0 / d2.sqrt();
+    if alpha < 0.0 && stretch_limit < 0.0 {
+        // n wi s with n = d / len and s = omega stiffness (len - rest) / wsum.
+        return (d * (wi * omega * stiffness / wsum * (1.0 - rest * r)), 0.0);
+    }
+    let len = d2 * r;
+    let n = d * r;
     let c = len - rest;
     let (mut s, dl) = if alpha < 0.0 {
         (omega * stiffness * c / wsum, 0.0)

@@ -400,6 +400,7 @@ impl GpuSolver {
             ("TURBULENCE", on(flags::TURBULENCE)),
             ("PINS", on(flags::PINS)),
             ("XPBD", on(flags::XPBD)),
+            ("STRETCH", on(flags::STRETCH_LIMIT)),
             ("TETHERS", on(flags::TETHERS)),
             ("COLLIDERS", on(flags::COLLIDERS)),
         ];

@@ -9,6 +9,8 @@ override WIND: bool = false;
 override TURBULENCE: bool = false;
 override PINS: bool = false;
 override XPBD: bool = false;
+// The scene has a stretch limit (p.limits.x >= 0).
+override STRETCH: bool = false;
 override TETHERS: bool = false;
 override COLLIDERS: bool = false;
 // integrate_jacobi also applies tethers and collisions (the substep's last pass then).
@@ -237,39 +239,89 @@ fn integrate_jacobi(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgrou
     // adds +0.0, which leaves the sum's bits as they are (it is never -0.0).
     let ki = tile_split[c];
     var sum = vec3<f32>(0.0);
-    sum += tile_correction(0u, 1, 0, m, x, y, c, i, pi, ki);
-    sum += tile_correction(1u, -1, 0, m, x, y, c, i, pi, ki);
-    sum += tile_correction(2u, 0, 1, m, x, y, c, i, pi, ki);
-    sum += tile_correction(3u, 0, -1, m, x, y, c, i, pi, ki);
-    sum += tile_correction(4u, 1, 1, m, x, y, c, i, pi, ki);
-    sum += tile_correction(5u, -1, -1, m, x, y, c, i, pi, ki);
-    sum += tile_correction(6u, 1, -1, m, x, y, c, i, pi, ki);
-    sum += tile_correction(7u, -1, 1, m, x, y, c, i, pi, ki);
-    sum += tile_correction(8u, 2, 0, m, x, y, c, i, pi, ki);
-    sum += tile_correction(9u, -2, 0, m, x, y, c, i, pi, ki);
-    sum += tile_correction(10u, 0, 2, m, x, y, c, i, pi, ki);
-    sum += tile_correction(11u, 0, -2, m, x, y, c, i, pi, ki);
+    sum += tile_correction(0u, 1, 0, m, c, i, pi, ki);
+    sum += tile_correction(1u, -1, 0, m, c, i, pi, ki);
+    sum += tile_correction(2u, 0, 1, m, c, i, pi, ki);
+    sum += tile_correction(3u, 0, -1, m, c, i, pi, ki);
+    sum += tile_correction(4u, 1, 1, m, c, i, pi, ki);
+    sum += tile_correction(5u, -1, -1, m, c, i, pi, ki);
+    sum += tile_correction(6u, 1, -1, m, c, i, pi, ki);
+    sum += tile_correction(7u, -1, 1, m, c, i, pi, ki);
+    sum += tile_correction(8u, 2, 0, m, c, i, pi, ki);
+    sum += tile_correction(9u, -2, 0, m, c, i, pi, ki);
+    sum += tile_correction(10u, 0, 2, m, c, i, pi, ki);
+    sum += tile_correction(11u, 0, -2, m, c, i, pi, ki);
     var xi = pi.xyz + sum;
     if FUSE_CONSTRAIN { xi = constrain_at(i, xi, pv, true); }
     pos_out[i] = vec4<f32>(xi, pi.w);
 }
 
-// Particle i's correction (at (x, y), span slot c, predicted at pi, split ki) from its
-// constraint in direction d, whose grid offset is (ox, oy) = dir_offset(d); zero where the
-// constraint is gone or its other end is outside the cloth.
-fn tile_correction(d: u32, ox: i32, oy: i32, m: u32, x: u32, y: u32, c: u32, i: u32,
-                   pi: vec4<f32>, ki: f32) -> vec3<f32> {
-    // Negative offsets wrap to large unsigned values, outside the cloth.
-    if (m & (1u << d)) == 0u || x + u32(ox) >= p.width || y + u32(oy) >= p.height {
-        return vec3<f32>(0.0);
-    }
+// Particle i's correction (at span slot c, predicted at pi, split ki) from its constraint in
+// direction d, whose grid offset is (ox, oy) = dir_offset(d); zero where the constraint is gone.
+// No bit of an alive mask points outside the cloth (Cloth::check_buffers), so its bit alone
+// says whether slot cj holds a particle.
+fn tile_correction(d: u32, ox: i32, oy: i32, m: u32, c: u32, i: u32, pi: vec4<f32>,
+                   ki: f32) -> vec3<f32> {
     let cj = u32(i32(c) + oy * i32(SPAN_W) + ox);
     let pj = tile_pred[cj];
     let t = d >> 2u;
+    if !XPBD && !STRETCH {
+        // No branch: a dead constraint's slot may hold anything, and select drops it.
+        let cr = pbd_correction(pi.xyz, pi.w, ki, pj.xyz, pj.w, tile_split[cj], p.rest_length[t],
+                                p.stiffness[t], p.omega);
+        return select(vec3<f32>(0.0), cr, (m & (1u << d)) != 0u);
+    }
+    if (m & (1u << d)) == 0u { return vec3<f32>(0.0); }
     let cr = correction(pi.xyz, pi.w, ki, pj.xyz, pj.w, tile_split[cj], p.rest_length[t],
                         p.stiffness[t], p.alpha[t], 0.0, p.limits.x, p.omega);
     if XPBD && p.alpha[t] >= 0.0 { lambda[i * DIRS + d] = cr.w; }
     return cr.xyz;
+}
+
+// correction() for a constraint with no XPBD multiplier and no stretch limit, without branches
+// (the same value where correction() does not return zero): n wi s with n = dv / len and
+// s = omega stiffness (len - rest) / wsum, from one reciprocal square root.
+fn pbd_correction(xi: vec3<f32>, wi: f32, ki: f32, xj: vec3<f32>, wj: f32, kj: f32, rest: f32,
+                  stiffness: f32, omega: f32) -> vec3<f32> {
+    let wsum = ki * wi + kj * wj;
+    let dv = xj - xi;
+    let d2 = dot(dv, dv);
+    let v = dv * (wi * omega * stiffness / wsum * (1.0 - rest * inverseSqrt(d2)));
+    return select(vec3<f32>(0.0), v, wsum > 0.0 && d2 > 1e-24);
+}
+
+// Correction of particle i from its constraint to j (xyz) and the XPBD multiplier change (w).
+fn correction(xi: vec3<f32>, wi: f32, ki: f32, xj: vec3<f32>, wj: f32, kj: f32, rest: f32,
+              stiffness: f32, alpha: f32, lambda: f32, stretch_limit: f32, omega: f32) -> vec4<f32> {
+    let wsum = ki * wi + kj * wj;
+    let dv = xj - xi;
+    let d2 = dot(dv, dv);
+    // 1e-24 is EPS_LEN squared, written out: with it as a named constant, llvmpipe's OpenGL
+    // compiler (LLVM 15) takes minutes over the passes that call this.
+    if wsum <= 0.0 || !(d2 > 1e-24) { return vec4<f32>(0.0); }
+    // One reciprocal square root gives the length and the direction (the CPU twin does the
+    // same): the constraint pass is bound by the instructions it issues.
+    let r = inverseSqrt(d2);
+    if alpha < 0.0 && stretch_limit < 0.0 {
+        return vec4<f32>(dv * (wi * omega * stiffness / wsum * (1.0 - rest * r)), 0.0);
+    }
+    let len = d2 * r;
+    let n = dv * r;
+    let c = len - rest;
+    var s: f32;
+    var dl = 0.0;
+    if alpha < 0.0 {
+        s = omega * stiffness * c / wsum;
+    } else {
+        let om = 1.0 + (omega - 1.0) * wsum / (wsum + alpha);
+        s = om * (c + alpha * lambda) / (wsum + alpha);
+        dl = -s;
+    }
+    if stretch_limit >= 0.0 {
+        let excess = len - rest * (1.0 + stretch_limit);
+        if excess > 0.0 { s = max(s, excess / wsum); }
+    }
+    return vec4<f32>(n * (wi * s), dl);
 }
 
 fn split_count(m: u32) -> f32 {

@@ -54,32 +54,6 @@ fn neighbour(x: u32, y: u32, d: u32, w: u32, h: u32) -> u32 {
     return u32(ny) * w + u32(nx);
 }
 
-// Correction of particle i from its constraint to j (xyz) and the XPBD multiplier change (w).
-fn correction(xi: vec3<f32>, wi: f32, ki: f32, xj: vec3<f32>, wj: f32, kj: f32, rest: f32,
-              stiffness: f32, alpha: f32, lambda: f32, stretch_limit: f32, omega: f32) -> vec4<f32> {
-    let wsum = ki * wi + kj * wj;
-    let dv = xj - xi;
-    let len = length(dv);
-    if wsum <= 0.0 || !(len > EPS_LEN) { return vec4<f32>(0.0); }
-    // One division for the three components (the CPU twin does the same).
-    let n = dv * (1.0 / len);
-    let c = len - rest;
-    var s: f32;
-    var dl = 0.0;
-    if alpha < 0.0 {
-        s = omega * stiffness * c / wsum;
-    } else {
-        let om = 1.0 + (omega - 1.0) * wsum / (wsum + alpha);
-        s = om * (c + alpha * lambda) / (wsum + alpha);
-        dl = -s;
-    }
-    if stretch_limit >= 0.0 {
-        let excess = len - rest * (1.0 + stretch_limit);
-        if excess > 0.0 { s = max(s, excess / wsum); }
-    }
-    return vec4<f32>(n * (wi * s), dl);
-}
-
 fn round_sdf(d: vec3<f32>, r: f32) -> vec4<f32> {
     let l = length(d);
     if !(l > EPS_LEN) { return vec4<f32>(0.0, 1.0, 0.0, -r); }
