@@ -91,6 +91,10 @@ pub struct Tuning {
     /// Jump flooding takes four elements along x per invocation where the width is a multiple
     /// of 4 (`jfa4.wgsl`).
     pub quads: bool,
+    /// The exact transform's envelope passes first try each element's sites up to this many
+    /// positions away, and build envelopes only in workgroups where that does not settle every
+    /// element; 0: envelopes always.
+    pub brute: u32,
 }
 
 impl Default for Tuning {
@@ -105,6 +109,7 @@ impl Default for Tuning {
             force_global: false,
             parallel_splits: true,
             quads: true,
+            brute: 128,
         }
     }
 }
@@ -116,7 +121,7 @@ impl Tuning {
     }
 
     /// The defaults, overridden by a comma list of `band=N`, `scan_band=N`, `workgroup_bytes=N`,
-    /// `global=0|1`, `parallel=0|1` and `quads=0|1`.
+    /// `global=0|1`, `parallel=0|1`, `quads=0|1` and `brute=N`.
     pub fn parse(spec: &str) -> Result<Self> {
         crate::tuning::parse(spec)
     }
@@ -126,7 +131,7 @@ impl crate::tuning::Knobs for Tuning {
     const VAR: &'static str = "GPGPU_EDT_TUNING";
     const WHAT: &'static str = "edt tuning";
     const EXPECTED: &'static str =
-        "band=N, scan_band=N, workgroup_bytes=N, global=0|1, parallel=0|1 or quads=0|1";
+        "band=N, scan_band=N, workgroup_bytes=N, global=0|1, parallel=0|1, quads=0|1 or brute=N";
 
     fn set(&mut self, key: &str, v: u32) -> bool {
         match key {
@@ -136,11 +141,15 @@ impl crate::tuning::Knobs for Tuning {
             "global" if v <= 1 => self.force_global = v == 1,
             "parallel" if v <= 1 => self.parallel_splits = v == 1,
             "quads" if v <= 1 => self.quads = v == 1,
+            "brute" if v <= MAX_BRUTE => self.brute = v,
             _ => return false,
         }
         true
     }
 }
+
+/// The largest `brute` offset (a line's positions fit u16).
+const MAX_BRUTE: u32 = u16::MAX as u32;
 
 /// `x` rounded up to a multiple of 32, plus one: a stride that spreads lines over the banks.
 fn bank_stride(x: u32) -> u32 {
@@ -299,11 +308,12 @@ impl Edt {
 
     fn envelope_kernel(&self, geo: &Geo, s: &EnvShape) -> Result<Kernel> {
         let src = format!(
-            "{}const PARALLEL: bool = {};\nconst K: u32 = {}u;\nconst TPL: u32 = {}u;\nconst WG: u32 = {}u;\n\
+            "{}const PARALLEL: bool = {};\nconst BRUTE: u32 = {}u;\nconst K: u32 = {}u;\nconst TPL: u32 = {}u;\nconst WG: u32 = {}u;\n\
              const VSTRIDE: u32 = {}u;\nconst SSTRIDE: u32 = {}u;\nconst CSTRIDE: u32 = {}u;\nconst NODES: u32 = {}u;\n\
              #include \"gpgpu/index.wgsl\"\n#include \"edt/common.wgsl\"\n#include \"edt/{}\"\n#include \"edt/envelope.wgsl\"\n",
             self.header(geo),
             self.tuning.parallel_splits,
+            self.tuning.brute,
             s.k,
             s.tpl,
             s.workgroup(),

@@ -203,12 +203,15 @@ fn cases() -> Vec<(Grid, f64, Options)> {
 
 #[test]
 fn edt_exact_gpu_equals_cpu_twin_and_brute_force() {
+    // The default settles most workgroups by brute force; brute=0 builds every envelope, and
+    // offsets of 1 or 4 leave some workgroups of each case to the envelopes and settle others.
     let tunings = [
         Tuning::default(),
         // Two-element bands: deep merge trees even on small lines.
         Tuning {
             band: 2,
             scan_band: 3,
+            brute: 0,
             ..Tuning::default()
         },
         Tuning {
@@ -216,12 +219,18 @@ fn edt_exact_gpu_equals_cpu_twin_and_brute_force() {
             scan_band: 5,
             force_global: true,
             parallel_splits: false,
+            brute: 1,
             ..Tuning::default()
         },
         // One line per workgroup, whatever its length.
         Tuning {
             band: 6,
             workgroup_bytes: 0,
+            brute: 4,
+            ..Tuning::default()
+        },
+        Tuning {
+            force_global: true,
             ..Tuning::default()
         },
     ];
@@ -611,8 +620,10 @@ fn edt_time_case_reports_a_median() {
 #[test]
 fn edt_tuning_specs_parse_or_fail() {
     assert_eq!(Tuning::parse("").unwrap(), Tuning::default());
-    let t = Tuning::parse("band=64, scan_band=16,workgroup_bytes=8192,global=1,parallel=0,quads=0")
-        .unwrap();
+    let t = Tuning::parse(
+        "band=64, scan_band=16,workgroup_bytes=8192,global=1,parallel=0,quads=0,brute=7",
+    )
+    .unwrap();
     assert_eq!(
         t,
         Tuning {
@@ -622,6 +633,7 @@ fn edt_tuning_specs_parse_or_fail() {
             force_global: true,
             parallel_splits: false,
             quads: false,
+            brute: 7,
         }
     );
     for bad in [
@@ -631,6 +643,7 @@ fn edt_tuning_specs_parse_or_fail() {
         "global=2",
         "parallel=7",
         "quads=2",
+        "brute=65536",
         "colour=3",
         "band=-1",
     ] {

@@ -17,6 +17,11 @@
 // than half a period from the line cannot win and are left out.
 //
 // Values compare as u32 (integers, or non-negative f32 bits). Positions within a line fit u16.
+//
+// Before all that (BRUTE > 0), each element tries the sites at offsets 1, 2, ... BRUTE to either
+// side, stopping once the axis term alone exceeds the best value found: a seed d elements away
+// costs about d probes, not a tree search. A workgroup any of whose elements is left unproven
+// after BRUTE offsets builds the envelopes instead, and writes every element again.
 
 @group(0) @binding(5) var<storage, read> in_feat: array<u32>;
 
@@ -37,6 +42,9 @@ var<workgroup> snode: array<u32, K * NODES>;
 // of its probes that found the right subtree winning.
 var<workgroup> shi: array<u32, K * NODES>;
 var<workgroup> sfirst: array<atomic<u32>, K * NODES>;
+// Set where an element's brute-force search ran out of offsets; then read uniformly.
+var<workgroup> sunproven: atomic<u32>;
+var<workgroup> sfallback: u32;
 
 fn site_value(ln: Line, p: u32) -> u32 {
     let f = in_feat[ln.base + p * P.stride];
@@ -384,6 +392,93 @@ fn parallel_level(ln: Line, live: bool, t: u32, half: u32) {
     workgroupBarrier();
 }
 
+// Element y of line ln by brute force over the sites at most BRUTE away (wrapped images at
+// their nearer offset): writes it and returns true, or returns false where a nearer value than
+// the best found might still lie farther out.
+fn brute_at(ln: Line, y: u32) -> bool {
+    let n = P.n;
+    let wrap = wraps(P.axis);
+    // The largest offset at which any site lies: half a period where the line wraps.
+    let reach = select(max(y, n - 1u - y), n / 2u, wrap);
+    let lim = min(BRUTE, reach);
+    var bf = VNONE;
+    var bc = NONE;
+    let v0 = getv(ln, y);
+    if (v0 != VNONE) {
+        bf = fval(v0, i32(y), i32(y));
+        bc = y;
+    }
+    var proven = lim == reach;
+    for (var r = 1u; r <= lim; r++) {
+        let t = term(i32(r));
+        if (t > bf) {
+            proven = true;
+            break;
+        }
+        // Left, then right; on equal values the smaller position wins.
+        var pl = i32(y) - i32(r);
+        if (wrap && pl < 0) {
+            pl += i32(n);
+        }
+        if (pl >= 0) {
+            let v = getv(ln, u32(pl));
+            if (v != VNONE) {
+                let f = vadd(v, t);
+                if (f < bf || (f == bf && u32(pl) < bc)) {
+                    bf = f;
+                    bc = u32(pl);
+                }
+            }
+        }
+        var pr = y + r;
+        if (wrap && pr >= n) {
+            pr -= n;
+        }
+        if (pr < n) {
+            let v = getv(ln, pr);
+            if (v != VNONE) {
+                let f = vadd(v, t);
+                if (f < bf || (f == bf && pr < bc)) {
+                    bf = f;
+                    bc = pr;
+                }
+            }
+        }
+    }
+    if (!proven) {
+        return false;
+    }
+    var f = NONE;
+    if (bc != NONE) {
+        f = in_feat[ln.base + bc * P.stride];
+    }
+    let xyz = line_xyz(ln.l, y);
+    emit(ln.base + y * P.stride, xyz.x, xyz.y, xyz.z, f);
+    return true;
+}
+
+// The brute-force phase: invocation t takes positions t, t + TPL, ... (adjacent invocations,
+// adjacent elements), stopping early once any element of the workgroup is unproven. Returns
+// whether the workgroup must build the envelopes.
+fn brute_phase(ln: Line, live: bool, t: u32, li: u32) -> bool {
+    if (live) {
+        for (var y = t; y < P.n; y += TPL) {
+            if (atomicLoad(&sunproven) != 0u) {
+                break;
+            }
+            if (!brute_at(ln, y)) {
+                atomicStore(&sunproven, 1u);
+                break;
+            }
+        }
+    }
+    workgroupBarrier();
+    if (li == 0u) {
+        sfallback = atomicLoad(&sunproven);
+    }
+    return workgroupUniformLoad(&sfallback) != 0u;
+}
+
 @compute @workgroup_size(WG)
 fn envelope(
     @builtin(workgroup_id) wid: vec3<u32>,
@@ -391,6 +486,9 @@ fn envelope(
     @builtin(local_invocation_index) li: u32,
 ) {
     let g = gpgpu_group_index(wid, nwg);
+    if (BRUTE > 0u && li == 0u) {
+        atomicStore(&sunproven, 0u);
+    }
     load_values(g, li);
     workgroupBarrier();
 
@@ -405,6 +503,11 @@ fn envelope(
     let l = g * K + k;
     let live = l < P.nlines;
     let ln = Line(k, l, line_base(l));
+    if (BRUTE > 0u) {
+        if (!brute_phase(ln, live, t, li)) {
+            return;
+        }
+    }
     if (live) {
         build_stack(ln, t);
     }
