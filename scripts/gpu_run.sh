@@ -15,6 +15,8 @@
 #                 and again with .bin/gpgpu-base where that exists (an A/B of two builds)
 #   render        the renderer at 1280x1024, 16 iterations, every method and view, 50 frames each
 #   reduce-sweep  gpgpu bench --only reduce --full under GPGPU_REDUCE_TUNING specs
+#   reduce-repeat the reduce family at 2^28 three times over in one process (capped and uncapped
+#                 grids): whether a row's time depends on what ran before it
 #   scan-sweep    gpgpu bench --only scan --full under GPGPU_SCAN_TUNING specs (chained or not)
 #   cloth-sweep   gpgpu bench --only cloth --full under GPGPU_CLOTH_TUNING specs (tile shapes)
 #   edt-sweep     gpgpu bench --only edt --full under GPGPU_EDT_TUNING specs, and both bakes
@@ -99,6 +101,12 @@ for arg in "$@"; do
         done
         anchors
         ;;
+    reduce-repeat)
+        for spec in "" groups=0; do
+            GPGPU_REDUCE_TUNING=$spec step "repeat-$(tag "$spec")" "$B" bench --only reduce \
+                --full --sizes '2^28,2^28,2^28' --out "$W/$job/repeat-$(tag "$spec")" --force
+        done
+        ;;
     scan-sweep)
         for spec in "" lookback=1 lookback=1,window=8 lookback=1,window=1; do
             GPGPU_SCAN_TUNING=$spec step "scan-$(tag "$spec")" "$B" bench --only scan \
@@ -114,7 +122,7 @@ for arg in "$@"; do
         done
         ;;
     edt-sweep)
-        for spec in "" band=16,workgroup_bytes=8192 band=32 parallel=0; do
+        for spec in "" brute=0 brute=48 brute=512; do
             GPGPU_EDT_TUNING=$spec step "edt-$(tag "$spec")" "$B" bench --only edt,bake --full \
                 --out "$W/$job/edt-$(tag "$spec")" --force
         done
@@ -143,7 +151,7 @@ for arg in "$@"; do
         rm -f "$W"/*.npy
         ;;
     *)
-        echo "unknown job $arg (bench-full, bench:F,G, render, reduce-sweep, scan-sweep, cloth-sweep, edt-sweep, edt-passes)" >&2
+        echo "unknown job $arg (bench-full, bench:F,G, render, reduce-sweep, reduce-repeat, scan-sweep, cloth-sweep, edt-sweep, edt-passes)" >&2
         exit 2
         ;;
     esac
