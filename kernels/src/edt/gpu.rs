@@ -91,10 +91,13 @@ pub struct Tuning {
     /// Jump flooding takes four elements along x per invocation where the width is a multiple
     /// of 4 (`jfa4.wgsl`).
     pub quads: bool,
-    /// The exact transform's envelope passes first try each element's sites up to this many
-    /// positions away, and build envelopes only in workgroups where that does not settle every
-    /// element; 0: envelopes always.
+    /// The exact transform's envelope passes over a volume first try each element's sites up
+    /// to this many positions away, and build envelopes only in workgroups where that does not
+    /// settle every element; 0: envelopes always.
     pub brute: u32,
+    /// The same for 2D grids. 0 by default: on an H100 the brute force took 512x512x64 from 3.90
+    /// to 1.85 ms but 2048^2 from 0.578 to 0.630 ms (BENCHMARKS.md, run 17).
+    pub brute_2d: u32,
 }
 
 impl Default for Tuning {
@@ -110,6 +113,7 @@ impl Default for Tuning {
             parallel_splits: true,
             quads: true,
             brute: 128,
+            brute_2d: 0,
         }
     }
 }
@@ -121,7 +125,7 @@ impl Tuning {
     }
 
     /// The defaults, overridden by a comma list of `band=N`, `scan_band=N`, `workgroup_bytes=N`,
-    /// `global=0|1`, `parallel=0|1`, `quads=0|1` and `brute=N`.
+    /// `global=0|1`, `parallel=0|1`, `quads=0|1`, `brute=N` and `brute2d=N`.
     pub fn parse(spec: &str) -> Result<Self> {
         crate::tuning::parse(spec)
     }
@@ -130,8 +134,7 @@ impl Tuning {
 impl crate::tuning::Knobs for Tuning {
     const VAR: &'static str = "GPGPU_EDT_TUNING";
     const WHAT: &'static str = "edt tuning";
-    const EXPECTED: &'static str =
-        "band=N, scan_band=N, workgroup_bytes=N, global=0|1, parallel=0|1, quads=0|1 or brute=N";
+    const EXPECTED: &'static str = "band=N, scan_band=N, workgroup_bytes=N, global=0|1, parallel=0|1, quads=0|1, brute=N or brute2d=N";
 
     fn set(&mut self, key: &str, v: u32) -> bool {
         match key {
@@ -142,6 +145,7 @@ impl crate::tuning::Knobs for Tuning {
             "parallel" if v <= 1 => self.parallel_splits = v == 1,
             "quads" if v <= 1 => self.quads = v == 1,
             "brute" if v <= MAX_BRUTE => self.brute = v,
+            "brute2d" if v <= MAX_BRUTE => self.brute_2d = v,
             _ => return false,
         }
         true
@@ -313,7 +317,11 @@ impl Edt {
              #include \"gpgpu/index.wgsl\"\n#include \"edt/common.wgsl\"\n#include \"edt/{}\"\n#include \"edt/envelope.wgsl\"\n",
             self.header(geo),
             self.tuning.parallel_splits,
-            self.tuning.brute,
+            if geo.n[2] > 1 {
+                self.tuning.brute
+            } else {
+                self.tuning.brute_2d
+            },
             s.k,
             s.tpl,
             s.workgroup(),

@@ -203,8 +203,9 @@ fn cases() -> Vec<(Grid, f64, Options)> {
 
 #[test]
 fn edt_exact_gpu_equals_cpu_twin_and_brute_force() {
-    // The default settles most workgroups by brute force; brute=0 builds every envelope, and
-    // offsets of 1 or 4 leave some workgroups of each case to the envelopes and settle others.
+    // The default settles most workgroups of volumes by brute force; brute=0 builds every
+    // envelope, and offsets of 1 or 4 leave some workgroups of each case to the envelopes and
+    // settle others; brute2d does the same for 2D grids.
     let tunings = [
         Tuning::default(),
         // Two-element bands: deep merge trees even on small lines.
@@ -220,6 +221,7 @@ fn edt_exact_gpu_equals_cpu_twin_and_brute_force() {
             force_global: true,
             parallel_splits: false,
             brute: 1,
+            brute_2d: 1,
             ..Tuning::default()
         },
         // One line per workgroup, whatever its length.
@@ -227,10 +229,12 @@ fn edt_exact_gpu_equals_cpu_twin_and_brute_force() {
             band: 6,
             workgroup_bytes: 0,
             brute: 4,
+            brute_2d: 4,
             ..Tuning::default()
         },
         Tuning {
             force_global: true,
+            brute_2d: 128,
             ..Tuning::default()
         },
     ];
@@ -621,7 +625,7 @@ fn edt_time_case_reports_a_median() {
 fn edt_tuning_specs_parse_or_fail() {
     assert_eq!(Tuning::parse("").unwrap(), Tuning::default());
     let t = Tuning::parse(
-        "band=64, scan_band=16,workgroup_bytes=8192,global=1,parallel=0,quads=0,brute=7",
+        "band=64, scan_band=16,workgroup_bytes=8192,global=1,parallel=0,quads=0,brute=7,brute2d=9",
     )
     .unwrap();
     assert_eq!(
@@ -634,6 +638,7 @@ fn edt_tuning_specs_parse_or_fail() {
             parallel_splits: false,
             quads: false,
             brute: 7,
+            brute_2d: 9,
         }
     );
     for bad in [
@@ -644,6 +649,7 @@ fn edt_tuning_specs_parse_or_fail() {
         "parallel=7",
         "quads=2",
         "brute=65536",
+        "brute2d=x",
         "colour=3",
         "band=-1",
     ] {
