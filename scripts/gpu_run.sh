@@ -122,7 +122,7 @@ for arg in "$@"; do
         done
         ;;
     edt-sweep)
-        for spec in "" brute=0 brute=48 brute=512; do
+        for spec in "" brute=0 brute2d=128 brute=512; do
             GPGPU_EDT_TUNING=$spec step "edt-$(tag "$spec")" "$B" bench --only edt,bake --full \
                 --out "$W/$job/edt-$(tag "$spec")" --force
         done
