@@ -293,18 +293,18 @@ fn pbd_correction(xi: vec3<f32>, wi: f32, ki: f32, xj: vec3<f32>, wj: f32, kj: f
 // Correction of particle i from its constraint to j (xyz) and the XPBD multiplier change (w).
 fn correction(xi: vec3<f32>, wi: f32, ki: f32, xj: vec3<f32>, wj: f32, kj: f32, rest: f32,
               stiffness: f32, alpha: f32, lambda: f32, stretch_limit: f32, omega: f32) -> vec4<f32> {
+    if alpha < 0.0 && stretch_limit < 0.0 {
+        return vec4<f32>(pbd_correction(xi, wi, ki, xj, wj, kj, rest, stiffness, omega), 0.0);
+    }
     let wsum = ki * wi + kj * wj;
     let dv = xj - xi;
     let d2 = dot(dv, dv);
-    // 1e-24 is EPS_LEN squared, written out: with it as a named constant, llvmpipe's OpenGL
-    // compiler (LLVM 15) takes minutes over the passes that call this.
+    // 1e-24 is EPS_LEN squared, written out (here and in pbd_correction): with it as a named
+    // constant, llvmpipe's OpenGL compiler (LLVM 15) takes minutes over the passes that call this.
     if wsum <= 0.0 || !(d2 > 1e-24) { return vec4<f32>(0.0); }
     // One reciprocal square root gives the length and the direction (the CPU twin does the
     // same): the constraint pass is bound by the instructions it issues.
     let r = inverseSqrt(d2);
-    if alpha < 0.0 && stretch_limit < 0.0 {
-        return vec4<f32>(dv * (wi * omega * stiffness / wsum * (1.0 - rest * r)), 0.0);
-    }
     let len = d2 * r;
     let n = dv * r;
     let c = len - rest;

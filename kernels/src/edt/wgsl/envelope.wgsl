@@ -392,6 +392,20 @@ fn parallel_level(ln: Line, live: bool, t: u32, half: u32) {
     workgroupBarrier();
 }
 
+// b, or site p (its value plus the axis term t) where that is less; ties go to the smaller
+// position.
+fn take_site(ln: Line, p: u32, t: u32, b: Win) -> Win {
+    let v = getv(ln, p);
+    if (v == VNONE) {
+        return b;
+    }
+    let f = vadd(v, t);
+    if (f < b.f || (f == b.f && p < b.c)) {
+        return Win(f, p);
+    }
+    return b;
+}
+
 // Element y of line ln by brute force over the sites at most BRUTE away (wrapped images at
 // their nearer offset): writes it and returns true, or returns false where a nearer value than
 // the best found might still lie farther out.
@@ -401,56 +415,36 @@ fn brute_at(ln: Line, y: u32) -> bool {
     // The largest offset at which any site lies: half a period where the line wraps.
     let reach = select(max(y, n - 1u - y), n / 2u, wrap);
     let lim = min(BRUTE, reach);
-    var bf = VNONE;
-    var bc = NONE;
-    let v0 = getv(ln, y);
-    if (v0 != VNONE) {
-        bf = fval(v0, i32(y), i32(y));
-        bc = y;
-    }
+    var b = take_site(ln, y, term(0), Win(VNONE, NONE));
     var proven = lim == reach;
     for (var r = 1u; r <= lim; r++) {
         let t = term(i32(r));
-        if (t > bf) {
+        if (t > b.f) {
             proven = true;
             break;
         }
-        // Left, then right; on equal values the smaller position wins.
+        // Left, then right.
         var pl = i32(y) - i32(r);
         if (wrap && pl < 0) {
             pl += i32(n);
         }
         if (pl >= 0) {
-            let v = getv(ln, u32(pl));
-            if (v != VNONE) {
-                let f = vadd(v, t);
-                if (f < bf || (f == bf && u32(pl) < bc)) {
-                    bf = f;
-                    bc = u32(pl);
-                }
-            }
+            b = take_site(ln, u32(pl), t, b);
         }
         var pr = y + r;
         if (wrap && pr >= n) {
             pr -= n;
         }
         if (pr < n) {
-            let v = getv(ln, pr);
-            if (v != VNONE) {
-                let f = vadd(v, t);
-                if (f < bf || (f == bf && pr < bc)) {
-                    bf = f;
-                    bc = pr;
-                }
-            }
+            b = take_site(ln, pr, t, b);
         }
     }
     if (!proven) {
         return false;
     }
     var f = NONE;
-    if (bc != NONE) {
-        f = in_feat[ln.base + bc * P.stride];
+    if (b.c != NONE) {
+        f = in_feat[ln.base + b.c * P.stride];
     }
     let xyz = line_xyz(ln.l, y);
     emit(ln.base + y * P.stride, xyz.x, xyz.y, xyz.z, f);
