@@ -21,6 +21,14 @@
 #   cloth-sweep   gpgpu bench --only cloth --full under GPGPU_CLOTH_TUNING specs (tile shapes)
 #   edt-sweep     gpgpu bench --only edt --full under GPGPU_EDT_TUNING specs, and both bakes
 #   edt-passes    gpgpu edt --repeat: each pass's GPU time, exact and 1+jfa, 4096^2 and 512x512x64
+#   checks        the cloth bench and edt-passes' transforms under GPGPU_RUNTIME_CHECKS=1 (wgpu's
+#                 index clamping and loop counters back in every kernel): what leaving them out gains
+#   mem           the reduce and scan families at 2^24..2^28 (copy kernel, sums, argmax, scans:
+#                 bandwidth against buffer size)
+#   edt2d-sweep   gpgpu edt --repeat, exact, 2048^2 and 4096^2, under GPGPU_EDT_TUNING specs (the
+#                 2D x pass: envelopes or brute force, bands, values in global memory)
+#
+# Every call also logs nvidia-smi's clocks, power and clock-event reasons every 200 ms (smi.csv).
 set -uo pipefail
 cd "$(dirname "$0")/.."
 : "${OUT:?OUT must name the folder the results go to}"
@@ -35,6 +43,14 @@ fi
 # Outputs are written to a scratch folder and packed into $OUT/results.tgz after every step, so
 # a call that runs past the device's limit still brings back what finished.
 W=$(mktemp -d)
+# Clocks, power and the driver's reasons for holding the clock down, every 200 ms of the call:
+# what a slow row ran at.
+q=timestamp,clocks.sm,clocks.mem,power.draw,pstate,utilization.gpu,temperature.gpu
+nvidia-smi --query-gpu=$q,clocks_event_reasons.active --format=csv >/dev/null 2>&1 \
+    && q=$q,clocks_event_reasons.active
+nvidia-smi --query-gpu=$q --format=csv -lms 200 >"$W/smi.csv" 2>&1 &
+SMI=$!
+trap 'kill $SMI 2>/dev/null' EXIT
 pack() {
     (cd "$W" && tar czf "$OUT/results.tgz.part" --exclude='*.png' --exclude='*.npy' \
         --exclude='*.ktx2' .) && mv "$OUT/results.tgz.part" "$OUT/results.tgz"
@@ -150,8 +166,38 @@ for arg in "$@"; do
         done
         rm -f "$W"/*.npy
         ;;
+    checks)
+        export GPGPU_RUNTIME_CHECKS=1
+        step cloth "$B" bench --only cloth --full --out "$W/$job/cloth" --force
+        python3 scripts/random_mask.py "$W/m2.npy" 4096,4096 0.001 1
+        python3 scripts/random_mask.py "$W/m3.npy" 64,512,512 0.01 2
+        for m in exact 1+jfa; do
+            for d in 2 3; do
+                step "passes-$(tag "$m")-${d}d" "$B" edt "$W/m$d.npy" --method "$m" --repeat 20 \
+                    --out "$W/d.npy" --force
+            done
+        done
+        rm -f "$W"/*.npy
+        unset GPGPU_RUNTIME_CHECKS
+        ;;
+    mem)
+        step reduce "$B" bench --only reduce,scan --full --sizes '2^24,2^26,2^27,2^28,2^28' \
+            --out "$W/$job/reduce" --force
+        ;;
+    edt2d-sweep)
+        python3 scripts/random_mask.py "$W/m2k.npy" 2048,2048 0.001 1
+        python3 scripts/random_mask.py "$W/m4k.npy" 4096,4096 0.001 1
+        for spec in "" global=1 band=32 band=64 brute2d=128 brute2d=128,global=1 \
+            brute2d=128,band=32 brute2d=128,band=64; do
+            for m in m2k m4k; do
+                GPGPU_EDT_TUNING=$spec step "$m-$(tag "$spec")" "$B" edt "$W/$m.npy" \
+                    --method exact --repeat 20 --out "$W/d.npy" --force
+            done
+        done
+        rm -f "$W"/*.npy
+        ;;
     *)
-        echo "unknown job $arg (bench-full, bench:F,G, render, reduce-sweep, reduce-repeat, scan-sweep, cloth-sweep, edt-sweep, edt-passes)" >&2
+        echo "unknown job $arg (bench-full, bench:F,G, render, reduce-sweep, reduce-repeat, scan-sweep, cloth-sweep, edt-sweep, edt-passes, checks, mem, edt2d-sweep)" >&2
         exit 2
         ;;
     esac

@@ -193,6 +193,8 @@ pub(crate) struct GpuInner {
     /// Errors no scope caught; wgpu's default handler would panic on them.
     pub(crate) uncaptured: Arc<Mutex<Vec<String>>>,
     pub(crate) lost: Arc<Mutex<Option<String>>>,
+    /// `GPGPU_RUNTIME_CHECKS=1`: every kernel keeps wgpu's runtime checks.
+    pub(crate) force_checks: bool,
     // Keeps the instance alive as long as the device.
     _instance: wgpu::Instance,
 }
@@ -411,6 +413,7 @@ impl Gpu {
                 includes: Mutex::new(crate::include::builtin_includes()),
                 uncaptured,
                 lost,
+                force_checks: std::env::var("GPGPU_RUNTIME_CHECKS").is_ok_and(|v| v.trim() == "1"),
                 _instance: instance,
             }),
         })

@@ -33,6 +33,71 @@ pub struct KernelDesc<'a> {
     pub constants: &'a [(&'a str, f64)],
 }
 
+/// How a kernel is compiled beyond its source ([`Gpu::kernel_opts`]). The default is what
+/// [`Gpu::kernel_with`] does: no dynamic offsets, workgroup memory zeroed, wgpu's runtime checks.
+#[derive(Debug, Clone, Copy)]
+pub struct KernelOptions<'a> {
+    /// Buffer bindings `(group, binding)` that take a dynamic offset at each dispatch
+    /// ([`crate::Recorder::dispatch_with_offsets`]): one bind group then serves many slots of a
+    /// buffer (per-substep parameters, say).
+    pub dynamic: &'a [(u32, u32)],
+    /// Zero workgroup memory when each workgroup starts, as WGSL promises. Kernels that write
+    /// every workgroup value before they read it can skip the zeroing: a store per element and a
+    /// barrier for every workgroup (and, on the GL backend, one literal per element in the
+    /// source, minutes of driver compile time for arrays of thousands).
+    pub zero_workgroup_memory: bool,
+    checks: bool,
+}
+
+impl Default for KernelOptions<'_> {
+    fn default() -> Self {
+        Self {
+            dynamic: &[],
+            zero_workgroup_memory: true,
+            checks: true,
+        }
+    }
+}
+
+impl<'a> KernelOptions<'a> {
+    /// These options with `dynamic` bindings taking dynamic offsets.
+    pub fn dynamic(self, dynamic: &'a [(u32, u32)]) -> Self {
+        Self { dynamic, ..self }
+    }
+
+    /// These options without zeroing workgroup memory ([`KernelOptions::zero_workgroup_memory`]).
+    pub fn uninit_workgroup_memory(self) -> Self {
+        Self {
+            zero_workgroup_memory: false,
+            ..self
+        }
+    }
+
+    /// These options without the checks wgpu adds to a shader: every index into a fixed-size
+    /// array clamped to its length, and every loop bounded by an extra counter. They cost
+    /// instructions in every access and every iteration, where a kernel is bound by the
+    /// instructions it issues. Storage buffers stay bounds-checked where the driver does that
+    /// itself (Vulkan's robust buffer access). `GPGPU_RUNTIME_CHECKS=1` turns the checks back on
+    /// for every kernel, to tell a kernel's out-of-bounds access from anything else.
+    ///
+    /// # Safety
+    ///
+    /// Every index the kernel computes into a workgroup, private or function array must be in
+    /// bounds, and every loop must end: otherwise the shader's behaviour is undefined (garbage
+    /// values, a device loss, or a driver that assumes the loop unreachable).
+    pub unsafe fn unchecked(self) -> Self {
+        Self {
+            checks: false,
+            ..self
+        }
+    }
+
+    /// Whether wgpu's runtime checks stay in.
+    pub fn runtime_checks(&self) -> bool {
+        self.checks
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub(crate) struct KernelKey {
     source: String,
@@ -40,6 +105,7 @@ pub(crate) struct KernelKey {
     constants: Vec<(String, u64)>,
     dynamic: Vec<(u32, u32)>,
     zero_workgroup: bool,
+    checks: bool,
 }
 
 struct KernelInner {
@@ -89,19 +155,10 @@ impl Gpu {
         Kernel::new(self, desc)
     }
 
-    /// Like [`Gpu::kernel_with`], with the buffer bindings `(group, binding)` in `dynamic` taking
-    /// a dynamic offset at each dispatch ([`crate::Recorder::dispatch_with_offsets`]): one bind
-    /// group then serves many slots of a buffer (per-substep parameters, say).
-    pub fn kernel_dynamic(&self, desc: &KernelDesc<'_>, dynamic: &[(u32, u32)]) -> Result<Kernel> {
-        Kernel::build(self, desc, dynamic, true)
-    }
-
-    /// Like [`Gpu::kernel_with`], without zeroing workgroup memory when each workgroup starts:
-    /// for kernels that write every workgroup value before they read it. Saves the zeroing,
-    /// which the GL backend spells as one literal per element (minutes of driver compile time
-    /// for arrays of thousands).
-    pub fn kernel_uninit(&self, desc: &KernelDesc<'_>) -> Result<Kernel> {
-        Kernel::build(self, desc, &[], false)
+    /// Like [`Gpu::kernel_with`], compiled with `opts` (dynamic offsets, workgroup memory left
+    /// unzeroed, wgpu's runtime checks left out).
+    pub fn kernel_opts(&self, desc: &KernelDesc<'_>, opts: &KernelOptions<'_>) -> Result<Kernel> {
+        Kernel::build(self, desc, opts)
     }
 }
 
@@ -355,15 +412,14 @@ impl Kernel {
     /// Compiles `desc` on `gpu`, or returns the cached kernel compiled from the same
     /// (expanded source, entry, constants).
     pub fn new(gpu: &Gpu, desc: &KernelDesc<'_>) -> Result<Kernel> {
-        Self::build(gpu, desc, &[], true)
+        Self::build(gpu, desc, &KernelOptions::default())
     }
 
-    fn build(
-        gpu: &Gpu,
-        desc: &KernelDesc<'_>,
-        dynamic: &[(u32, u32)],
-        zero_workgroup: bool,
-    ) -> Result<Kernel> {
+    fn build(gpu: &Gpu, desc: &KernelDesc<'_>, opts: &KernelOptions<'_>) -> Result<Kernel> {
+        let opts = KernelOptions {
+            checks: opts.checks || gpu.inner.force_checks,
+            ..*opts
+        };
         let lib = gpu
             .inner
             .includes
@@ -379,13 +435,14 @@ impl Kernel {
                 .iter()
                 .map(|(k, v)| (k.to_string(), v.to_bits()))
                 .collect(),
-            dynamic: dynamic.to_vec(),
-            zero_workgroup,
+            dynamic: opts.dynamic.to_vec(),
+            zero_workgroup: opts.zero_workgroup_memory,
+            checks: opts.checks,
         };
         if let Some(k) = gpu.cached_kernel(&key) {
             return Ok(k);
         }
-        let k = Self::compile(gpu, desc, &exp, dynamic, zero_workgroup)?;
+        let k = Self::compile(gpu, desc, &exp, &opts)?;
         gpu.cache_kernel(key, k.clone());
         Ok(k)
     }
@@ -394,9 +451,9 @@ impl Kernel {
         gpu: &Gpu,
         desc: &KernelDesc<'_>,
         exp: &Expanded,
-        dynamic: &[(u32, u32)],
-        zero_workgroup: bool,
+        opts: &KernelOptions<'_>,
     ) -> Result<Kernel> {
+        let dynamic = opts.dynamic;
         let label = desc.label;
         // Parse and validate with naga first: its errors carry spans we can map to the user's lines.
         let module = naga::front::wgsl::parse_str(&exp.source).map_err(|e| {
@@ -573,10 +630,22 @@ impl Kernel {
                 bind_group_layouts: &refs,
                 immediate_size: 0,
             });
-            let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            let module_desc = wgpu::ShaderModuleDescriptor {
                 label: Some(label),
                 source: wgpu::ShaderSource::Wgsl(exp.source.as_str().into()),
-            });
+            };
+            let shader = if opts.checks {
+                device.create_shader_module(module_desc)
+            } else {
+                // SAFETY: only `KernelOptions::unchecked`, an unsafe fn whose caller vouches
+                // for the kernel's indices and loops, turns the checks off.
+                unsafe {
+                    device.create_shader_module_trusted(
+                        module_desc,
+                        wgpu::ShaderRuntimeChecks::unchecked(),
+                    )
+                }
+            };
             let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
                 label: Some(label),
                 layout: Some(&layout),
@@ -584,7 +653,7 @@ impl Kernel {
                 entry_point: Some(desc.entry),
                 compilation_options: wgpu::PipelineCompilationOptions {
                     constants: desc.constants,
-                    zero_initialize_workgroup_memory: zero_workgroup,
+                    zero_initialize_workgroup_memory: opts.zero_workgroup_memory,
                 },
                 cache: None,
             });

@@ -33,7 +33,7 @@ pub use buffer::{Buffer, ReadFuture};
 pub use error::{Error, Result, SourceLocation};
 pub use gpu::{AdapterSummary, Gpu, GpuInfo, GpuOptions, parse_backends};
 pub use include::{Expanded, expand as expand_includes};
-pub use kernel::{Binding, Kernel, KernelDesc};
+pub use kernel::{Binding, Kernel, KernelDesc, KernelOptions};
 pub use pingpong::{PingPong, PingPongBindings};
 pub use recorder::{Recorder, ScopeTime, Submission, TimingSource, Timings, fold_groups};
 pub use texture::{SamplerDesc, TexFormat, Texture};

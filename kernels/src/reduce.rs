@@ -56,7 +56,7 @@ use std::fmt::Write as _;
 use std::sync::Mutex;
 
 use bytemuck::{Pod, Zeroable};
-use gpgpu_core::{Buffer, Error, Gpu, Kernel, KernelDesc, Recorder, Result};
+use gpgpu_core::{Buffer, Error, Gpu, Kernel, KernelDesc, KernelOptions, Recorder, Result};
 
 use crate::element::{ElemKind, Element};
 
@@ -459,12 +459,18 @@ impl Reducer {
             return Ok(k);
         }
         let src = self.source(s);
-        let k = self.gpu.kernel_with(&KernelDesc {
-            label: "reduce",
-            source: &src,
-            entry,
-            constants: &[],
-        })?;
+        // SAFETY: the reduce kernels index their workgroup and tile arrays by lane, subgroup and tile
+        // slot, all below the array lengths, and every loop runs a count the host computed.
+        let opts = unsafe { KernelOptions::default().unchecked() };
+        let k = self.gpu.kernel_opts(
+            &KernelDesc {
+                label: "reduce",
+                source: &src,
+                entry,
+                constants: &[],
+            },
+            &opts,
+        )?;
         if let Ok(mut m) = self.kernels.lock() {
             m.insert((s, entry), k.clone());
         }

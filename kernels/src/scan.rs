@@ -50,7 +50,7 @@ use std::fmt::Write as _;
 use std::sync::Mutex;
 
 use bytemuck::{Pod, Zeroable};
-use gpgpu_core::{Buffer, Error, Gpu, Kernel, KernelDesc, Recorder, Result};
+use gpgpu_core::{Buffer, Error, Gpu, Kernel, KernelDesc, KernelOptions, Recorder, Result};
 
 use crate::element::{ElemKind, Element};
 
@@ -317,12 +317,19 @@ impl Scanner {
         };
         let _ = writeln!(src, "#include \"{wg}\"");
         src.push_str("#include \"kernels/scan.wgsl\"\n");
-        let k = self.gpu.kernel_with(&KernelDesc {
-            label: "scan",
-            source: &src,
-            entry,
-            constants: &[],
-        })?;
+        // SAFETY: the scan kernels index their tile and workgroup arrays by lane, subgroup and tile slot,
+        // below the array lengths; every loop runs a fixed count or, in the look-back, gives up
+        // after SPINS polls (the fallback that cannot deadlock).
+        let opts = unsafe { KernelOptions::default().unchecked() };
+        let k = self.gpu.kernel_opts(
+            &KernelDesc {
+                label: "scan",
+                source: &src,
+                entry,
+                constants: &[],
+            },
+            &opts,
+        )?;
         if let Ok(mut m) = self.kernels.lock() {
             m.insert((elem, entry), k.clone());
         }

@@ -1,6 +1,7 @@
 //! The timing harness every family shares: warm-up runs, then repetitions, each GPU repetition
-//! its own submit (so each has a GPU time from timestamps and a host wall time beside it), and
-//! CPU repetitions within a time budget.
+//! its own submit (so each has a GPU time from timestamps, with the submits queued back to
+//! back, and a host wall time from round trips of its own), and CPU repetitions within a time
+//! budget.
 
 use std::time::{Duration, Instant};
 
@@ -98,7 +99,8 @@ pub fn clock_name(source: TimingSource) -> &'static str {
 pub const WARMUP_TIME: Duration = Duration::from_millis(200);
 
 /// Runs `record` untimed `warmup` times and for at least [`WARMUP_TIME`], then `reps` times
-/// timed, each run its own submit.
+/// timed, each run its own submit: queued back to back for the GPU times, one at a time for
+/// the wall times.
 ///
 /// With `scoped`, each run is recorded inside one timing scope, and a last submit holds all
 /// `reps` runs in one scope for [`GpuTiming::batched`]; without, the work opens its own scopes
@@ -150,13 +152,41 @@ pub fn time_gpu<E: From<gpgpu_core::Error>>(
             batch *= 2;
         }
     }
+    // The GPU times come from submits queued back to back, each with its own timestamps, and
+    // waited for only once all are in: one submit at a time leaves the GPU idle while the host
+    // reads each one back, and a GPU busy only part of the time may lower its clock for a whole
+    // row (H100 and H200, run 19: rows 4-5x slow from start to end, or slow after their first
+    // submits). The host wall times come from round trips of their own, one submit at a time.
+    let mut queued = Vec::with_capacity(reps.max(1));
+    for _ in 0..reps.max(1) {
+        let mut rec = gpu.recorder();
+        if scoped {
+            rec.begin_scope("bench")?;
+            let r = record(&mut rec);
+            rec.end_scope()?;
+            r?;
+        } else {
+            record(&mut rec)?;
+        }
+        queued.push(rec.submit()?);
+    }
     let (mut g, mut w) = (Vec::new(), Vec::new());
     let mut source = TimingSource::Wall;
+    for sub in queued {
+        let t = sub.wait()?;
+        g.push(t.total());
+        source = t.source;
+    }
+    if source == TimingSource::Wall {
+        // Without timestamps a queued submit's wall time includes the ones before it.
+        g.clear();
+    }
     for _ in 0..reps.max(1) {
-        let (gt, wt, s) = run(&mut record)?;
-        g.push(gt);
+        let (gt, wt, _) = run(&mut record)?;
+        if source == TimingSource::Wall {
+            g.push(gt);
+        }
         w.push(wt);
-        source = s;
     }
     let batched = if scoped {
         let reps = reps.max(1);

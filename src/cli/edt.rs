@@ -216,13 +216,19 @@ fn time_gpu(edt: &Edt, mask: &Mask, method: Method, opts: &Options, reps: usize)
         plan.record(&mut rec)?;
         rec.run()?;
     }
-    let mut per_pass: Vec<(String, Vec<Duration>)> = Vec::new();
-    let mut totals = Vec::with_capacity(reps);
-    let mut source = None;
+    // Queued back to back and waited for together: a GPU left idle between submits may run
+    // them all at a lower clock (see the bench harness).
+    let mut queued = Vec::with_capacity(reps);
     for _ in 0..reps {
         let mut rec = gpu.recorder();
         plan.record_passes(&mut rec)?;
-        let t = rec.run()?;
+        queued.push(rec.submit()?);
+    }
+    let mut per_pass: Vec<(String, Vec<Duration>)> = Vec::new();
+    let mut totals = Vec::with_capacity(reps);
+    let mut source = None;
+    for sub in queued {
+        let t = sub.wait()?;
         source = Some(t.source);
         totals.push(t.total());
         if per_pass.is_empty() {

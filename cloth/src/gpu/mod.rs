@@ -16,7 +16,7 @@
 //! (integration, the first iteration and, where nothing comes between, collisions, in one pass),
 //! so the roles rotate and a plain substep of the built-in scenes is a single dispatch.
 
-use gpgpu_core::{Buffer, Gpu, Kernel, KernelDesc, Recorder, fold_groups};
+use gpgpu_core::{Buffer, Gpu, Kernel, KernelDesc, KernelOptions, Recorder, fold_groups};
 
 use crate::cpu::likely_cause;
 use crate::error::{Error, Result};
@@ -406,15 +406,26 @@ impl GpuSolver {
         ];
         let frame_consts = [("WG", WG as f64), ("COLLIDERS", on(flags::COLLIDERS))];
         let dynamic = [(1, 0), (1, 1), (1, 2)];
+        // SAFETY: the cloth's kernels index their workgroup and function arrays within bounds
+        // by construction (span slots, the tile's ring of HALO, three constraint types) and
+        // every loop has a fixed trip count or one bounded by a count the host checked.
+        // They write every workgroup value they read, except span slots outside the cloth,
+        // whose constraints are dead and dropped by a select.
+        let opts = unsafe {
+            KernelOptions::default()
+                .dynamic(&dynamic)
+                .uninit_workgroup_memory()
+                .unchecked()
+        };
         let kernel = |label, source, entry, constants: &[(&str, f64)]| {
-            gpu.kernel_dynamic(
+            gpu.kernel_opts(
                 &KernelDesc {
                     label,
                     source,
                     entry,
                     constants,
                 },
-                &dynamic,
+                &opts,
             )
         };
         // On the file's first line (a comment), so compile errors keep step.wgsl's line numbers.

@@ -291,12 +291,23 @@ impl Edt {
     // Every workgroup value is written before it is read (the envelope's arrays are filled pass
     // by pass), so the kernels skip the zeroing of workgroup memory.
     fn kernel(&self, label: &str, source: &str, entry: &str) -> Result<Kernel> {
-        self.gpu.kernel_uninit(&gpgpu_core::KernelDesc {
-            label,
-            source,
-            entry,
-            constants: &[],
-        })
+        // SAFETY: the transforms index their workgroup arrays by line, band and envelope node,
+        // each below the counts the arrays are sized for (`Geo` and the tuning fix both), and
+        // every loop walks a line, a band, an envelope or a tap list of bounded length.
+        let opts = unsafe {
+            gpgpu_core::KernelOptions::default()
+                .uninit_workgroup_memory()
+                .unchecked()
+        };
+        self.gpu.kernel_opts(
+            &gpgpu_core::KernelDesc {
+                label,
+                source,
+                entry,
+                constants: &[],
+            },
+            &opts,
+        )
     }
 
     fn nearest_kernels(&self, geo: &Geo) -> Result<(Kernel, Kernel)> {

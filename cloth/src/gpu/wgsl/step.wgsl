@@ -169,8 +169,11 @@ const SPAN: u32 = SPAN_W * SPAN_H;
 // Span slots each invocation fills.
 const SLOTS: u32 = (SPAN + TILE_W * TILE_H - 1u) / (TILE_W * TILE_H);
 
+// A slot's predicted position (xyz) and its split count times its inverse mass (w): all that a
+// neighbour's constraint needs of it. The slot's own inverse mass, which only the particle itself
+// needs, is kept apart.
 var<workgroup> tile_pred: array<vec4<f32>, SPAN>;
-var<workgroup> tile_split: array<f32, SPAN>;
+var<workgroup> tile_w: array<f32, SPAN>;
 
 // The particle at slot k of the span whose corner is (x0, y0), or NONE outside the cloth.
 fn span_index(x0: i32, y0: i32, k: u32) -> u32 {
@@ -220,83 +223,85 @@ fn integrate_jacobi(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgrou
     for (var s = 0u; s < SLOTS; s++) {
         if js[s] != NONE {
             let k = li + s * TILE_W * TILE_H;
-            tile_pred[k] = preds[s];
-            tile_split[k] = splits[s];
+            tile_pred[k] = vec4<f32>(preds[s].xyz, splits[s] * preds[s].w);
+            tile_w[k] = preds[s].w;
         }
     }
     workgroupBarrier();
     if !inside { return; }
     clear_lambda(i);
     let c = ly * SPAN_W + lx;
-    let pi = tile_pred[c];
-    if pi.w == 0.0 {
-        pos_out[i] = pi;
+    let wi = tile_w[c];
+    if wi == 0.0 {
+        pos_out[i] = vec4<f32>(tile_pred[c].xyz, 0.0);
         return;
     }
+    let pi = vec4<f32>(tile_pred[c].xyz, wi);
     // jacobi_sum's loop, with the neighbours read from the tile, written out direction by
     // direction (dir_offset's table): constant offsets, and twelve independent corrections the
     // compiler can interleave instead of a loop of dependent iterations. A skipped direction
     // adds +0.0, which leaves the sum's bits as they are (it is never -0.0).
-    let ki = tile_split[c];
+    let kwi = tile_pred[c].w;
     var sum = vec3<f32>(0.0);
-    sum += tile_correction(0u, 1, 0, m, c, i, pi, ki);
-    sum += tile_correction(1u, -1, 0, m, c, i, pi, ki);
-    sum += tile_correction(2u, 0, 1, m, c, i, pi, ki);
-    sum += tile_correction(3u, 0, -1, m, c, i, pi, ki);
-    sum += tile_correction(4u, 1, 1, m, c, i, pi, ki);
-    sum += tile_correction(5u, -1, -1, m, c, i, pi, ki);
-    sum += tile_correction(6u, 1, -1, m, c, i, pi, ki);
-    sum += tile_correction(7u, -1, 1, m, c, i, pi, ki);
-    sum += tile_correction(8u, 2, 0, m, c, i, pi, ki);
-    sum += tile_correction(9u, -2, 0, m, c, i, pi, ki);
-    sum += tile_correction(10u, 0, 2, m, c, i, pi, ki);
-    sum += tile_correction(11u, 0, -2, m, c, i, pi, ki);
+    sum += tile_correction(0u, 1, 0, m, c, i, pi, kwi);
+    sum += tile_correction(1u, -1, 0, m, c, i, pi, kwi);
+    sum += tile_correction(2u, 0, 1, m, c, i, pi, kwi);
+    sum += tile_correction(3u, 0, -1, m, c, i, pi, kwi);
+    sum += tile_correction(4u, 1, 1, m, c, i, pi, kwi);
+    sum += tile_correction(5u, -1, -1, m, c, i, pi, kwi);
+    sum += tile_correction(6u, 1, -1, m, c, i, pi, kwi);
+    sum += tile_correction(7u, -1, 1, m, c, i, pi, kwi);
+    sum += tile_correction(8u, 2, 0, m, c, i, pi, kwi);
+    sum += tile_correction(9u, -2, 0, m, c, i, pi, kwi);
+    sum += tile_correction(10u, 0, 2, m, c, i, pi, kwi);
+    sum += tile_correction(11u, 0, -2, m, c, i, pi, kwi);
     var xi = pi.xyz + sum;
     if FUSE_CONSTRAIN { xi = constrain_at(i, xi, pv, true); }
     pos_out[i] = vec4<f32>(xi, pi.w);
 }
 
-// Particle i's correction (at span slot c, predicted at pi, split ki) from its constraint in
-// direction d, whose grid offset is (ox, oy) = dir_offset(d); zero where the constraint is gone.
-// No bit of an alive mask points outside the cloth (Cloth::check_buffers), so its bit alone
-// says whether slot cj holds a particle.
+// Particle i's correction (at span slot c, predicted at pi, split count times inverse mass kwi)
+// from its constraint in direction d, whose grid offset is (ox, oy) = dir_offset(d); zero where
+// the constraint is gone. No bit of an alive mask points outside the cloth
+// (Cloth::check_buffers), so its bit alone says whether slot cj holds a particle.
 fn tile_correction(d: u32, ox: i32, oy: i32, m: u32, c: u32, i: u32, pi: vec4<f32>,
-                   ki: f32) -> vec3<f32> {
+                   kwi: f32) -> vec3<f32> {
     let cj = u32(i32(c) + oy * i32(SPAN_W) + ox);
     let pj = tile_pred[cj];
     let t = d >> 2u;
     if !XPBD && !STRETCH {
-        // No branch: a dead constraint's slot may hold anything, and select drops it.
-        let cr = pbd_correction(pi.xyz, pi.w, ki, pj.xyz, pj.w, tile_split[cj], p.rest_length[t],
-                                p.stiffness[t], p.omega);
-        return select(vec3<f32>(0.0), cr, (m & (1u << d)) != 0u);
+        // No branch: a dead constraint's slot may hold anything (workgroup memory is not
+        // zeroed), and the one select drops it.
+        return pbd_correction(pi.xyz, pi.w, kwi, pj.xyz, pj.w, p.rest_length[t], p.stiffness[t],
+                              p.omega, (m & (1u << d)) != 0u);
     }
     if (m & (1u << d)) == 0u { return vec3<f32>(0.0); }
-    let cr = correction(pi.xyz, pi.w, ki, pj.xyz, pj.w, tile_split[cj], p.rest_length[t],
-                        p.stiffness[t], p.alpha[t], 0.0, p.limits.x, p.omega);
+    let cr = correction(pi.xyz, pi.w, kwi, pj.xyz, pj.w, p.rest_length[t], p.stiffness[t],
+                        p.alpha[t], 0.0, p.limits.x, p.omega);
     if XPBD && p.alpha[t] >= 0.0 { lambda[i * DIRS + d] = cr.w; }
     return cr.xyz;
 }
 
 // correction() for a constraint with no XPBD multiplier and no stretch limit, without branches
-// (the same value where correction() does not return zero): n wi s with n = dv / len and
-// s = omega stiffness (len - rest) / wsum, from one reciprocal square root.
-fn pbd_correction(xi: vec3<f32>, wi: f32, ki: f32, xj: vec3<f32>, wj: f32, kj: f32, rest: f32,
-                  stiffness: f32, omega: f32) -> vec3<f32> {
-    let wsum = ki * wi + kj * wj;
+// (the same value where correction() does not return zero, and zero where not `live`): n wi s
+// with n = dv / len and s = omega stiffness (len - rest) / wsum, from one reciprocal square root.
+fn pbd_correction(xi: vec3<f32>, wi: f32, kwi: f32, xj: vec3<f32>, kwj: f32, rest: f32,
+                  stiffness: f32, omega: f32, live: bool) -> vec3<f32> {
+    let wsum = kwi + kwj;
     let dv = xj - xi;
     let d2 = dot(dv, dv);
     let v = dv * (wi * omega * stiffness / wsum * (1.0 - rest * inverseSqrt(d2)));
-    return select(vec3<f32>(0.0), v, wsum > 0.0 && d2 > 1e-24);
+    return select(vec3<f32>(0.0), v, live && wsum > 0.0 && d2 > 1e-24);
 }
 
-// Correction of particle i from its constraint to j (xyz) and the XPBD multiplier change (w).
-fn correction(xi: vec3<f32>, wi: f32, ki: f32, xj: vec3<f32>, wj: f32, kj: f32, rest: f32,
+// Correction of particle i (inverse mass wi) from its constraint to j (xyz) and the XPBD
+// multiplier change (w). kwi and kwj are each end's split count times its inverse mass.
+fn correction(xi: vec3<f32>, wi: f32, kwi: f32, xj: vec3<f32>, kwj: f32, rest: f32,
               stiffness: f32, alpha: f32, lambda: f32, stretch_limit: f32, omega: f32) -> vec4<f32> {
     if alpha < 0.0 && stretch_limit < 0.0 {
-        return vec4<f32>(pbd_correction(xi, wi, ki, xj, wj, kj, rest, stiffness, omega), 0.0);
+        return vec4<f32>(pbd_correction(xi, wi, kwi, xj, kwj, rest, stiffness, omega, true), 0.0);
     }
-    let wsum = ki * wi + kj * wj;
+    let wsum = kwi + kwj;
     let dv = xj - xi;
     let d2 = dot(dv, dv);
     // 1e-24 is EPS_LEN squared, written out (here and in pbd_correction): with it as a named
@@ -358,8 +363,8 @@ fn jacobi_sum(i: u32, pi: vec4<f32>) -> vec3<f32> {
         let t = d >> 2u;
         var lam = 0.0;
         if XPBD { lam = lambda[i * DIRS + d]; }
-        let c = correction(pi.xyz, pi.w, ki, pj.xyz, pj.w, split[j], p.rest_length[t], p.stiffness[t],
-                           p.alpha[t], lam, p.limits.x, p.omega);
+        let c = correction(pi.xyz, pi.w, ki * pi.w, pj.xyz, split[j] * pj.w, p.rest_length[t],
+                           p.stiffness[t], p.alpha[t], lam, p.limits.x, p.omega);
         if XPBD && p.alpha[t] >= 0.0 { lambda[i * DIRS + d] = lam + c.w; }
         sum += c.xyz;
     }
@@ -424,7 +429,7 @@ fn colored(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: 
     let t = d >> 2u;
     var lam = 0.0;
     if XPBD { lam = lambda[i * DIRS + dir]; }
-    let c = correction(pi.xyz, wi, 1.0, pj.xyz, pj.w, 1.0, p.rest_length[t], p.stiffness[t], p.alpha[t],
+    let c = correction(pi.xyz, wi, wi, pj.xyz, pj.w, p.rest_length[t], p.stiffness[t], p.alpha[t],
                        lam, p.limits.x, 1.0);
     if XPBD && p.alpha[t] >= 0.0 { lambda[i * DIRS + dir] = lam + c.w; }
     pos_out[i] = vec4<f32>(pi.xyz + c.xyz, wi);
