@@ -7,7 +7,7 @@ use cloth::{CpuSolver, GpuSolver, Scene, Solver, SolverMethod};
 use gpgpu_core::Gpu;
 use indicatif::ProgressBar;
 
-use super::harness::{Mode, Settings, WARMUP_TIME};
+use super::harness::{Mode, Settings, warm_up};
 use super::report::Row;
 use super::stats::Stats;
 
@@ -25,22 +25,22 @@ pub fn drape(n: u32, substeps: u32) -> BoxResult<Scene> {
 }
 
 /// GPU time per frame (timestamps where the adapter has them): `frames` frames per submit,
-/// each in its own scope, `reps` submits, after submits of untimed frames for at least
-/// [`WARMUP_TIME`] (an idle GPU's clock is low: the first, smallest drape read slower than the
-/// next on an H100 with one warm-up submit, run 9).
+/// each in its own scope, `reps` submits, after submits of untimed frames until the GPU's clock
+/// has come up ([`warm_up`]: an idle GPU's clock is low).
 pub fn gpu_frame_time(
     gpu: &Gpu,
     solver: &mut GpuSolver,
     frames: u32,
     reps: usize,
 ) -> BoxResult<(Stats, Stats)> {
-    let t0 = Instant::now();
-    while t0.elapsed() < WARMUP_TIME {
+    warm_up(gpu, |_| -> BoxResult<(usize, std::time::Duration)> {
         solver.prepare(frames)?;
         let mut rec = gpu.recorder();
+        rec.begin_scope("warm-up")?;
         solver.record_frames(&mut rec, frames)?;
-        rec.run()?;
-    }
+        rec.end_scope()?;
+        Ok((frames as usize, rec.run()?.total()))
+    })?;
     let mut gpu_t = Vec::new();
     let mut wall = Vec::new();
     for rep in 0..reps + 1 {

@@ -1,7 +1,6 @@
-//! The timing harness every family shares: warm-up runs, then repetitions, each GPU repetition
-//! its own submit (so each has a GPU time from timestamps, with the submits queued back to
-//! back, and a host wall time from round trips of its own), and CPU repetitions within a time
-//! budget.
+//! The timing harness every family shares: warm-up runs until the GPU's clock has come up, then
+//! repetitions, each GPU repetition its own submit (so each has a GPU time from timestamps and a
+//! host wall time beside it), and CPU repetitions within a time budget.
 
 use std::time::{Duration, Instant};
 
@@ -96,11 +95,55 @@ pub fn clock_name(source: TimingSource) -> &'static str {
 }
 
 /// The least wall time GPU warm-up runs take before timed repetitions.
-pub const WARMUP_TIME: Duration = Duration::from_millis(200);
+pub const WARMUP_TIME: Duration = Duration::from_millis(300);
+/// The most: a GPU that has sat idle may take a second or more to raise its clock.
+pub const WARMUP_MAX: Duration = Duration::from_secs(3);
+/// How long the time a run takes must stop falling before the warm-up ends.
+const SETTLE: Duration = Duration::from_millis(300);
 
-/// Runs `record` untimed `warmup` times and for at least [`WARMUP_TIME`], then `reps` times
-/// timed, each run its own submit: queued back to back for the GPU times, one at a time for
-/// the wall times.
+/// Warm-up until the GPU's clock has come up. An H100 or H200 left idle (by a CPU twin, say)
+/// drops its clock from 1980 to 345 MHz within a second, and under load takes from 0.2 to more
+/// than 1 s to raise it again (nvidia-smi every 200 ms, run 20): a fixed 200 ms warm-up left
+/// whole rows timed at a low clock, 2 to 5 times slow. `batch(k)` runs about `k` runs in one
+/// submit and returns how many it ran and their GPU time (wall time where the adapter has no
+/// timestamps); batches grow until a submit keeps the GPU busy for a few milliseconds. The
+/// warm-up ends once [`WARMUP_TIME`] has passed and the time a run takes has not fallen by 3%
+/// for [`SETTLE`], or at [`WARMUP_MAX`]; on a software adapter, whose clock does not ramp (and
+/// whose times jitter by more than 3%), at [`WARMUP_TIME`].
+pub fn warm_up<E>(
+    gpu: &Gpu,
+    mut batch: impl FnMut(usize) -> std::result::Result<(usize, Duration), E>,
+) -> std::result::Result<(), E> {
+    let min = WARMUP_TIME;
+    let max = if gpu.info().device_type.starts_with("CPU") {
+        min
+    } else {
+        WARMUP_MAX
+    };
+    let t0 = Instant::now();
+    let mut k = 1usize;
+    let mut best = f64::INFINITY;
+    let mut gained = t0;
+    loop {
+        let t = Instant::now();
+        let (runs, gpu) = batch(k)?;
+        if t.elapsed() < Duration::from_millis(5) && k < 1024 {
+            k *= 2;
+        }
+        let per = gpu.as_secs_f64() / runs.max(1) as f64;
+        if per < best * 0.97 {
+            gained = Instant::now();
+        }
+        best = best.min(per);
+        let el = t0.elapsed();
+        if el >= max || (el >= min && gained.elapsed() >= SETTLE) {
+            return Ok(());
+        }
+    }
+}
+
+/// Runs `record` untimed `warmup` times and then in batches until the GPU's clock has come up
+/// ([`warm_up`]), then `reps` times timed, each run its own submit.
 ///
 /// With `scoped`, each run is recorded inside one timing scope, and a last submit holds all
 /// `reps` runs in one scope for [`GpuTiming::batched`]; without, the work opens its own scopes
@@ -127,66 +170,29 @@ pub fn time_gpu<E: From<gpgpu_core::Error>>(
         let t = rec.run()?;
         Ok((t.total(), t0.elapsed(), t.source))
     };
-    // Warm up for a count and for a least wall time: a GPU left idle by a long CPU twin sits
-    // at its idle clock (an H200: 345 MHz against 1980 MHz boost) and a few short submits do
-    // not bring it back, which made rows after a CPU phase read 4-5x slow. Short runs go in
-    // batches that grow until a submit keeps the GPU busy for a few milliseconds: one short
-    // run a submit leaves it idle between submits, and the first row of each family still read
-    // slow on an H100 (run 9).
-    let t0 = Instant::now();
-    let mut done = 0;
     for _ in 0..warmup {
         run(&mut record)?;
-        done += 1;
     }
-    let mut batch = 1usize;
-    while done < 10_000 && t0.elapsed() < WARMUP_TIME {
-        let t = Instant::now();
-        let mut rec = gpu.recorder();
-        for _ in 0..batch {
-            record(&mut rec)?;
-        }
-        rec.run()?;
-        done += batch;
-        if t.elapsed() < Duration::from_millis(5) && batch < 1024 {
-            batch *= 2;
-        }
-    }
-    // The GPU times come from submits queued back to back, each with its own timestamps, and
-    // waited for only once all are in: one submit at a time leaves the GPU idle while the host
-    // reads each one back, and a GPU busy only part of the time may lower its clock for a whole
-    // row (H100 and H200, run 19: rows 4-5x slow from start to end, or slow after their first
-    // submits). The host wall times come from round trips of their own, one submit at a time.
-    let mut queued = Vec::with_capacity(reps.max(1));
-    for _ in 0..reps.max(1) {
+    warm_up(gpu, |k| -> std::result::Result<(usize, Duration), E> {
         let mut rec = gpu.recorder();
         if scoped {
-            rec.begin_scope("bench")?;
-            let r = record(&mut rec);
-            rec.end_scope()?;
-            r?;
-        } else {
-            record(&mut rec)?;
+            rec.begin_scope("warm-up")?;
         }
-        queued.push(rec.submit()?);
-    }
+        let r = (0..k).try_for_each(|_| record(&mut rec));
+        if scoped {
+            rec.end_scope()?;
+        }
+        r?;
+        let t = rec.run()?;
+        Ok((k, t.total()))
+    })?;
     let (mut g, mut w) = (Vec::new(), Vec::new());
     let mut source = TimingSource::Wall;
-    for sub in queued {
-        let t = sub.wait()?;
-        g.push(t.total());
-        source = t.source;
-    }
-    if source == TimingSource::Wall {
-        // Without timestamps a queued submit's wall time includes the ones before it.
-        g.clear();
-    }
     for _ in 0..reps.max(1) {
-        let (gt, wt, _) = run(&mut record)?;
-        if source == TimingSource::Wall {
-            g.push(gt);
-        }
+        let (gt, wt, s) = run(&mut record)?;
+        g.push(gt);
         w.push(wt);
+        source = s;
     }
     let batched = if scoped {
         let reps = reps.max(1);

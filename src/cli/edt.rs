@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use clap::Args;
-use gpgpu::bench::harness::WARMUP_TIME;
+use gpgpu::bench::harness::warm_up;
 use gpgpu::bench::stats::Stats;
 use gpgpu::fsutil;
 use gpgpu_core::Gpu;
@@ -209,26 +209,23 @@ fn time_gpu(edt: &Edt, mask: &Mask, method: Method, opts: &Options, reps: usize)
     let gpu = edt.gpu();
     let plan = edt.plan(mask.grid(), method, opts)?;
     plan.upload(mask)?;
-    // An idle GPU runs its first submits at a low clock: spend a moment on untimed runs first.
-    let t0 = Instant::now();
-    while t0.elapsed() < WARMUP_TIME {
+    // An idle GPU runs its first submits at a low clock: untimed runs until it has come up.
+    warm_up(gpu, |k| -> gpgpu_core::Result<(usize, Duration)> {
         let mut rec = gpu.recorder();
-        plan.record(&mut rec)?;
-        rec.run()?;
-    }
-    // Queued back to back and waited for together: a GPU left idle between submits may run
-    // them all at a lower clock (see the bench harness).
-    let mut queued = Vec::with_capacity(reps);
-    for _ in 0..reps {
-        let mut rec = gpu.recorder();
-        plan.record_passes(&mut rec)?;
-        queued.push(rec.submit()?);
-    }
+        rec.begin_scope("warm-up")?;
+        for _ in 0..k {
+            plan.record(&mut rec)?;
+        }
+        rec.end_scope()?;
+        Ok((k, rec.run()?.total()))
+    })?;
     let mut per_pass: Vec<(String, Vec<Duration>)> = Vec::new();
     let mut totals = Vec::with_capacity(reps);
     let mut source = None;
-    for sub in queued {
-        let t = sub.wait()?;
+    for _ in 0..reps {
+        let mut rec = gpu.recorder();
+        plan.record_passes(&mut rec)?;
+        let t = rec.run()?;
         source = Some(t.source);
         totals.push(t.total());
         if per_pass.is_empty() {

@@ -83,6 +83,11 @@ pub struct Tuning {
     /// coalesce better along y and z, fewer let more workgroups share a multiprocessor). A line
     /// that alone needs more still gets a workgroup to itself, up to the adapter's limit.
     pub workgroup_bytes: u32,
+    /// A line whose values and stacks would take more workgroup memory than this keeps them in
+    /// global memory instead: one such line to a workgroup leaves too few workgroups resident.
+    /// On an H100 that took the x pass of 4096^2 from 2.63 to 1.41 ms and of 2048^2 from 0.45 to
+    /// 0.37 ms (BENCHMARKS.md, run 20); a line of 2048 takes 15 KiB, one of 512 about 4 KiB.
+    pub global_bytes: u32,
     /// Keep envelope values and stacks in global memory even where workgroup memory would do.
     pub force_global: bool,
     /// Search the splits of the merge tree's upper levels (fewer nodes than invocations) with
@@ -109,6 +114,7 @@ impl Default for Tuning {
             band: 16,
             scan_band: 32,
             workgroup_bytes: 16 << 10,
+            global_bytes: 8 << 10,
             force_global: false,
             parallel_splits: true,
             quads: true,
@@ -125,7 +131,7 @@ impl Tuning {
     }
 
     /// The defaults, overridden by a comma list of `band=N`, `scan_band=N`, `workgroup_bytes=N`,
-    /// `global=0|1`, `parallel=0|1`, `quads=0|1`, `brute=N` and `brute2d=N`.
+    /// `global_bytes=N`, `global=0|1`, `parallel=0|1`, `quads=0|1`, `brute=N` and `brute2d=N`.
     pub fn parse(spec: &str) -> Result<Self> {
         crate::tuning::parse(spec)
     }
@@ -134,13 +140,14 @@ impl Tuning {
 impl crate::tuning::Knobs for Tuning {
     const VAR: &'static str = "GPGPU_EDT_TUNING";
     const WHAT: &'static str = "edt tuning";
-    const EXPECTED: &'static str = "band=N, scan_band=N, workgroup_bytes=N, global=0|1, parallel=0|1, quads=0|1, brute=N or brute2d=N";
+    const EXPECTED: &'static str = "band=N, scan_band=N, workgroup_bytes=N, global_bytes=N, global=0|1, parallel=0|1, quads=0|1, brute=N or brute2d=N";
 
     fn set(&mut self, key: &str, v: u32) -> bool {
         match key {
             "band" if v >= 1 => self.band = v,
             "scan_band" if v >= 1 => self.scan_band = v,
             "workgroup_bytes" => self.workgroup_bytes = v,
+            "global_bytes" => self.global_bytes = v,
             "global" if v <= 1 => self.force_global = v == 1,
             "parallel" if v <= 1 => self.parallel_splits = v == 1,
             "quads" if v <= 1 => self.quads = v == 1,
@@ -188,7 +195,10 @@ impl EnvShape {
         // Counts per band; splits, search bounds and first winning probes per tree node.
         let small = 4 * cstride + 12 * nodes;
         let per_line = 4 * (vstride + sstride) + small;
-        let global = tuning.force_global || per_line > limit_bytes || n > u16::MAX as u32;
+        let global = tuning.force_global
+            || per_line > limit_bytes
+            || per_line > tuning.global_bytes
+            || n > u16::MAX as u32;
         let per_line = if global { small } else { per_line };
         let budget = tuning.workgroup_bytes.min(limit_bytes).max(per_line);
         let k = (256 / tpl).min(budget / per_line).clamp(1, 64);

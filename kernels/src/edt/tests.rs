@@ -183,7 +183,8 @@ fn cases() -> Vec<(Grid, f64, Options)> {
             },
         ),
         (Grid::new3(1, 1, 23), 0.1, iso.clone()),
-        // Lines long enough for one line per workgroup (3000) and for global memory (4099).
+        // Lines long enough for one line per workgroup (3000: in global memory by default, in
+        // workgroup memory with global_bytes raised) and past any workgroup memory (4099).
         (Grid::new2(3000, 3), 0.002, iso.clone()),
         (Grid::new2(4099, 2), 0.002, wrap([true, false, false])),
         (Grid::new3(3, 3000, 2), 0.003, iso.clone()),
@@ -224,10 +225,11 @@ fn edt_exact_gpu_equals_cpu_twin_and_brute_force() {
             brute_2d: 1,
             ..Tuning::default()
         },
-        // One line per workgroup, whatever its length.
+        // One line per workgroup in workgroup memory, whatever its length.
         Tuning {
             band: 6,
             workgroup_bytes: 0,
+            global_bytes: u32::MAX,
             brute: 4,
             brute_2d: 4,
             ..Tuning::default()
@@ -625,7 +627,7 @@ fn edt_time_case_reports_a_median() {
 fn edt_tuning_specs_parse_or_fail() {
     assert_eq!(Tuning::parse("").unwrap(), Tuning::default());
     let t = Tuning::parse(
-        "band=64, scan_band=16,workgroup_bytes=8192,global=1,parallel=0,quads=0,brute=7,brute2d=9",
+        "band=64, scan_band=16,workgroup_bytes=8192,global_bytes=4096,global=1,parallel=0,quads=0,brute=7,brute2d=9",
     )
     .unwrap();
     assert_eq!(
@@ -634,6 +636,7 @@ fn edt_tuning_specs_parse_or_fail() {
             band: 64,
             scan_band: 16,
             workgroup_bytes: 8192,
+            global_bytes: 4096,
             force_global: true,
             parallel_splits: false,
             quads: false,
