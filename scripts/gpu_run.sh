@@ -25,6 +25,10 @@
 #                 index clamping and loop counters back in every kernel): what leaving them out gains
 #   mem           the reduce and scan families at 2^24..2^28 (copy kernel, sums, argmax, scans:
 #                 bandwidth against buffer size)
+#   small-sum     the reduce family at 2^20 and 2^24 and CuPy's and PyTorch's sums at those sizes
+#                 (scripts/peer_sum.py): the goal for small sums
+#   ill-sum       the Fast and Accurate sums of the ill-conditioned input against the exact
+#                 sum (scripts/ill_sum.py): whether the compensation survives the driver
 #   edt2d-sweep   gpgpu edt --repeat, exact, 2048^2 and 4096^2, under GPGPU_EDT_TUNING specs (the
 #                 2D x pass: envelopes or brute force, bands, values in global memory)
 #
@@ -184,6 +188,15 @@ for arg in "$@"; do
         step reduce "$B" bench --only reduce,scan --full --sizes '2^24,2^26,2^27,2^28,2^28' \
             --out "$W/$job/reduce" --force
         ;;
+    small-sum)
+        # The reduce family at 2^20 and 2^24, then CuPy's and PyTorch's sums at those sizes.
+        step reduce "$B" bench --only reduce --full --sizes '2^20,2^24' --out "$W/$job/reduce" \
+            --force
+        step peer_sum python3 scripts/peer_sum.py
+        ;;
+    ill-sum)
+        step ill_sum python3 scripts/ill_sum.py "$B" "$W" 20 22
+        ;;
     edt2d-sweep)
         python3 scripts/random_mask.py "$W/m2k.npy" 2048,2048 0.001 1
         python3 scripts/random_mask.py "$W/m4k.npy" 4096,4096 0.001 1
@@ -197,7 +210,7 @@ for arg in "$@"; do
         rm -f "$W"/*.npy
         ;;
     *)
-        echo "unknown job $arg (bench-full, bench:F,G, render, reduce-sweep, reduce-repeat, scan-sweep, cloth-sweep, edt-sweep, edt-passes, checks, mem, edt2d-sweep)" >&2
+        echo "unknown job $arg (bench-full, bench:F,G, render, reduce-sweep, reduce-repeat, scan-sweep, cloth-sweep, edt-sweep, edt-passes, checks, mem, small-sum, ill-sum, edt2d-sweep)" >&2
         exit 2
         ;;
     esac

@@ -28,6 +28,7 @@ mod pingpong;
 mod recorder;
 mod texture;
 pub mod tuning;
+mod warmup;
 
 pub use buffer::{Buffer, ReadFuture};
 pub use error::{Error, Result, SourceLocation};
@@ -37,6 +38,7 @@ pub use kernel::{Binding, Kernel, KernelDesc, KernelOptions};
 pub use pingpong::{PingPong, PingPongBindings};
 pub use recorder::{Recorder, ScopeTime, Submission, TimingSource, Timings, fold_groups};
 pub use texture::{SamplerDesc, TexFormat, Texture};
+pub use warmup::{WARMUP_MAX, WARMUP_TIME, warm_up};
 
 pub use bytemuck;
 pub use wgpu;

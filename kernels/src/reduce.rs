@@ -371,7 +371,9 @@ impl std::fmt::Debug for Reducer {
 pub(crate) fn subgroups_usable(gpu: &Gpu, wg: u32) -> bool {
     match gpu.info().subgroup_size {
         Some((lo, hi)) if gpu.info().has_subgroups() => {
-            lo >= 1 && lo.is_power_of_two() && hi.is_power_of_two() && hi <= wg
+            // A subgroup of one combines nothing; wg_subgroup.wgsl copes with one anyway,
+            // where an adapter reports more than it runs.
+            lo >= 2 && lo.is_power_of_two() && hi.is_power_of_two() && hi <= wg
         }
         _ => false,
     }

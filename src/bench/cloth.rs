@@ -7,9 +7,10 @@ use cloth::{CpuSolver, GpuSolver, Scene, Solver, SolverMethod};
 use gpgpu_core::Gpu;
 use indicatif::ProgressBar;
 
-use super::harness::{Mode, Settings, warm_up};
+use super::harness::{Mode, Settings};
 use super::report::Row;
 use super::stats::Stats;
+use gpgpu_core::warm_up;
 
 type BoxResult<T> = Result<T, Box<dyn std::error::Error>>;
 

@@ -6,10 +6,10 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use clap::Args;
-use gpgpu::bench::harness::warm_up;
 use gpgpu::bench::stats::Stats;
 use gpgpu::fsutil;
 use gpgpu_core::Gpu;
+use gpgpu_core::warm_up;
 use kernels::edt::{Edt, ErrorReport, MAX_AXIS, Mask, Method, Options, Transform, cpu};
 use ndarray::{ArrayD, IxDyn};
 use ndarray_npy::{ReadNpyError, ReadNpyExt, WriteNpyExt};

@@ -53,12 +53,6 @@ pub use reference::{REFINE, ReferenceHits, Relief, reference, refine_cpu, sphere
 
 use crate::{DistanceMap, Error, HeightMap, MapFormat, Result};
 
-/// The least wall time [`Renderer::time_frame`] spends on untimed frames first: a GPU left idle
-/// (by the CPU reference trace of a sweep, say) runs at its idle clock for a while, which made
-/// an H200's sweep read 4 to 5 times slower than the same frames timed alone (BENCHMARKS.md,
-/// run 7).
-pub const WARMUP_TIME: std::time::Duration = std::time::Duration::from_millis(200);
-
 /// The most iterations a frame may ask for.
 pub const MAX_ITERATIONS: u32 = 1024;
 /// The largest image side.
@@ -676,9 +670,9 @@ impl Renderer {
         self.run(&s, Some(r), true)
     }
 
-    /// GPU time per frame: untimed frames for at least [`WARMUP_TIME`] (at least one), then
-    /// `reps` frames each timed on its own (GPU timestamps where the adapter has them), colour
-    /// only (no hit buffer written).
+    /// GPU time per frame: untimed frames until the GPU's clock has come up
+    /// ([`gpgpu_core::warm_up`]), then `reps` frames each timed on its own (GPU timestamps where
+    /// the adapter has them), colour only (no hit buffer written).
     pub fn time_frame(&mut self, s: &Settings, reps: usize) -> Result<FrameTime> {
         if s.method == Method::Reference {
             return Err(Error::invalid(
@@ -687,27 +681,24 @@ impl Renderer {
         }
         let reps = reps.max(1);
         let (kernel, bind) = self.prepare(s, None, false)?;
+        let grid = [s.width, s.height, 1];
+        gpgpu_core::warm_up(&self.gpu, |k| -> Result<(usize, std::time::Duration)> {
+            let mut rec = self.gpu.recorder();
+            rec.scope("warm-up", |r| {
+                (0..k).try_for_each(|_| r.dispatch_grid(&kernel, &[&bind], grid))
+            })?;
+            Ok((k, rec.run()?.total()))
+        })?;
         let mut times = Vec::with_capacity(reps);
         let mut walls = Vec::with_capacity(reps);
-        let mut source;
-        let t0 = std::time::Instant::now();
-        let mut warm = 0;
-        loop {
+        let mut source = gpgpu_core::TimingSource::Wall;
+        for _ in 0..reps {
             let mut rec = self.gpu.recorder();
-            rec.scope("render", |r| {
-                r.dispatch_grid(&kernel, &[&bind], [s.width, s.height, 1])
-            })?;
+            rec.scope("render", |r| r.dispatch_grid(&kernel, &[&bind], grid))?;
             let t = rec.run()?;
             source = t.source;
-            if warm >= 1 && (warm >= 10_000 || t0.elapsed() >= WARMUP_TIME) {
-                times.push(t.get("render").unwrap_or(t.wall));
-                walls.push(t.wall);
-                if times.len() == reps {
-                    break;
-                }
-            } else {
-                warm += 1;
-            }
+            times.push(t.get("render").unwrap_or(t.wall));
+            walls.push(t.wall);
         }
         times.sort();
         walls.sort();

@@ -104,7 +104,8 @@ fn metrics_partial(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroup
         }
     }
     let t = tree(li, a);
-    if li < 16u { partials[g * 16u + li] = t[li]; }
+    // A folded grid may hold a few more workgroups than partials.
+    if li < 16u && g < ctl.n_partials { partials[g * 16u + li] = t[li]; }
 }
 
 @compute @workgroup_size(MWG)

@@ -36,15 +36,25 @@ fn wg_reduce(a: Acc, l: Lane) -> Acc {
             break;
         }
         var x = acc_identity();
-        if l.lid < n {
+        if l.size == 1u {
+            // Subgroups of one combine nothing: each invocation takes a pair of partials, so
+            // that n still halves (and the loop ends) on an adapter that runs them.
+            if 2u * l.lid < n {
+                x = acc_unpack(wg_acc[2u * l.lid]);
+                if 2u * l.lid + 1u < n {
+                    x = acc_combine(x, acc_unpack(wg_acc[2u * l.lid + 1u]));
+                }
+            }
+        } else if l.lid < n {
             x = acc_unpack(wg_acc[l.lid]);
         }
         workgroupBarrier();
         x = sg_reduce(x, l.size);
-        if l.lane == 0u && l.sg * l.size < n {
+        let fan = max(l.size, 2u);
+        if l.lane == 0u && l.sg * fan < n {
             wg_acc[l.sg] = acc_pack(x);
         }
-        n = (n + l.size - 1u) / l.size;
+        n = (n + fan - 1u) / fan;
     }
     return acc_unpack(wg_acc[0]);
 }
