@@ -373,9 +373,15 @@ pub fn row(
         }
     }
     if op == BenchOp::Stencil {
+        // Steps a second with all steps in one submit (the batched time), as the stencil's
+        // goal counts them; a submit a step pays the submit's fixed cost each time.
+        let (per_step, how) = match o.gpu.batched.filter(|&b| b > 0.0) {
+            Some(b) => (b, "all in one submit"),
+            None => (o.gpu.gpu.median, "a submit each"),
+        };
         note.push_str(&format!(
-            "; {:.0} steps/s",
-            1.0 / o.gpu.gpu.median.max(1e-12)
+            "; {:.0} steps/s ({how})",
+            1.0 / per_step.max(1e-12)
         ));
     }
     row.note = note;
