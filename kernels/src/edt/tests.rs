@@ -660,3 +660,25 @@ fn edt_tuning_specs_parse_or_fail() {
         assert!(e.contains(bad.split('=').next().unwrap()), "{e}");
     }
 }
+
+#[test]
+fn long_lines_keep_their_envelopes_in_global_memory() {
+    // Lines of 2048 need about 15 KiB of workgroup memory each, past `global_bytes` (8 KiB);
+    // lines of 512 about 4 KiB. Either way the transform stays exact.
+    let x_pass = |e: &Edt, grid: Grid| -> String {
+        let mask = random_mask(grid, 0.01, 9);
+        let p = time_passes(e, &mask, Method::Exact, &Options::default(), 1).unwrap();
+        let got = e.exact(&mask, &Options::default()).unwrap();
+        let twin = cpu::exact(&mask, &Options::default()).unwrap();
+        assert_eq!(got.features, twin.features, "{grid:?}");
+        p[2].0.clone()
+    };
+    let e = edt(Tuning::default());
+    assert!(x_pass(&e, Grid::new2(2048, 2)).ends_with(", global)"));
+    assert!(!x_pass(&e, Grid::new2(512, 2)).contains("global"));
+    let shared = edt(Tuning {
+        global_bytes: u32::MAX,
+        ..Tuning::default()
+    });
+    assert!(!x_pass(&shared, Grid::new2(2048, 2)).contains("global"));
+}
