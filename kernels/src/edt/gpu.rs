@@ -372,8 +372,17 @@ impl Edt {
         if self.tuning.quads && geo.n[0] % 4 == 0 {
             let small = if step % 4 == 0 { 0 } else { step };
             debug_assert!(small <= 2, "jump-flooding steps are powers of two");
+            // "No seed yet" as a seed at x = FAR_X, y = z = 0, outside the grid: with integer
+            // squared distances and no wrap it is farther than any seed in the grid and its
+            // squared distance fits u32 (axes of at most MAX_AXIS = 16384: (60000 - 16383)^2
+            // exceeds 3 * 16383^2, and 60000^2 + 2 * 16383^2 < 2^32), so a candidate needs no
+            // test for "no seed". The code must fit 16 + BY + BZ bits.
+            let far = !geo.float
+                && !geo.wrap.iter().any(|&w| w)
+                && geo.bits[1] + geo.bits[2] <= 16
+                && geo.n.iter().all(|&n| n as usize <= super::MAX_AXIS);
             let src = format!(
-                "{head}const SMALL: u32 = {small}u;\n\
+                "{head}const SMALL: u32 = {small}u;\nconst USE_FAR: bool = {far};\n\
                  #include \"gpgpu/index.wgsl\"\n#include \"edt/common.wgsl\"\n#include \"edt/jfa4.wgsl\"\n"
             );
             let k = self.kernel("edt/jfa4", &src, "jfa_pass4")?;

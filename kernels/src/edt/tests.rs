@@ -265,7 +265,8 @@ use super::geo::Geo;
 
 #[test]
 fn edt_empty_and_full_masks_have_documented_results() {
-    let grids = [Grid::new2(13, 7), Grid::new3(5, 4, 3)];
+    // 16 x 7: four elements an invocation in jump flooding.
+    let grids = [Grid::new2(13, 7), Grid::new3(5, 4, 3), Grid::new2(16, 7)];
     for grid in grids {
         let zeros = Mask::new(grid, vec![0; grid.len()]).unwrap();
         let ones = Mask::new(grid, vec![1; grid.len()]).unwrap();
@@ -422,6 +423,19 @@ fn edt_gpu_jump_flooding_equals_cpu_twin() {
             0.1,
             Options {
                 sampling: [0.7, 1.3, 1.0],
+                ..Options::default()
+            },
+        ),
+        // Quads with integer distances and no wrap: "no seed yet" travels as a far seed (FAR in
+        // jfa4.wgsl), sparse enough that early passes leave elements without one.
+        (Grid::new2(48, 36), 0.003, Options::default()),
+        (Grid::new3(12, 8, 5), 0.01, Options::default()),
+        (
+            Grid::new2(64, 12),
+            0.004,
+            Options {
+                signed: true,
+                max_distance: Some(6.0),
                 ..Options::default()
             },
         ),

@@ -7,10 +7,20 @@
 // and right. Every element keeps the least (squared distance, code) of its candidates, so the
 // result is jfa_pass's whatever order the candidates come in.
 //
-// The including source defines FROM_MASK, RY, RZ and SMALL (0, or the step when it is 1 or 2)
-// besides FLOAT, WRAP, BY and BZ.
+// The including source defines FROM_MASK, RY, RZ, SMALL (0, or the step when it is 1 or 2) and
+// USE_FAR besides FLOAT, WRAP, BY and BZ.
+//
+// With USE_FAR the passes carry "no seed yet" as FAR, a seed outside the grid that every seed
+// in it beats (see EdtPlan's jfa_kernel for the bounds), so that a candidate takes no test for
+// "no seed": the pass is bound by the integer instructions its candidates issue. The run's
+// last pass writes NONE for it.
 
 @group(0) @binding(5) var<storage, read> in_feat4: array<vec4<u32>>;
+
+const FAR_X: u32 = 60000u;
+const FAR: u32 = FAR_X << (BY + BZ);
+// What a pass stores for "no seed yet".
+const NO_SEED: u32 = select(NONE, FAR, USE_FAR);
 
 struct Best {
     f: u32,
@@ -22,7 +32,10 @@ struct Best {
 // candidate, so a skip saved nothing. No seed (NONE) gets the largest value, VNONE, which never
 // beats b, whose value starts at VNONE with the code NONE.
 fn consider(b: Best, x: u32, y: u32, z: u32, f: u32) -> Best {
-    let v = select(dist2_code(x, y, z, f), VNONE, f == NONE);
+    var v = dist2_code(x, y, z, f);
+    if (!USE_FAR) {
+        v = select(v, VNONE, f == NONE);
+    }
     let better = (v < b.v) | ((v == b.v) & (f < b.f));
     return Best(select(b.f, f, better), select(b.v, v, better));
 }
@@ -32,7 +45,7 @@ fn quad(row: u32, qx: u32, ny: u32, nz: u32) -> vec4<u32> {
     if (FROM_MASK) {
         let m = mask[row / 4u + qx];
         let nz_seeds = (P.flags & F_SEED_NZ) != 0u;
-        var c = vec4<u32>(NONE);
+        var c = vec4<u32>(NO_SEED);
         for (var k = 0u; k < 4u; k++) {
             if ((((m >> (8u * k)) & 0xffu) != 0u) == nz_seeds) {
                 c[k] = code_of(4u * qx + k, ny, nz);
@@ -95,11 +108,15 @@ fn jfa_pass4(@builtin(global_invocation_id) gid: vec3<u32>) {
             let c = quad(row, qx, u32(ny), u32(nz));
             var l = quad(row, lq, u32(ny), u32(nz));
             var r = quad(row, rq, u32(ny), u32(nz));
-            if (!lok) {
-                l = vec4<u32>(NONE);
+            // A quad's x taps outside the grid load the quad itself (lq, rq): with steps of 4 or
+            // more, element k's left or right candidate is then its own centre one again, which
+            // changes no minimum. The small steps shift those candidates across elements, so
+            // there the taps outside are dropped.
+            if (SMALL != 0u && !lok) {
+                l = vec4<u32>(NO_SEED);
             }
-            if (!rok) {
-                r = vec4<u32>(NONE);
+            if (SMALL != 0u && !rok) {
+                r = vec4<u32>(NO_SEED);
             }
             // Each element's left and right candidates.
             if (SMALL == 1u) {
@@ -116,8 +133,17 @@ fn jfa_pass4(@builtin(global_invocation_id) gid: vec3<u32>) {
         }
     }
     let q = (z * P.h + y) * P.w + x;
-    emit(q, x, y, z, b0.f);
-    emit(q + 1u, x + 1u, y, z, b1.f);
-    emit(q + 2u, x + 2u, y, z, b2.f);
-    emit(q + 3u, x + 3u, y, z, b3.f);
+    emit(q, x, y, z, seed_out(b0.f));
+    emit(q + 1u, x + 1u, y, z, seed_out(b1.f));
+    emit(q + 2u, x + 2u, y, z, seed_out(b2.f));
+    emit(q + 3u, x + 3u, y, z, seed_out(b3.f));
+}
+
+// What a pass writes for the seed it kept: FAR stays FAR between passes; the last pass writes
+// NONE for it.
+fn seed_out(f: u32) -> u32 {
+    if (USE_FAR && (P.flags & F_LAST) != 0u && f == FAR) {
+        return NONE;
+    }
+    return f;
 }
