@@ -3,10 +3,12 @@
 //! fuzzed with generated and mutated sources.
 
 use std::collections::HashMap;
-use std::sync::OnceLock;
 
 use gpgpu_core::{Buffer, Error, Gpu, TexFormat, Texture, expand_includes};
 use proptest::prelude::*;
+
+mod common;
+use common::gpu;
 
 /// Case counts scale with `HARDENING_SCALE` (default 1), for long fuzzing runs by hand.
 fn scaled(n: u32) -> u32 {
@@ -14,14 +16,6 @@ fn scaled(n: u32) -> u32 {
         .ok()
         .and_then(|s| s.parse::<u32>().ok())
         .map_or(n, |k| n.saturating_mul(k.max(1)))
-}
-
-fn gpu() -> &'static Gpu {
-    static GPU: OnceLock<Gpu> = OnceLock::new();
-    GPU.get_or_init(|| match Gpu::new() {
-        Ok(g) => g,
-        Err(e) => panic!("these tests need a GPU adapter: {e}"),
-    })
 }
 
 const COPY: &str = r#"

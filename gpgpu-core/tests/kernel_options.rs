@@ -2,17 +2,10 @@
 //! compiled without them (or without zeroed workgroup memory) computes what the checked one does
 //! on indices in bounds.
 
-use std::sync::OnceLock;
+use gpgpu_core::{Buffer, KernelDesc, KernelOptions};
 
-use gpgpu_core::{Buffer, Gpu, KernelDesc, KernelOptions};
-
-fn gpu() -> &'static Gpu {
-    static GPU: OnceLock<Gpu> = OnceLock::new();
-    GPU.get_or_init(|| match Gpu::new() {
-        Ok(g) => g,
-        Err(e) => panic!("these tests need a GPU adapter: {e}"),
-    })
-}
+mod common;
+use common::gpu;
 
 // Each element i becomes TABLE[x[i]] plus the sum 0 + 1 + ... + x[i] from a loop, and a
 // workgroup array carries the values between invocations (each reads its neighbour's slot).

@@ -3,11 +3,10 @@
 
 use std::time::{Duration, Instant};
 
-use gpgpu_core::{Gpu, WARMUP_MAX, WARMUP_TIME, warm_up};
+use gpgpu_core::{WARMUP_MAX, WARMUP_TIME, warm_up};
 
-fn gpu() -> Gpu {
-    Gpu::new().unwrap_or_else(|e| panic!("these tests need a GPU adapter: {e}"))
-}
+mod common;
+use common::gpu;
 
 #[test]
 fn batches_grow_and_the_warm_up_ends_within_its_bounds() {
@@ -17,7 +16,7 @@ fn batches_grow_and_the_warm_up_ends_within_its_bounds() {
     let mut sizes = Vec::new();
     let mut per = 1e-3;
     let t0 = Instant::now();
-    warm_up(&g, |k| -> Result<(usize, Duration), String> {
+    warm_up(g, |k| -> Result<(usize, Duration), String> {
         sizes.push(k);
         per *= 0.9;
         Ok((k, Duration::from_secs_f64(per * k as f64)))
@@ -35,7 +34,7 @@ fn batches_grow_and_the_warm_up_ends_within_its_bounds() {
 fn a_steady_run_time_ends_the_warm_up_soon_after_its_least_time() {
     let g = gpu();
     let t0 = Instant::now();
-    warm_up(&g, |k| -> Result<(usize, Duration), String> {
+    warm_up(g, |k| -> Result<(usize, Duration), String> {
         Ok((k, Duration::from_micros(50) * k as u32))
     })
     .unwrap();
@@ -49,7 +48,7 @@ fn a_steady_run_time_ends_the_warm_up_soon_after_its_least_time() {
 fn an_error_from_a_batch_ends_the_warm_up() {
     let g = gpu();
     let mut calls = 0;
-    let e = warm_up(&g, |_| -> Result<(usize, Duration), String> {
+    let e = warm_up(g, |_| -> Result<(usize, Duration), String> {
         calls += 1;
         if calls == 3 {
             Err("lost".into())

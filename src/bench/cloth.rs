@@ -4,13 +4,12 @@
 use std::time::{Duration, Instant};
 
 use cloth::{CpuSolver, GpuSolver, Scene, Solver, SolverMethod};
-use gpgpu_core::Gpu;
+use gpgpu_core::{Gpu, warm_up};
 use indicatif::ProgressBar;
 
 use super::harness::{Mode, Settings};
 use super::report::Row;
 use super::stats::Stats;
-use gpgpu_core::warm_up;
 
 type BoxResult<T> = Result<T, Box<dyn std::error::Error>>;
 

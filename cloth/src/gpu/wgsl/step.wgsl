@@ -232,16 +232,17 @@ fn integrate_jacobi(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgrou
     clear_lambda(i);
     let c = ly * SPAN_W + lx;
     let wi = tile_w[c];
+    let own = tile_pred[c];
     if wi == 0.0 {
-        pos_out[i] = vec4<f32>(tile_pred[c].xyz, 0.0);
+        pos_out[i] = vec4<f32>(own.xyz, 0.0);
         return;
     }
-    let pi = vec4<f32>(tile_pred[c].xyz, wi);
+    let pi = vec4<f32>(own.xyz, wi);
     // jacobi_sum's loop, with the neighbours read from the tile, written out direction by
     // direction (dir_offset's table): constant offsets, and twelve independent corrections the
     // compiler can interleave instead of a loop of dependent iterations. A skipped direction
     // adds +0.0, which leaves the sum's bits as they are (it is never -0.0).
-    let kwi = tile_pred[c].w;
+    let kwi = own.w;
     var sum = vec3<f32>(0.0);
     sum += tile_correction(0u, 1, 0, m, c, i, pi, kwi);
     sum += tile_correction(1u, -1, 0, m, c, i, pi, kwi);
