@@ -31,6 +31,10 @@
 #                 sum (scripts/ill_sum.py): whether the compensation survives the driver
 #   edt2d-sweep   gpgpu edt --repeat, exact, 2048^2 and 4096^2, under GPGPU_EDT_TUNING specs (the
 #                 2D x pass: envelopes or brute force, bands, values in global memory)
+#   jfa-ab        gpgpu edt --repeat, 1+jfa, 4096^2 and 512x512x64, under each combination of the
+#                 jump-flooding knobs (workgroup shapes, row order), and .bin/gpgpu-base's passes
+#   edt-row       gpgpu bench --only edt --sizes 4096: the 4096^2 rows (exact and 1+jfa, each in one
+#                 timing scope) without the peers, for a short call
 #
 # Every call also logs nvidia-smi's clocks, power and clock-event reasons every 200 ms (smi.csv).
 set -uo pipefail
@@ -153,6 +157,26 @@ for arg in "$@"; do
         anchors
         step peer_bake python3 .bin/peer_bake.py "$W/$job/m256.npy" "$W/$job/m1024.npy"
         rm -f "$W/$job"/*.npy "$W/$job"/*.ktx2
+        ;;
+    edt-row)
+        step bench "$B" bench --only edt --sizes 4096 --out "$W/$job/bench" --force
+        ;;
+    jfa-ab)
+        python3 scripts/random_mask.py "$W/m2.npy" 4096,4096 0.001 1
+        python3 scripts/random_mask.py "$W/m3.npy" 64,512,512 0.01 2
+        for spec in "" jfa_wgx=64,jfa_wgy=4 jfa_wgx=128,jfa_wgy=2 jfa_rows_span=4294967295; do
+            for d in 2 3; do
+                GPGPU_EDT_TUNING=$spec step "jfa-${spec:-default}-${d}d" "$B" edt "$W/m$d.npy" \
+                    --method 1+jfa --repeat 20 --out "$W/d.npy" --force
+            done
+        done
+        if [ -x .bin/gpgpu-base ]; then
+            for d in 2 3; do
+                step "jfa-base-${d}d" .bin/gpgpu-base edt "$W/m$d.npy" \
+                    --method 1+jfa --repeat 20 --out "$W/d.npy" --force
+            done
+        fi
+        rm -f "$W"/*.npy
         ;;
     edt-passes)
         python3 scripts/random_mask.py "$W/m2.npy" 4096,4096 0.001 1

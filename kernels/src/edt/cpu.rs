@@ -345,8 +345,10 @@ fn neighbour(c: i64, n: u32, wrap: bool) -> Option<u32> {
     }
 }
 
-/// One element of one jump-flooding pass: the best of its own and its 3^d neighbours' seeds at
-/// offsets of `k`, nearest first, then smallest code.
+/// One element of one jump-flooding pass: the first of the nearest of its own and its 3^d
+/// neighbours' seeds at offsets of `k`, in tap order (z, then y, then x offsets, each from `-k`
+/// to `k`). A first-in-order tie needs one compare a candidate where a smallest-code tie needs
+/// three, and the GPU passes are bound by their candidates' instructions.
 #[allow(clippy::too_many_arguments)]
 fn jfa_element(
     geo: &Geo,
@@ -386,7 +388,7 @@ fn jfa_element(
                     continue;
                 }
                 let v = geo.dist2_code(p, f);
-                if best == NONE || v < bestv || (v == bestv && f < best) {
+                if best == NONE || v < bestv {
                     best = f;
                     bestv = v;
                 }
@@ -430,7 +432,8 @@ fn danielsson_codes(geo: &Geo, mask: &[u8], seed_nz: bool) -> Vec<u32> {
         .map(|&f| if f == NONE { VNONE } else { 0 })
         .collect();
     let idx = |x: usize, y: usize, z: usize| (z * h + y) * w + x;
-    // Takes the neighbour's seed where it is nearer (ties to the smaller code, as elsewhere).
+    // Takes the neighbour's seed where it is nearer (ties to the smaller code, as in the exact
+    // transform).
     let relax = |feat: &mut [u32], val: &mut [u32], q: usize, nq: usize| {
         let f = feat[nq];
         if f == NONE || f == feat[q] {

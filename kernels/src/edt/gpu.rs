@@ -68,6 +68,12 @@ struct Params {
     kx: u32,
     ky: u32,
     kz: u32,
+    /// Jump flooding's row order (`jfa4.wgsl`): residue stride (0: the natural order) and log2
+    /// of the blocks a class along y (in blocks of 4 rows), then the same along z.
+    ry: u32,
+    jy: u32,
+    rz: u32,
+    jz: u32,
 }
 
 /// Knobs of the exact GPU transform. The defaults suit large grids; tests shrink the bands to
@@ -96,6 +102,17 @@ pub struct Tuning {
     /// Jump flooding takes four elements along x per invocation where the width is a multiple
     /// of 4 (`jfa4.wgsl`).
     pub quads: bool,
+    /// Jump flooding's quads visit rows (and planes) in residue classes of the step where the
+    /// rows a pass reads span more than this many bytes, so that each of them is fetched from
+    /// memory about once, not three times (large steps otherwise revisit a row only after the L2
+    /// cache has let it go). The default, 12 MiB, is about a quarter of an H100's L2: at 4096^2
+    /// the order took the passes of steps 2048, 1024 and 512 from 0.086, 0.096 and 0.087 to
+    /// 0.071, 0.078 and 0.086 ms, and that of 256 from 0.084 to 0.086 (BENCHMARKS.md, run 27).
+    pub jfa_rows_span: u32,
+    /// Jump flooding's workgroup, in quads along x by rows (`jfa_wgx=N`, `jfa_wgy=N`: powers
+    /// of two, at most 256 invocations; one given alone takes the other from 256x1). None: 256x1
+    /// in 2D and 16x16 in 3D, the fastest of eight shapes on an H100 (BENCHMARKS.md, run 31).
+    pub jfa_workgroup: Option<[u32; 2]>,
     /// The exact transform's envelope passes over a volume first try each element's sites up
     /// to this many positions away, and build envelopes only in workgroups where that does not
     /// settle every element; 0: envelopes always.
@@ -118,6 +135,8 @@ impl Default for Tuning {
             force_global: false,
             parallel_splits: true,
             quads: true,
+            jfa_rows_span: 12 << 20,
+            jfa_workgroup: None,
             brute: 128,
             brute_2d: 0,
         }
@@ -131,7 +150,8 @@ impl Tuning {
     }
 
     /// The defaults, overridden by a comma list of `band=N`, `scan_band=N`, `workgroup_bytes=N`,
-    /// `global_bytes=N`, `global=0|1`, `parallel=0|1`, `quads=0|1`, `brute=N` and `brute2d=N`.
+    /// `global_bytes=N`, `global=0|1`, `parallel=0|1`, `quads=0|1`, `jfa_rows_span=N`, `jfa_wgx=N`, `jfa_wgy=N`,
+    /// `brute=N` and `brute2d=N`.
     pub fn parse(spec: &str) -> Result<Self> {
         crate::tuning::parse(spec)
     }
@@ -140,7 +160,7 @@ impl Tuning {
 impl crate::tuning::Knobs for Tuning {
     const VAR: &'static str = "GPGPU_EDT_TUNING";
     const WHAT: &'static str = "edt tuning";
-    const EXPECTED: &'static str = "band=N, scan_band=N, workgroup_bytes=N, global_bytes=N, global=0|1, parallel=0|1, quads=0|1, brute=N or brute2d=N";
+    const EXPECTED: &'static str = "band=N, scan_band=N, workgroup_bytes=N, global_bytes=N, global=0|1, parallel=0|1, quads=0|1, jfa_rows_span=N, jfa_wgx=N, jfa_wgy=N (powers of two to 256), brute=N or brute2d=N";
 
     fn set(&mut self, key: &str, v: u32) -> bool {
         match key {
@@ -151,6 +171,13 @@ impl crate::tuning::Knobs for Tuning {
             "global" if v <= 1 => self.force_global = v == 1,
             "parallel" if v <= 1 => self.parallel_splits = v == 1,
             "quads" if v <= 1 => self.quads = v == 1,
+            "jfa_rows_span" => self.jfa_rows_span = v,
+            "jfa_wgx" if v.is_power_of_two() && v <= 256 => {
+                self.jfa_workgroup = Some([v, self.jfa_workgroup.map_or(1, |w| w[1])])
+            }
+            "jfa_wgy" if v.is_power_of_two() && v <= 256 => {
+                self.jfa_workgroup = Some([self.jfa_workgroup.map_or(256, |w| w[0]), v])
+            }
             "brute" if v <= MAX_BRUTE => self.brute = v,
             "brute2d" if v <= MAX_BRUTE => self.brute_2d = v,
             _ => return false,
@@ -359,9 +386,9 @@ impl Edt {
         self.kernel("edt/envelope", &src, "envelope")
     }
 
-    /// The kernel of a jump-flooding pass of step `step` and how it covers the grid: four
-    /// elements an invocation where the width allows (`jfa4.wgsl`), else one.
-    fn jfa_kernel(&self, geo: &Geo, from_mask: bool, step: u32) -> Result<(Kernel, Cover)> {
+    /// The kernel of a jump-flooding pass of step `step` and how it covers the grid: quads of
+    /// four elements where the width allows (`jfa4.wgsl`), else one element an invocation.
+    fn jfa_kernel(&self, geo: &Geo, from_mask: bool, step: u32) -> Result<JfaKernel> {
         let head = format!(
             "{}const FROM_MASK: bool = {from_mask};\nconst RX: i32 = {};\nconst RY: i32 = {};\nconst RZ: i32 = {};\n",
             self.header(geo),
@@ -381,21 +408,66 @@ impl Edt {
                 && !geo.wrap.iter().any(|&w| w)
                 && geo.bits[1] + geo.bits[2] <= 16
                 && geo.n.iter().all(|&n| n as usize <= super::MAX_AXIS);
+            let [wgx, wgy] =
+                self.tuning
+                    .jfa_workgroup
+                    .unwrap_or(if geo.n[2] > 1 { [16, 16] } else { [256, 1] });
+            if wgx * wgy > 256 {
+                return Err(Error::invalid(format!(
+                    "edt tuning: a jump-flooding workgroup of {wgx}x{wgy} quads has more than 256 invocations"
+                )));
+            }
             let src = format!(
                 "{head}const SMALL: u32 = {small}u;\nconst USE_FAR: bool = {far};\n\
+                 const WGX: u32 = {wgx}u;\nconst WGY: u32 = {wgy}u;\n\
                  #include \"gpgpu/index.wgsl\"\n#include \"edt/common.wgsl\"\n#include \"edt/jfa4.wgsl\"\n"
             );
-            let k = self.kernel("edt/jfa4", &src, "jfa_pass4")?;
-            return Ok((k, Cover::Grid([geo.n[0] / 4, geo.n[1], geo.n[2]])));
+            let kernel = self.kernel("edt/jfa4", &src, "jfa_pass4")?;
+            // Residue classes of the step along y (in blocks of the workgroup's rows) and z,
+            // with a power of two of blocks a class so that the shader splits a block index
+            // with a mask and a shift.
+            let order = |n: u32, block: u32, row_bytes: u64| -> (u32, u32, u32) {
+                let r = step / block;
+                if small == 0
+                    && r >= 2
+                    && step < n
+                    && 2 * step as u64 * row_bytes > self.tuning.jfa_rows_span as u64
+                {
+                    let j = n.div_ceil(block).div_ceil(r).next_power_of_two();
+                    (r, j.trailing_zeros(), r * j * block)
+                } else {
+                    (0, 0, n)
+                }
+            };
+            let row = 4 * geo.n[0] as u64;
+            let (ry, jy, gy) = order(geo.n[1], wgy, row);
+            let (rz, jz, gz) = order(geo.n[2], 1, row * geo.n[1] as u64);
+            return Ok(JfaKernel {
+                kernel,
+                cover: Cover::Grid([geo.n[0] / 4, gy, gz]),
+                order: [ry, jy, rz, jz],
+                views: true,
+            });
         }
         let src = format!(
             "{head}#include \"gpgpu/index.wgsl\"\n#include \"edt/common.wgsl\"\n#include \"edt/jfa.wgsl\"\n"
         );
-        Ok((
-            self.kernel("edt/jfa", &src, "jfa_pass")?,
-            Cover::Grid(geo.n),
-        ))
+        Ok(JfaKernel {
+            kernel: self.kernel("edt/jfa", &src, "jfa_pass")?,
+            cover: Cover::Grid(geo.n),
+            order: [0; 4],
+            views: false,
+        })
     }
+}
+
+/// A jump-flooding pass's kernel, its cover, its row order (`Params::ry, jy, rz, jz`) and whether
+/// it takes the vector views of its outputs (bindings 6 and 7).
+struct JfaKernel {
+    kernel: Kernel,
+    cover: Cover,
+    order: [u32; 4],
+    views: bool,
 }
 
 /// How a pass covers its work: a 1D run of invocations, or one invocation per grid element.
@@ -421,7 +493,7 @@ impl Step {
     }
 }
 
-/// Bindings 5 and 6 of each kind of pass.
+/// Bindings 5 and up of each kind of pass.
 enum Bind {
     Nearest {
         summ: usize,
@@ -432,6 +504,7 @@ enum Bind {
     },
     Jfa {
         input: usize,
+        views: bool,
     },
 }
 
@@ -601,6 +674,8 @@ impl EdtPlan {
                     for (i, &k) in ks.iter().enumerate() {
                         let last = i + 1 == ks.len();
                         let flags = run_flags | if last { last_flags } else { 0 };
+                        let jk = edt.jfa_kernel(&geo, i == 0, k)?;
+                        let [ry, jy, rz, jz] = jk.order;
                         params.push(Buffer::from_slice(
                             gpu,
                             &[Params {
@@ -609,18 +684,24 @@ impl EdtPlan {
                                 kx: k % geo.n[0],
                                 ky: k % geo.n[1],
                                 kz: k % geo.n[2],
+                                ry,
+                                jy,
+                                rz,
+                                jz,
                                 ..base
                             }],
                         )?);
-                        let (kernel, cover) = edt.jfa_kernel(&geo, i == 0, k)?;
                         pending.push(Pending {
                             name: format!("{run}jfa step {k}"),
                             param: params.len() - 1,
-                            kernel,
+                            kernel: jk.kernel,
                             // The first pass reads the mask; its input binding is a stand-in.
-                            bind: Bind::Jfa { input: (i + 1) % 2 },
+                            bind: Bind::Jfa {
+                                input: (i + 1) % 2,
+                                views: jk.views,
+                            },
                             out: out_of(i, last),
-                            cover,
+                            cover: jk.cover,
                         });
                     }
                 }
@@ -638,7 +719,7 @@ impl EdtPlan {
                 Bind::Envelope { input, scratch: sc } => {
                     (feats[input].binding(), sc.map(|s| scratch[s].binding()))
                 }
-                Bind::Jfa { input } => (feats[input].binding(), None),
+                Bind::Jfa { input, .. } => (feats[input].binding(), None),
             };
             let mut b = vec![
                 params[p.param].binding(),
@@ -649,6 +730,10 @@ impl EdtPlan {
                 b5,
             ];
             b.extend(b6);
+            if let Bind::Jfa { views: true, .. } = p.bind {
+                b.push(feats[p.out].binding());
+                b.push(dist.binding());
+            }
             steps.push(Step {
                 name: p.name.clone(),
                 kernel: p.kernel.clone(),

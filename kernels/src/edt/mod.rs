@@ -10,7 +10,10 @@
 //!
 //! - **Ties** between equally near seeds go to the seed with the smallest x, then the smallest y,
 //!   then the smallest z. With this rule the feature transform is unique, so the GPU and the CPU
-//!   twin agree on every feature, not only on every distance.
+//!   twin agree on every feature, not only on every distance. Jump flooding, an approximation
+//!   with a result of its own, keeps at each pass the first of its nearest candidates in tap
+//!   order (z, then y, then x offsets, each from `-step` to `+step`), which costs a GPU one
+//!   compare a candidate instead of three; its CPU twin does the same.
 //! - **Sampling**: a spacing per axis, `d^2 = sum_a (s_a * delta_a)^2`. When all spacings are
 //!   equal, squared distances are integers (times `s^2`) and everything is exact. Otherwise they
 //!   are `f32` (see [Exactness](#exactness)).

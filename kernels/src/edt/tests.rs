@@ -429,6 +429,10 @@ fn edt_gpu_jump_flooding_equals_cpu_twin() {
         // Quads with integer distances and no wrap: "no seed yet" travels as a far seed (FAR in
         // jfa4.wgsl), sparse enough that early passes leave elements without one.
         (Grid::new2(48, 36), 0.003, Options::default()),
+        // Dense: seeds at the grid's edges, where the quads' x taps leave it.
+        (Grid::new2(24, 7), 0.25, Options::default()),
+        // Steps of 128 and more, whose x taps are in or out of the grid for whole warps.
+        (Grid::new2(520, 5), 0.03, Options::default()),
         (Grid::new3(12, 8, 5), 0.01, Options::default()),
         (
             Grid::new2(64, 12),
@@ -445,7 +449,18 @@ fn edt_gpu_jump_flooding_equals_cpu_twin() {
         quads: false,
         ..Tuning::default()
     };
-    for tuning in [quads, singles] {
+    // The default takes residue classes only for spans of rows larger than these grids'.
+    let residues = Tuning {
+        jfa_rows_span: 0,
+        ..Tuning::default()
+    };
+    // Quads in the natural row order, in a square workgroup.
+    let plain_quads = Tuning {
+        jfa_rows_span: u32::MAX,
+        jfa_workgroup: Some([16, 16]),
+        ..Tuning::default()
+    };
+    for tuning in [quads, singles, residues, plain_quads] {
         let e = edt(tuning);
         for (i, (grid, density, opts)) in cases.iter().enumerate() {
             let mask = random_mask(*grid, *density, 7 + i as u64);
@@ -454,6 +469,31 @@ fn edt_gpu_jump_flooding_equals_cpu_twin() {
                 let g = e.jfa(&mask, v, opts).unwrap();
                 assert_same(&format!("{v:?} {grid:?} {opts:?} {tuning:?}"), &g, &c);
             }
+        }
+        // Mask bytes of any value, not only 0 and 1: the first pass tests four bytes at once,
+        // and a byte of 128 or more must not carry into its neighbour. Zero and nonzero seeds.
+        let grid = Grid::new2(64, 20);
+        let mut rng = SmallRng::seed_from_u64(99);
+        let bytes: Vec<u8> = (0..grid.len())
+            .map(|_| {
+                if rng.random_bool(0.02) {
+                    0
+                } else {
+                    rng.random_range(1..=255)
+                }
+            })
+            .collect();
+        let mask = Mask::new(grid, bytes).unwrap();
+        for opts in [
+            Options::default(),
+            Options {
+                signed: true,
+                ..Options::default()
+            },
+        ] {
+            let c = cpu::jfa(&mask, JfaVariant::OnePlusJfa, &opts).unwrap();
+            let g = e.jfa(&mask, JfaVariant::OnePlusJfa, &opts).unwrap();
+            assert_same(&format!("bytes {opts:?} {tuning:?}"), &g, &c);
         }
     }
 }
@@ -616,6 +656,16 @@ fn edt_bad_inputs_are_errors() {
         .plan(Grid::new2(8, 8), Method::Exact, &Options::default())
         .unwrap();
     assert!(plan.upload(&random_mask(Grid::new2(8, 9), 0.1, 1)).is_err());
+    // A jump-flooding workgroup past 256 invocations is refused when a plan needs it.
+    let big = edt(Tuning {
+        jfa_workgroup: Some([256, 2]),
+        ..Tuning::default()
+    });
+    let err = big
+        .jfa(&mask, JfaVariant::OnePlusJfa, &Options::default())
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("256x2"), "{err}");
 }
 
 #[test]
@@ -641,7 +691,7 @@ fn edt_time_case_reports_a_median() {
 fn edt_tuning_specs_parse_or_fail() {
     assert_eq!(Tuning::parse("").unwrap(), Tuning::default());
     let t = Tuning::parse(
-        "band=64, scan_band=16,workgroup_bytes=8192,global_bytes=4096,global=1,parallel=0,quads=0,brute=7,brute2d=9",
+        "band=64, scan_band=16,workgroup_bytes=8192,global_bytes=4096,global=1,parallel=0,quads=0,jfa_rows_span=4096,jfa_wgx=32,jfa_wgy=8,brute=7,brute2d=9",
     )
     .unwrap();
     assert_eq!(
@@ -654,9 +704,15 @@ fn edt_tuning_specs_parse_or_fail() {
             force_global: true,
             parallel_splits: false,
             quads: false,
+            jfa_rows_span: 4096,
+            jfa_workgroup: Some([32, 8]),
             brute: 7,
             brute_2d: 9,
         }
+    );
+    assert_eq!(
+        Tuning::parse("jfa_wgy=4").unwrap().jfa_workgroup,
+        Some([256, 4])
     );
     for bad in [
         "band",
@@ -665,6 +721,9 @@ fn edt_tuning_specs_parse_or_fail() {
         "global=2",
         "parallel=7",
         "quads=2",
+        "jfa_rows_span=x",
+        "jfa_wgx=48",
+        "jfa_wgy=512",
         "brute=65536",
         "brute2d=x",
         "colour=3",

@@ -15,6 +15,7 @@ struct Params {
     l2: u32, tx: u32, ty: u32, tz: u32,
     scale: f32, maxd: f32, waxis: f32, inf: f32,
     taxis: u32, kx: u32, ky: u32, kz: u32,
+    ry: u32, jy: u32, rz: u32, jz: u32,
 }
 
 @group(0) @binding(0) var<uniform> P: Params;
@@ -93,10 +94,12 @@ fn vadd(a: u32, b: u32) -> u32 {
 // order (no multiply left to fuse into an add), so the CPU twin repeats it bit for bit.
 fn dist2(x: u32, y: u32, z: u32, fx: u32, fy: u32, fz: u32) -> u32 {
     if (!FLOAT && WRAP == 0u) {
-        // Wrapping differences square to the same value as their magnitudes (mod 2^32).
-        let ex = x - fx;
-        let ey = y - fy;
-        let ez = z - fz;
+        // Wrapping differences square to the same value as their magnitudes (mod 2^32). The
+        // seed's coordinate first: it is a shift of the code, which a compiler can fold into
+        // the subtraction (jfa4.wgsl's passes took 7% less time so, BENCHMARKS.md run 32).
+        let ex = fx - x;
+        let ey = fy - y;
+        let ez = fz - z;
         return ex * ex + ey * ey + ez * ez;
     }
     let dx = adelta(x, fx, P.w, wraps(0u));
@@ -119,17 +122,14 @@ fn to_dist(v: u32) -> f32 {
     return sqrt(f32(v)) * P.scale;
 }
 
-// Writes element q's result: the code for the next pass, or, in the last pass, its distance and
-// the linear index of its seed.
-fn emit(q: u32, x: u32, y: u32, z: u32, f: u32) {
-    if ((P.flags & F_LAST) == 0u) {
-        out_feat[q] = f;
-        return;
-    }
-    let neg = (P.flags & F_NEG) != 0u;
-    if (neg && is_seed(q)) {
-        return;
-    }
+// What the run's last pass writes for an element whose seed is f: its distance and the linear
+// index of its seed.
+struct Final {
+    d: f32,
+    lin: u32,
+}
+
+fn final_of(x: u32, y: u32, z: u32, f: u32) -> Final {
     var d = P.inf;
     var lin = NONE;
     if (f != NONE) {
@@ -142,11 +142,25 @@ fn emit(q: u32, x: u32, y: u32, z: u32, f: u32) {
     if ((P.flags & F_CLAMP) != 0u) {
         d = min(d, P.maxd);
     }
-    if (neg) {
+    if ((P.flags & F_NEG) != 0u) {
         d = -d;
     }
-    out_feat[q] = lin;
-    dist[q] = d;
+    return Final(d, lin);
+}
+
+// Writes element q's result: the code for the next pass, or, in the last pass, its distance and
+// the linear index of its seed.
+fn emit(q: u32, x: u32, y: u32, z: u32, f: u32) {
+    if ((P.flags & F_LAST) == 0u) {
+        out_feat[q] = f;
+        return;
+    }
+    if ((P.flags & F_NEG) != 0u && is_seed(q)) {
+        return;
+    }
+    let o = final_of(x, y, z, f);
+    out_feat[q] = o.lin;
+    dist[q] = o.d;
 }
 
 // Lines of a pass along P.axis: the first element of line l, and element p's coordinates.
