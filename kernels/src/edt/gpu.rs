@@ -69,7 +69,8 @@ struct Params {
     ky: u32,
     kz: u32,
     /// Jump flooding's row order (`jfa4.wgsl`): residue stride (0: the natural order) and log2
-    /// of the blocks a class along y (in blocks of 4 rows), then the same along z.
+    /// of the blocks a class along y (in blocks of the workgroup's rows), then the same along z
+    /// (blocks of one plane).
     ry: u32,
     jy: u32,
     rz: u32,
@@ -109,10 +110,11 @@ pub struct Tuning {
     /// the order took the passes of steps 2048, 1024 and 512 from 0.086, 0.096 and 0.087 to
     /// 0.071, 0.078 and 0.086 ms, and that of 256 from 0.084 to 0.086 (BENCHMARKS.md, run 27).
     pub jfa_rows_span: u32,
-    /// Jump flooding's workgroup, in quads along x by rows (`jfa_wgx=N`, `jfa_wgy=N`: powers
-    /// of two, at most 256 invocations; one given alone takes the other from 256x1). None: 256x1
-    /// in 2D and 16x16 in 3D, the fastest of eight shapes on an H100 (BENCHMARKS.md, run 31).
-    pub jfa_workgroup: Option<[u32; 2]>,
+    /// Jump flooding's workgroup, in quads along x and rows (`jfa_wgx=N`, `jfa_wgy=N`: powers
+    /// of two, at most 256 invocations in all). One given alone makes the other fill 256
+    /// invocations; neither: 256x1 in 2D and 16x16 in 3D, the fastest shapes an H100 timed
+    /// (BENCHMARKS.md, run 31).
+    pub jfa_workgroup: [Option<u32>; 2],
     /// The exact transform's envelope passes over a volume first try each element's sites up
     /// to this many positions away, and build envelopes only in workgroups where that does not
     /// settle every element; 0: envelopes always.
@@ -136,7 +138,7 @@ impl Default for Tuning {
             parallel_splits: true,
             quads: true,
             jfa_rows_span: 12 << 20,
-            jfa_workgroup: None,
+            jfa_workgroup: [None, None],
             brute: 128,
             brute_2d: 0,
         }
@@ -172,12 +174,8 @@ impl crate::tuning::Knobs for Tuning {
             "parallel" if v <= 1 => self.parallel_splits = v == 1,
             "quads" if v <= 1 => self.quads = v == 1,
             "jfa_rows_span" => self.jfa_rows_span = v,
-            "jfa_wgx" if v.is_power_of_two() && v <= 256 => {
-                self.jfa_workgroup = Some([v, self.jfa_workgroup.map_or(1, |w| w[1])])
-            }
-            "jfa_wgy" if v.is_power_of_two() && v <= 256 => {
-                self.jfa_workgroup = Some([self.jfa_workgroup.map_or(256, |w| w[0]), v])
-            }
+            "jfa_wgx" if v.is_power_of_two() && v <= 256 => self.jfa_workgroup[0] = Some(v),
+            "jfa_wgy" if v.is_power_of_two() && v <= 256 => self.jfa_workgroup[1] = Some(v),
             "brute" if v <= MAX_BRUTE => self.brute = v,
             "brute2d" if v <= MAX_BRUTE => self.brute_2d = v,
             _ => return false,
@@ -408,10 +406,13 @@ impl Edt {
                 && !geo.wrap.iter().any(|&w| w)
                 && geo.bits[1] + geo.bits[2] <= 16
                 && geo.n.iter().all(|&n| n as usize <= super::MAX_AXIS);
-            let [wgx, wgy] =
-                self.tuning
-                    .jfa_workgroup
-                    .unwrap_or(if geo.n[2] > 1 { [16, 16] } else { [256, 1] });
+            let [wgx, wgy] = match self.tuning.jfa_workgroup {
+                [Some(x), Some(y)] => [x, y],
+                [Some(x), None] => [x, 256 / x],
+                [None, Some(y)] => [256 / y, y],
+                [None, None] if geo.n[2] > 1 => [16, 16],
+                [None, None] => [256, 1],
+            };
             if wgx * wgy > 256 {
                 return Err(Error::invalid(format!(
                     "edt tuning: a jump-flooding workgroup of {wgx}x{wgy} quads has more than 256 invocations"

@@ -434,6 +434,8 @@ fn edt_gpu_jump_flooding_equals_cpu_twin() {
         // Steps of 128 and more, whose x taps are in or out of the grid for whole warps.
         (Grid::new2(520, 5), 0.03, Options::default()),
         (Grid::new3(12, 8, 5), 0.01, Options::default()),
+        // Rows past a 16-row workgroup's step: the residue order in blocks of 16 rows (3D).
+        (Grid::new3(8, 80, 3), 0.004, Options::default()),
         (
             Grid::new2(64, 12),
             0.004,
@@ -457,7 +459,7 @@ fn edt_gpu_jump_flooding_equals_cpu_twin() {
     // Quads in the natural row order, in a square workgroup.
     let plain_quads = Tuning {
         jfa_rows_span: u32::MAX,
-        jfa_workgroup: Some([16, 16]),
+        jfa_workgroup: [Some(16), Some(16)],
         ..Tuning::default()
     };
     for tuning in [quads, singles, residues, plain_quads] {
@@ -658,7 +660,7 @@ fn edt_bad_inputs_are_errors() {
     assert!(plan.upload(&random_mask(Grid::new2(8, 9), 0.1, 1)).is_err());
     // A jump-flooding workgroup past 256 invocations is refused when a plan needs it.
     let big = edt(Tuning {
-        jfa_workgroup: Some([256, 2]),
+        jfa_workgroup: [Some(256), Some(2)],
         ..Tuning::default()
     });
     let err = big
@@ -705,14 +707,14 @@ fn edt_tuning_specs_parse_or_fail() {
             parallel_splits: false,
             quads: false,
             jfa_rows_span: 4096,
-            jfa_workgroup: Some([32, 8]),
+            jfa_workgroup: [Some(32), Some(8)],
             brute: 7,
             brute_2d: 9,
         }
     );
     assert_eq!(
         Tuning::parse("jfa_wgy=4").unwrap().jfa_workgroup,
-        Some([256, 4])
+        [None, Some(4)]
     );
     for bad in [
         "band",

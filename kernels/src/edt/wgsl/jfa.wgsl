@@ -1,7 +1,8 @@
 // One jump-flooding pass of step P.step: each element keeps the nearest of its own seed and its
 // 3^d neighbours' seeds at offsets of -step, 0, +step per axis (one-element axes take only 0),
-// the first of the nearest in tap order (z, then y, then x offsets, each from -step to +step). The including source defines FROM_MASK (the first pass reads seeds
-// from the mask) and RX, RY, RZ besides FLOAT, WRAP, BY and BZ. A neighbour holding the seed
+// the first of the nearest in tap order (z, then y, then x offsets, each from -step to +step).
+// The including source defines FROM_MASK (the first pass reads seeds from the mask) and RX, RY,
+// RZ besides FLOAT, WRAP, BY and BZ. A neighbour holding the seed
 // already kept costs one compare: in the later passes most of them do. Taps outside the grid are
 // skipped, loads included: a branch-free variant that loaded every tap measured slower on an H100
 // (run 10 in BENCHMARKS.md), most of all in 3D, where large steps leave most taps outside.

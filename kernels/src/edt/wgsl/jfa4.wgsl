@@ -10,7 +10,7 @@
 // USE_FAR and the workgroup's shape WGX x WGY (quads by rows) besides FLOAT, WRAP, BY and BZ.
 //
 // With USE_FAR the passes carry "no seed yet" as FAR, a seed outside the grid that every seed
-// in it beats (see EdtPlan's jfa_kernel for the bounds), so that a candidate takes no test for
+// in it beats (see Edt::jfa_kernel for the bounds), so that a candidate takes no test for
 // "no seed". The run's last pass writes NONE for it.
 //
 // On an H100 a pass of 4096^2 is bound by the instructions it issues: with every tap read from
@@ -53,17 +53,21 @@ fn consider4(b: Best4, c: Cands, tap_v: u32, x: u32, y: u32, z: u32) -> Best4 {
     } else {
         if (!FLOAT && WRAP == 0u) {
             // dist2's integer metric on the four candidates at once, the seed's coordinate
-            // first (see dist2): 1.090 -> 1.054 ms for 1+jfa 4096^2 on an H100 (run 32).
+            // first (see dist2): 1.077 -> 1.025 ms for 1+jfa 4096^2 on an H100 (run 32).
             let ex = (c.f >> vec4<u32>(BY + BZ)) - vec4<u32>(x, x + 1u, x + 2u, x + 3u);
             let ey = ((c.f >> vec4<u32>(BZ)) & vec4<u32>((1u << BY) - 1u)) - vec4<u32>(y);
             let ez = (c.f & vec4<u32>((1u << BZ) - 1u)) - vec4<u32>(z);
             v = ex * ex + ey * ey + ez * ez;
         } else {
+            // NONE decodes to coordinates far outside the grid, whose table entries (unequal
+            // spacings) do not exist: decode a seed of 0 in its place, whose value the select
+            // below drops.
+            let f = select(c.f, vec4<u32>(0u), c.f == vec4<u32>(NONE));
             v = vec4<u32>(
-                dist2_code(x, y, z, c.f.x),
-                dist2_code(x + 1u, y, z, c.f.y),
-                dist2_code(x + 2u, y, z, c.f.z),
-                dist2_code(x + 3u, y, z, c.f.w),
+                dist2_code(x, y, z, f.x),
+                dist2_code(x + 1u, y, z, f.y),
+                dist2_code(x + 2u, y, z, f.z),
+                dist2_code(x + 3u, y, z, f.w),
             );
         }
         if (!USE_FAR) {
