@@ -94,8 +94,6 @@ fn seed_flags(w: u32) -> vec4<bool> {
 // The candidates of quad qx on the row starting at element `row` (a multiple of 4).
 fn quad(row: u32, qx: u32, ny: u32, nz: u32) -> Cands {
     if (FROM_MASK) {
-        // Bit 7 of each byte: whether the byte is nonzero (no carry crosses a byte), flipped
-        // where the seeds are the zero elements.
         let seed = seed_flags(seed_word(row, qx));
         let f = vec4<u32>(code_of(4u * qx, ny, nz)) + (vec4<u32>(0u, 1u, 2u, 3u) << vec4<u32>(BY + BZ));
         return Cands(f, seed);
@@ -143,33 +141,34 @@ fn tap_value(ox: i32, oy: i32, oz: i32) -> u32 {
 fn row_candidates(b: Best4, row: u32, qx: u32, t: XTaps, ny: u32, nz: u32, oy: i32, oz: i32, y: u32, z: u32) -> Best4 {
     let x = 4u * qx;
     let c = quad(row, qx, ny, nz);
+    var l: Cands;
+    var r: Cands;
     if (SMALL == 0u) {
         // Aligned taps: a quad's left or right tap is in the grid for all four elements or for
         // none. One outside loads the quad itself, whose candidates then come again right before
         // or after themselves, with the same value or (first pass) a larger one, which changes
         // no first-of-the-nearest. Branching around them instead kept the loads from being in
         // flight together and was slower on an H200 (run 29).
-        let l = quad(row, t.lq, ny, nz);
-        let r = quad(row, t.rq, ny, nz);
-        let lv = consider4(b, l, tap_value(-1, oy, oz), x, y, z);
-        return consider4(consider4(lv, c, tap_value(0, oy, oz), x, y, z), r, tap_value(1, oy, oz), x, y, z);
-    }
-    // The small steps take each element's left and right candidates across quads; those
-    // outside the grid are dropped.
-    var l = no_cands();
-    var r = no_cands();
-    if (t.lok) {
         l = quad(row, t.lq, ny, nz);
-    }
-    if (t.rok) {
         r = quad(row, t.rq, ny, nz);
-    }
-    if (SMALL == 1u) {
-        l = Cands(vec4<u32>(l.f.w, c.f.xyz), vec4<bool>(l.seed.w, c.seed.xyz));
-        r = Cands(vec4<u32>(c.f.yzw, r.f.x), vec4<bool>(c.seed.yzw, r.seed.x));
     } else {
-        l = Cands(vec4<u32>(l.f.zw, c.f.xy), vec4<bool>(l.seed.zw, c.seed.xy));
-        r = Cands(vec4<u32>(c.f.zw, r.f.xy), vec4<bool>(c.seed.zw, r.seed.xy));
+        // The small steps take each element's left and right candidates across quads; those
+        // outside the grid are dropped.
+        l = no_cands();
+        r = no_cands();
+        if (t.lok) {
+            l = quad(row, t.lq, ny, nz);
+        }
+        if (t.rok) {
+            r = quad(row, t.rq, ny, nz);
+        }
+        if (SMALL == 1u) {
+            l = Cands(vec4<u32>(l.f.w, c.f.xyz), vec4<bool>(l.seed.w, c.seed.xyz));
+            r = Cands(vec4<u32>(c.f.yzw, r.f.x), vec4<bool>(c.seed.yzw, r.seed.x));
+        } else {
+            l = Cands(vec4<u32>(l.f.zw, c.f.xy), vec4<bool>(l.seed.zw, c.seed.xy));
+            r = Cands(vec4<u32>(c.f.zw, r.f.xy), vec4<bool>(c.seed.zw, r.seed.xy));
+        }
     }
     let lv = consider4(b, l, tap_value(-1, oy, oz), x, y, z);
     return consider4(consider4(lv, c, tap_value(0, oy, oz), x, y, z), r, tap_value(1, oy, oz), x, y, z);
@@ -275,9 +274,10 @@ fn jfa_pass4(
     if (qx >= nq || y >= P.h || z >= P.d) {
         return;
     }
+    let q = (z * P.h + y) * P.w + 4u * qx;
     let t = x_taps(qx, nq);
     if (PRIORITY) {
-        emit4(y * P.w + 4u * qx, 4u * qx, y, z, seed_out(first_pass(qx, y, t)));
+        emit4(q, 4u * qx, y, z, seed_out(first_pass(qx, y, t)));
         return;
     }
     var b = Best4(vec4<u32>(NO_SEED), vec4<u32>(VNONE));
@@ -295,7 +295,7 @@ fn jfa_pass4(
             b = row_candidates(b, row, qx, t, u32(ny), u32(nz), oy, oz, y, z);
         }
     }
-    emit4((z * P.h + y) * P.w + 4u * qx, 4u * qx, y, z, seed_out(b.f));
+    emit4(q, 4u * qx, y, z, seed_out(b.f));
 }
 
 // What a pass writes for the seeds it kept: FAR stays FAR between passes; the last pass writes
