@@ -32,9 +32,11 @@
 #   edt2d-sweep   gpgpu edt --repeat, exact, 2048^2 and 4096^2, under GPGPU_EDT_TUNING specs (the
 #                 2D x pass: envelopes or brute force, bands, values in global memory)
 #   jfa-ab        gpgpu edt --repeat, 1+jfa, 4096^2 and 512x512x64, under each combination of the
-#                 jump-flooding knobs (workgroup shapes, row order), and .bin/gpgpu-base's passes
-#   edt-row       gpgpu bench --only edt --sizes 4096: the 4096^2 rows (exact and 1+jfa, each in one
-#                 timing scope) without the peers, for a short call
+#                 jump-flooding knobs (backward passes, workgroup shapes, row order), and
+#                 .bin/gpgpu-base's passes
+#   edt-row       gpgpu bench --only edt,jfa --sizes 4096: the 4096^2 rows (exact, the jump-flooding
+#                 variants, each in one timing scope) without the peers, for a short call, and
+#                 1+jfa's passes one by one on the same card
 #
 # Every call also logs nvidia-smi's clocks, power and clock-event reasons every 200 ms (smi.csv).
 set -uo pipefail
@@ -159,12 +161,16 @@ for arg in "$@"; do
         rm -f "$W/$job"/*.npy "$W/$job"/*.ktx2
         ;;
     edt-row)
-        step bench "$B" bench --only edt --sizes 4096 --out "$W/$job/bench" --force
+        step bench "$B" bench --only edt,jfa --sizes 4096 --out "$W/$job/bench" --force
+        # The same build's passes one by one on the same card, beside the rows' single scope.
+        python3 scripts/random_mask.py "$W/m2.npy" 4096,4096 0.001 1
+        step passes "$B" edt "$W/m2.npy" --method 1+jfa --repeat 20 --out "$W/d.npy" --force
+        rm -f "$W"/*.npy
         ;;
     jfa-ab)
         python3 scripts/random_mask.py "$W/m2.npy" 4096,4096 0.001 1
         python3 scripts/random_mask.py "$W/m3.npy" 64,512,512 0.01 2
-        for spec in "" jfa_wgx=64,jfa_wgy=4 jfa_wgx=128,jfa_wgy=2 jfa_rows_span=4294967295; do
+        for spec in "" jfa_back=0 jfa_wgx=128,jfa_wgy=2 jfa_rows_span=4294967295; do
             for d in 2 3; do
                 GPGPU_EDT_TUNING=$spec step "jfa-${spec:-default}-${d}d" "$B" edt "$W/m$d.npy" \
                     --method 1+jfa --repeat 20 --out "$W/d.npy" --force

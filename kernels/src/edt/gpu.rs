@@ -35,6 +35,7 @@ const F_LAST: u32 = 1;
 const F_NEG: u32 = 2;
 const F_SEED_NZ: u32 = 4;
 const F_CLAMP: u32 = 16;
+const F_BACK: u32 = 32;
 
 /// Mirrors `Params` in `wgsl/common.wgsl`.
 #[repr(C)]
@@ -115,6 +116,10 @@ pub struct Tuning {
     /// invocations; neither: 256x1 in 2D and 16x16 in 3D, the fastest shapes an H100 timed
     /// (BENCHMARKS.md, run 31).
     pub jfa_workgroup: [Option<u32>; 2],
+    /// Jump flooding's quads run every other pass in the natural row order backwards (last
+    /// workgroup first), so that it starts on the rows the pass before wrote last, which the
+    /// L2 cache still holds (`jfa_back=0|1`).
+    pub jfa_back: bool,
     /// The exact transform's envelope passes over a volume first try each element's sites up
     /// to this many positions away, and build envelopes only in workgroups where that does not
     /// settle every element; 0: envelopes always.
@@ -139,6 +144,7 @@ impl Default for Tuning {
             quads: true,
             jfa_rows_span: 12 << 20,
             jfa_workgroup: [None, None],
+            jfa_back: true,
             brute: 128,
             brute_2d: 0,
         }
@@ -153,7 +159,7 @@ impl Tuning {
 
     /// The defaults, overridden by a comma list of `band=N`, `scan_band=N`, `workgroup_bytes=N`,
     /// `global_bytes=N`, `global=0|1`, `parallel=0|1`, `quads=0|1`, `jfa_rows_span=N`, `jfa_wgx=N`, `jfa_wgy=N`,
-    /// `brute=N` and `brute2d=N`.
+    /// `jfa_back=0|1`, `brute=N` and `brute2d=N`.
     pub fn parse(spec: &str) -> Result<Self> {
         crate::tuning::parse(spec)
     }
@@ -162,7 +168,7 @@ impl Tuning {
 impl crate::tuning::Knobs for Tuning {
     const VAR: &'static str = "GPGPU_EDT_TUNING";
     const WHAT: &'static str = "edt tuning";
-    const EXPECTED: &'static str = "band=N, scan_band=N, workgroup_bytes=N, global_bytes=N, global=0|1, parallel=0|1, quads=0|1, jfa_rows_span=N, jfa_wgx=N, jfa_wgy=N (powers of two to 256), brute=N or brute2d=N";
+    const EXPECTED: &'static str = "band=N, scan_band=N, workgroup_bytes=N, global_bytes=N, global=0|1, parallel=0|1, quads=0|1, jfa_rows_span=N, jfa_wgx=N, jfa_wgy=N (powers of two to 256), jfa_back=0|1, brute=N or brute2d=N";
 
     fn set(&mut self, key: &str, v: u32) -> bool {
         match key {
@@ -176,6 +182,7 @@ impl crate::tuning::Knobs for Tuning {
             "jfa_rows_span" => self.jfa_rows_span = v,
             "jfa_wgx" if v.is_power_of_two() && v <= 256 => self.jfa_workgroup[0] = Some(v),
             "jfa_wgy" if v.is_power_of_two() && v <= 256 => self.jfa_workgroup[1] = Some(v),
+            "jfa_back" if v <= 1 => self.jfa_back = v == 1,
             "brute" if v <= MAX_BRUTE => self.brute = v,
             "brute2d" if v <= MAX_BRUTE => self.brute_2d = v,
             _ => return false,
@@ -672,11 +679,21 @@ impl EdtPlan {
                 Method::Jfa(variant) => {
                     let ks = jfa_steps(grid, opts, variant);
                     passes_per_run = ks.len();
+                    // Whether the pass before ran in the natural order, and backwards.
+                    let mut prev = (false, false);
                     for (i, &k) in ks.iter().enumerate() {
                         let last = i + 1 == ks.len();
-                        let flags = run_flags | if last { last_flags } else { 0 };
                         let jk = edt.jfa_kernel(&geo, i == 0, k)?;
                         let [ry, jy, rz, jz] = jk.order;
+                        // A pass after one that ran forwards in the natural order runs
+                        // backwards; one in residue order always forwards (its last rows
+                        // are spread over the grid).
+                        let natural = jk.views && ry == 0 && rz == 0;
+                        let back = edt.tuning.jfa_back && natural && prev == (true, false);
+                        prev = (natural, back);
+                        let flags = run_flags
+                            | if last { last_flags } else { 0 }
+                            | if back { F_BACK } else { 0 };
                         params.push(Buffer::from_slice(
                             gpu,
                             &[Params {

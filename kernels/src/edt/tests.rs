@@ -456,10 +456,12 @@ fn edt_gpu_jump_flooding_equals_cpu_twin() {
         jfa_rows_span: 0,
         ..Tuning::default()
     };
-    // Quads in the natural row order, in a square workgroup.
+    // Quads in the natural row order, every pass forwards, in a square workgroup (the default
+    // runs every other pass backwards).
     let plain_quads = Tuning {
         jfa_rows_span: u32::MAX,
         jfa_workgroup: [Some(16), Some(16)],
+        jfa_back: false,
         ..Tuning::default()
     };
     for tuning in [quads, singles, residues, plain_quads] {
@@ -693,7 +695,7 @@ fn edt_time_case_reports_a_median() {
 fn edt_tuning_specs_parse_or_fail() {
     assert_eq!(Tuning::parse("").unwrap(), Tuning::default());
     let t = Tuning::parse(
-        "band=64, scan_band=16,workgroup_bytes=8192,global_bytes=4096,global=1,parallel=0,quads=0,jfa_rows_span=4096,jfa_wgx=32,jfa_wgy=8,brute=7,brute2d=9",
+        "band=64, scan_band=16,workgroup_bytes=8192,global_bytes=4096,global=1,parallel=0,quads=0,jfa_rows_span=4096,jfa_wgx=32,jfa_wgy=8,jfa_back=0,brute=7,brute2d=9",
     )
     .unwrap();
     assert_eq!(
@@ -708,6 +710,7 @@ fn edt_tuning_specs_parse_or_fail() {
             quads: false,
             jfa_rows_span: 4096,
             jfa_workgroup: [Some(32), Some(8)],
+            jfa_back: false,
             brute: 7,
             brute_2d: 9,
         }
@@ -726,6 +729,7 @@ fn edt_tuning_specs_parse_or_fail() {
         "jfa_rows_span=x",
         "jfa_wgx=48",
         "jfa_wgy=512",
+        "jfa_back=2",
         "brute=65536",
         "brute2d=x",
         "colour=3",

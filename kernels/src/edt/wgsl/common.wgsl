@@ -31,6 +31,7 @@ const F_LAST: u32 = 1u;      // the run's last pass: write distances and linear 
 const F_NEG: u32 = 2u;       // second signed run: write only its non-seeds, negated
 const F_SEED_NZ: u32 = 4u;   // seeds are the nonzero elements (else the zero ones)
 const F_CLAMP: u32 = 16u;    // clamp distances at P.maxd
+const F_BACK: u32 = 32u;     // jump flooding: workgroups last to first (jfa4.wgsl)
 
 fn mask_byte(q: u32) -> u32 {
     return (mask[q >> 2u] >> ((q & 3u) * 8u)) & 0xffu;

@@ -264,9 +264,13 @@ fn first_pass(qx: u32, y: u32, t: XTaps) -> vec4<u32> {
 
 @compute @workgroup_size(WGX, WGY, 1)
 fn jfa_pass4(
-    @builtin(workgroup_id) wid: vec3<u32>,
+    @builtin(workgroup_id) id: vec3<u32>,
+    @builtin(num_workgroups) groups: vec3<u32>,
     @builtin(local_invocation_id) lid: vec3<u32>,
 ) {
+    // A backward pass (natural order only) takes the workgroups last to first, starting on the
+    // rows the pass before wrote last, still in L2.
+    let wid = select(id, groups - vec3<u32>(1u) - id, (P.flags & F_BACK) != 0u);
     let nq = P.w / 4u;
     let qx = wid.x * WGX + lid.x;
     let y = reorder(wid.y, P.ry, P.jy) * WGY + lid.y;
