@@ -34,6 +34,8 @@
 #   jfa-ab        gpgpu edt --repeat, 1+jfa, 4096^2 and 512x512x64, under each combination of the
 #                 jump-flooding knobs (backward passes, workgroup shapes, row order), and
 #                 .bin/gpgpu-base's passes
+#   jfa3d-shapes  gpgpu edt --repeat, 1+jfa, four volume shapes under six jump-flooding workgroup
+#                 shapes
 #   edt-row       gpgpu bench --only edt,jfa --sizes 4096: the 4096^2 rows (exact, the jump-flooding
 #                 variants, each in one timing scope) without the peers, for a short call, and
 #                 1+jfa's passes one by one on the same card
@@ -182,6 +184,19 @@ for arg in "$@"; do
                     --method 1+jfa --repeat 20 --out "$W/d.npy" --force
             done
         fi
+        rm -f "$W"/*.npy
+        ;;
+    jfa3d-shapes)
+        # Jump flooding's 3D workgroup shape on volumes of several row widths (runs 33 and 34 had
+        # 128x2 quads ahead of the 16x16 default at 64x512x512).
+        for shape in 64,512,512 16,256,256 128,128,128 32,64,1024; do
+            python3 scripts/random_mask.py "$W/m.npy" "$shape" 0.01 3
+            for spec in "" jfa_wgx=256,jfa_wgy=1 jfa_wgx=128,jfa_wgy=2 jfa_wgx=64,jfa_wgy=4 \
+                jfa_wgx=32,jfa_wgy=8 jfa_wgx=8,jfa_wgy=32; do
+                GPGPU_EDT_TUNING=$spec step "jfa-${shape//,/x}-$(tag "$spec")" "$B" edt "$W/m.npy" \
+                    --method 1+jfa --repeat 20 --out "$W/d.npy" --force
+            done
+        done
         rm -f "$W"/*.npy
         ;;
     edt-passes)

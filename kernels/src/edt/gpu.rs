@@ -116,9 +116,10 @@ pub struct Tuning {
     /// invocations; neither: 256x1 in 2D and 16x16 in 3D, the fastest shapes an H100 timed
     /// (BENCHMARKS.md, run 31).
     pub jfa_workgroup: [Option<u32>; 2],
-    /// Jump flooding's quads run every other pass in the natural row order backwards (last
-    /// workgroup first), so that it starts on the rows the pass before wrote last, which the
-    /// L2 cache still holds (`jfa_back=0|1`).
+    /// Jump flooding's quads run a pass in the natural row order backwards (last workgroup
+    /// first) where the pass before ran forwards in that order, so that it starts on the rows
+    /// the pass before wrote last, which the L2 cache still holds (`jfa_back=0|1`): 1+jfa
+    /// 4096^2 1.015 -> 1.004 ms pass by pass on an H100 (BENCHMARKS.md, run 34).
     pub jfa_back: bool,
     /// The exact transform's envelope passes over a volume first try each element's sites up
     /// to this many positions away, and build envelopes only in workgroups where that does not
