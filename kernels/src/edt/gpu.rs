@@ -688,7 +688,8 @@ impl EdtPlan {
                         let [ry, jy, rz, jz] = jk.order;
                         // A pass after one that ran forwards in the natural order runs
                         // backwards; one in residue order always forwards (its last rows
-                        // are spread over the grid).
+                        // are spread over the grid). Only the quads' kernel (the one with
+                        // vector views, `jfa4.wgsl`) reads F_BACK.
                         let natural = jk.views && ry == 0 && rz == 0;
                         let back = edt.tuning.jfa_back && natural && prev == (true, false);
                         prev = (natural, back);
