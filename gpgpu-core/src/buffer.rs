@@ -9,9 +9,10 @@ use std::task::{Context, Poll};
 use bytemuck::Pod;
 use ndarray::{ArrayBase, ArrayD, Data, Dimension, IxDyn};
 
+use crate::binding::{Binding, BufferBinding};
 use crate::error::{Error, Result};
 use crate::gpu::Gpu;
-use crate::kernel::Binding;
+use crate::types::GpuType;
 
 /// Every layer buffer can be bound as storage or uniform, copied both ways and used for indirect dispatch.
 const USAGE: wgpu::BufferUsages = wgpu::BufferUsages::STORAGE
@@ -27,6 +28,7 @@ const USAGE: wgpu::BufferUsages = wgpu::BufferUsages::STORAGE
 pub struct Buffer<T: Pod> {
     raw: wgpu::Buffer,
     len: usize,
+    label: Option<String>,
     gpu: Gpu,
     _t: PhantomData<T>,
 }
@@ -34,6 +36,7 @@ pub struct Buffer<T: Pod> {
 impl<T: Pod> std::fmt::Debug for Buffer<T> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Buffer")
+            .field("label", &self.label)
             .field("type", &std::any::type_name::<T>())
             .field("len", &self.len)
             .finish()
@@ -52,13 +55,16 @@ impl<T: Pod> Buffer<T> {
         (bytes / size_of::<T>().max(1) as u64) as usize
     }
 
-    fn alloc(gpu: &Gpu, len: usize, mapped: bool) -> Result<Self> {
+    fn alloc(gpu: &Gpu, label: Option<&str>, len: usize, mapped: bool) -> Result<Self> {
         let bytes = (len as u64)
             .checked_mul(size_of::<T>() as u64)
             .ok_or_else(|| {
                 Error::invalid(format!("buffer of {len} elements overflows u64 bytes"))
             })?;
-        let what = format!("buffer of {len} x {}", std::any::type_name::<T>());
+        let what = match label {
+            Some(l) => format!("buffer `{l}` of {len} x {}", std::any::type_name::<T>()),
+            None => format!("buffer of {len} x {}", std::any::type_name::<T>()),
+        };
         let l = gpu.limits();
         gpu.check_limit("max_buffer_size", &what, bytes, l.max_buffer_size)?;
         gpu.check_limit(
@@ -69,7 +75,7 @@ impl<T: Pod> Buffer<T> {
         )?;
         let raw = gpu.scoped(|| {
             gpu.device().create_buffer(&wgpu::BufferDescriptor {
-                label: None,
+                label,
                 size: padded_bytes(bytes),
                 usage: USAGE,
                 mapped_at_creation: mapped,
@@ -78,6 +84,7 @@ impl<T: Pod> Buffer<T> {
         Ok(Self {
             raw,
             len,
+            label: label.map(str::to_string),
             gpu: gpu.clone(),
             _t: PhantomData,
         })
@@ -85,12 +92,26 @@ impl<T: Pod> Buffer<T> {
 
     /// A buffer of `len` zeroed elements.
     pub fn zeroed(gpu: &Gpu, len: usize) -> Result<Self> {
-        Self::alloc(gpu, len, false)
+        Self::alloc(gpu, None, len, false)
+    }
+
+    /// A buffer of `len` zeroed elements, labelled for errors and debuggers.
+    pub fn zeroed_labelled(gpu: &Gpu, label: &str, len: usize) -> Result<Self> {
+        Self::alloc(gpu, Some(label), len, false)
     }
 
     /// A buffer holding a copy of `data`.
     pub fn from_slice(gpu: &Gpu, data: &[T]) -> Result<Self> {
-        let b = Self::alloc(gpu, data.len(), true)?;
+        Self::upload(gpu, None, data)
+    }
+
+    /// A buffer holding a copy of `data`, labelled for errors and debuggers.
+    pub fn from_slice_labelled(gpu: &Gpu, label: &str, data: &[T]) -> Result<Self> {
+        Self::upload(gpu, Some(label), data)
+    }
+
+    fn upload(gpu: &Gpu, label: Option<&str>, data: &[T]) -> Result<Self> {
+        let b = Self::alloc(gpu, label, data.len(), true)?;
         {
             let bytes: &[u8] = bytemuck::cast_slice(data);
             let len = bytes.len() as u64;
@@ -143,10 +164,54 @@ impl<T: Pod> Buffer<T> {
     pub fn gpu(&self) -> &Gpu {
         &self.gpu
     }
+    /// The label given at creation.
+    pub fn label(&self) -> Option<&str> {
+        self.label.as_deref()
+    }
 
-    /// Binds the whole buffer.
+    fn bound<'a>(
+        &'a self,
+        raw: wgpu::BufferBinding<'a>,
+        elem: Option<&'static crate::HostType>,
+    ) -> Binding<'a> {
+        let size = raw.size.map_or(self.raw.size() - raw.offset, |s| s.get());
+        Binding::Buffer(BufferBinding {
+            raw,
+            elem,
+            label: self.label.as_deref(),
+            size,
+        })
+    }
+
+    /// Binds the whole buffer as raw bytes: the kernel reads them as a type of its own (an f32
+    /// input as its u32 bits, say), and only the size is checked.
+    pub fn bytes_binding(&self) -> Binding<'_> {
+        self.bound(self.raw.as_entire_buffer_binding(), None)
+    }
+
+    /// Binds a window of `size` bytes at byte `offset` as raw bytes ([`Buffer::bytes_binding`]).
+    pub fn bytes_binding_window(&self, offset: u64, size: u64) -> Result<Binding<'_>> {
+        if size == 0 || offset.checked_add(size).is_none_or(|e| e > self.raw.size()) {
+            return Err(Error::invalid(format!(
+                "binding window {offset}+{size} bytes outside a buffer of {} bytes",
+                self.raw.size()
+            )));
+        }
+        Ok(self.bound(
+            wgpu::BufferBinding {
+                buffer: &self.raw,
+                offset,
+                size: wgpu::BufferSize::new(size),
+            },
+            None,
+        ))
+    }
+}
+
+impl<T: GpuType> Buffer<T> {
+    /// Binds the whole buffer; binding checks its element type against the shader's.
     pub fn binding(&self) -> Binding<'_> {
-        Binding::Buffer(self.raw.as_entire_buffer_binding())
+        self.bound(self.raw.as_entire_buffer_binding(), Some(T::TYPE))
     }
 
     /// Binds elements `start..end`; `start` in bytes must meet `min_storage_buffer_offset_alignment`.
@@ -165,29 +230,30 @@ impl<T: Pod> Buffer<T> {
             )));
         }
         let size = padded_bytes(((end - start) * size_of::<T>()) as u64);
-        Ok(Binding::Buffer(wgpu::BufferBinding {
-            buffer: &self.raw,
-            offset,
-            size: wgpu::BufferSize::new(size),
-        }))
+        Ok(self.bound(
+            wgpu::BufferBinding {
+                buffer: &self.raw,
+                offset,
+                size: wgpu::BufferSize::new(size),
+            },
+            Some(T::TYPE),
+        ))
     }
 
     /// Binds a window of `size` bytes at byte `offset`, for dynamic-offset bindings (where each
     /// dispatch adds its own offset) and byte-addressed slots.
     pub fn binding_bytes(&self, offset: u64, size: u64) -> Result<Binding<'_>> {
-        if size == 0 || offset.checked_add(size).is_none_or(|e| e > self.raw.size()) {
-            return Err(Error::invalid(format!(
-                "binding window {offset}+{size} bytes outside a buffer of {} bytes",
-                self.raw.size()
-            )));
+        match self.bytes_binding_window(offset, size)? {
+            Binding::Buffer(b) => Ok(Binding::Buffer(BufferBinding {
+                elem: Some(T::TYPE),
+                ..b
+            })),
+            other => Ok(other),
         }
-        Ok(Binding::Buffer(wgpu::BufferBinding {
-            buffer: &self.raw,
-            offset,
-            size: wgpu::BufferSize::new(size),
-        }))
     }
+}
 
+impl<T: Pod> Buffer<T> {
     /// Overwrites elements starting at `offset` with `data` (queued before the next submit).
     pub fn write(&self, offset: usize, data: &[T]) -> Result<()> {
         if offset.checked_add(data.len()).is_none_or(|e| e > self.len) {

@@ -1,12 +1,12 @@
 //! The headless GPU context: adapter choice, device with the adapter's real limits, and what it can do.
 
-use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 
 use serde::Serialize;
 
+use crate::cache::Cache;
 use crate::error::{Error, Result};
-use crate::kernel::{Kernel, KernelKey};
+use crate::shader::Registry;
 
 /// Optional features the layer turns on whenever the adapter has them.
 const WANTED_FEATURES: wgpu::Features = wgpu::Features::TIMESTAMP_QUERY
@@ -188,8 +188,8 @@ pub(crate) struct GpuInner {
     pub(crate) queue: wgpu::Queue,
     pub(crate) adapter: wgpu::Adapter,
     pub(crate) info: GpuInfo,
-    pub(crate) kernels: Mutex<HashMap<KernelKey, Kernel>>,
-    pub(crate) includes: Mutex<HashMap<String, String>>,
+    pub(crate) kernels: Cache,
+    pub(crate) shaders: Mutex<Registry>,
     /// Errors no scope caught; wgpu's default handler would panic on them.
     pub(crate) uncaptured: Arc<Mutex<Vec<String>>>,
     pub(crate) lost: Arc<Mutex<Option<String>>>,
@@ -409,8 +409,8 @@ impl Gpu {
                 queue,
                 adapter,
                 info,
-                kernels: Mutex::new(HashMap::new()),
-                includes: Mutex::new(crate::include::builtin_includes()),
+                kernels: Cache::default(),
+                shaders: Mutex::new(Registry::default()),
                 uncaptured,
                 lost,
                 force_checks: std::env::var("GPGPU_RUNTIME_CHECKS").is_ok_and(|v| v.trim() == "1"),
@@ -440,16 +440,9 @@ impl Gpu {
         &self.inner.adapter
     }
 
-    /// Registers a WGSL snippet that kernels can pull in with `#include "name"`.
-    pub fn register_include(&self, name: &str, source: &str) {
-        if let Ok(mut m) = self.inner.includes.lock() {
-            m.insert(name.to_string(), source.to_string());
-        }
-    }
-
     /// Number of distinct kernels compiled so far on this Gpu (the cache's size).
     pub fn compiled_kernels(&self) -> usize {
-        self.inner.kernels.lock().map(|m| m.len()).unwrap_or(0)
+        self.inner.kernels.len()
     }
 
     /// Blocks until all submitted work is done.
@@ -514,20 +507,6 @@ impl Gpu {
             })
         } else {
             Ok(())
-        }
-    }
-
-    pub(crate) fn cached_kernel(&self, key: &KernelKey) -> Option<Kernel> {
-        self.inner
-            .kernels
-            .lock()
-            .ok()
-            .and_then(|m| m.get(key).cloned())
-    }
-
-    pub(crate) fn cache_kernel(&self, key: KernelKey, k: Kernel) {
-        if let Ok(mut m) = self.inner.kernels.lock() {
-            m.insert(key, k);
         }
     }
 }

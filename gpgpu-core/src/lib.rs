@@ -18,26 +18,37 @@
 //! Errors are values ([`Error`]): validation and out-of-memory errors are caught with wgpu error
 //! scopes, and wgpu's panicking default handler is replaced.
 
+mod binding;
 mod buffer;
+mod cache;
+mod elementwise;
 mod error;
 pub mod fsutil;
 mod gpu;
-mod include;
 mod kernel;
 mod pingpong;
 mod recorder;
+mod reflect;
+pub mod shader;
+mod spec;
 mod texture;
 pub mod tuning;
+mod types;
+pub mod validate;
 mod warmup;
 
+pub use binding::{Binding, BufferBinding, TextureBinding};
 pub use buffer::{Buffer, ReadFuture};
+pub use elementwise::{Elementwise, ElementwiseArgs};
 pub use error::{Error, Result, SourceLocation};
 pub use gpu::{AdapterSummary, Gpu, GpuInfo, GpuOptions, parse_backends};
-pub use include::{Expanded, expand as expand_includes};
-pub use kernel::{Binding, Kernel, KernelDesc, KernelOptions};
+pub use kernel::Kernel;
 pub use pingpong::{PingPong, PingPongBindings};
 pub use recorder::{Recorder, ScopeTime, Submission, TimingSource, Timings, fold_groups};
+pub use shader::{SHADERS, ShaderLib};
+pub use spec::{BindingKind, BindingSpec, KernelOptions, KernelSpec, Value};
 pub use texture::{SamplerDesc, TexFormat, Texture};
+pub use types::{GpuType, HostField, HostType, ScalarKind};
 pub use warmup::{WARMUP_MAX, WARMUP_TIME, warm_up};
 
 pub use bytemuck;

@@ -103,7 +103,6 @@ pub struct Recorder {
     wall_start: Option<Instant>,
     wall_origin: Option<Instant>,
     dispatches: u64,
-    error: Option<Error>,
 }
 
 impl Gpu {
@@ -129,7 +128,6 @@ impl Recorder {
             wall_start: None,
             wall_origin: None,
             dispatches: 0,
-            error: None,
         }
     }
 
@@ -201,9 +199,11 @@ impl Recorder {
                 beginning_of_pass_write_index: Some(q % QUERIES_PER_SET),
                 end_of_pass_write_index: None,
             });
+            // The open scope names the pass, so that wgpu's errors at submit name it too.
+            let label = self.open.map(|i| self.scopes[i].name.as_str());
             let p = enc
                 .begin_compute_pass(&wgpu::ComputePassDescriptor {
-                    label: None,
+                    label,
                     timestamp_writes: tw,
                 })
                 .forget_lifetime();
@@ -491,9 +491,6 @@ impl Recorder {
 
     /// Submits everything recorded; the returned handle waits and reports timings.
     pub fn submit(mut self) -> Result<Submission> {
-        if let Some(e) = self.error.take() {
-            return Err(e);
-        }
         if let Some(i) = self.open {
             return Err(Error::invalid(format!(
                 "timing scope {:?} was never closed",

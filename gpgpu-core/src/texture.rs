@@ -1,8 +1,8 @@
 //! 2D and 3D textures for kernels that sample (filtered) or write texels.
 
+use crate::binding::{Binding, TextureBinding};
 use crate::error::{Error, Result};
 use crate::gpu::Gpu;
-use crate::kernel::Binding;
 
 /// Texel formats the layer supports.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -179,7 +179,15 @@ impl Texture {
     }
     /// Binds the texture's view (sampled or storage, as the shader declares it).
     pub fn binding(&self) -> Binding<'_> {
-        Binding::Texture(&self.view)
+        let dim = if self.three_d {
+            wgpu::TextureViewDimension::D3
+        } else {
+            wgpu::TextureViewDimension::D2
+        };
+        Binding::Texture(TextureBinding {
+            view: &self.view,
+            info: Some((dim, self.format.wgpu())),
+        })
     }
 
     fn texel_count(&self) -> u64 {
@@ -276,8 +284,8 @@ impl Texture {
     }
 }
 
-/// How a sampler filters and wraps.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// How a sampler filters and wraps. The default: nearest texel, clamped to the edge.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct SamplerDesc {
     /// Linear (trilinear in 3D) filtering rather than nearest.
     pub linear: bool,

@@ -4,11 +4,20 @@
 
 use std::collections::HashMap;
 
-use gpgpu_core::{Buffer, Error, Gpu, TexFormat, Texture, expand_includes};
+use gpgpu_core::shader::{Expanded, Registry};
+use gpgpu_core::{Buffer, Error, Gpu, KernelSpec, TexFormat, Texture};
 use proptest::prelude::*;
 
 mod common;
 use common::gpu;
+
+fn expand_includes(
+    file: &str,
+    src: &str,
+    lib: &HashMap<String, String>,
+) -> gpgpu_core::Result<Expanded> {
+    Registry::from_sources(lib.clone()).expand(file, &[], src)
+}
 
 /// Case counts scale with `HARDENING_SCALE` (default 1), for long fuzzing runs by hand.
 fn scaled(n: u32) -> u32 {
@@ -63,7 +72,9 @@ fn textures_and_dispatches_past_the_limits_are_refused() {
     assert!(e.to_string().contains("max_texture_dimension_3d"), "{e}");
     assert!(Texture::new_2d(g, 0, 4, TexFormat::R32Float).is_err());
 
-    let k = g.kernel("hardening_copy.wgsl", COPY, "main").unwrap();
+    let k = g
+        .kernel(&KernelSpec::new("copy.wgsl", COPY, "main"))
+        .unwrap();
     let buf = Buffer::<u32>::zeroed(g, 64).unwrap();
     let bind = k.bind(&[buf.binding()]).unwrap();
     let mut rec = g.recorder();
@@ -100,7 +111,9 @@ fn offsets_that_overflow_are_errors_not_panics() {
     assert!(rec.copy_range(&a, usize::MAX, &b, 0, 2).is_err());
     assert!(rec.copy_range(&a, 0, &b, usize::MAX - 1, 4).is_err());
     assert!(rec.copy_range(&a, 0, &b, 0, usize::MAX).is_err());
-    let k = g.kernel("hardening_copy.wgsl", COPY, "main").unwrap();
+    let k = g
+        .kernel(&KernelSpec::new("copy.wgsl", COPY, "main"))
+        .unwrap();
     let bind = k.bind(&[a.binding()]).unwrap();
     assert!(rec.dispatch_indirect(&k, &[&bind], &a, usize::MAX).is_err());
     assert!(rec.dispatch_indirect(&k, &[&bind], &a, 14).is_err());

@@ -2,7 +2,7 @@
 //! compiled without them (or without zeroed workgroup memory) computes what the checked one does
 //! on indices in bounds.
 
-use gpgpu_core::{Buffer, KernelDesc, KernelOptions};
+use gpgpu_core::{Buffer, KernelOptions, KernelSpec};
 
 mod common;
 use common::gpu;
@@ -41,15 +41,7 @@ fn expected(input: &[u32]) -> Vec<u32> {
 fn run(opts: &KernelOptions<'_>, input: &[u32]) -> Vec<u32> {
     let g = gpu();
     let k = g
-        .kernel_opts(
-            &KernelDesc {
-                label: "options.wgsl",
-                source: SRC,
-                entry: "main",
-                constants: &[],
-            },
-            opts,
-        )
+        .kernel(&KernelSpec::new("options.wgsl", SRC, "main").options(*opts))
         .unwrap();
     let buf = Buffer::from_slice(g, input).unwrap();
     let bind = k.bind(&[buf.binding()]).unwrap();
