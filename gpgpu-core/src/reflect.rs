@@ -305,7 +305,10 @@ impl Shape {
                         "WGSL struct `{name}` is {span} bytes, Rust struct `{hname}` {size} bytes"
                     )));
                 }
-                for m in members {
+                let mut i = 0;
+                while i < members.len() {
+                    let m = &members[i];
+                    i += 1;
                     let sub = if path.is_empty() {
                         m.name.clone()
                     } else {
@@ -323,6 +326,31 @@ impl Shape {
                             have.join(", ")
                         ));
                     };
+                    // A Rust `[u32; n]` may stand for n consecutive WGSL scalars of its kind
+                    // (padding spelled `pad: [u32; 3]` against `pad0, pad1, pad2: u32`).
+                    if let (
+                        Shape::Scalar(k),
+                        HostType::Array {
+                            elem: HostType::Scalar(hk),
+                            len,
+                        },
+                    ) = (&m.shape, f.ty)
+                        && k == hk
+                        && *len > 1
+                    {
+                        let run = members[i - 1..]
+                            .iter()
+                            .take(*len)
+                            .enumerate()
+                            .take_while(|(j, x)| {
+                                x.shape == Shape::Scalar(*k) && x.offset == m.offset + 4 * *j as u32
+                            })
+                            .count();
+                        if run == *len {
+                            i += len - 1;
+                            continue;
+                        }
+                    }
                     m.shape.matches(f.ty, &sub)?;
                 }
                 // Rust fields between WGSL's are padding; they must not overlap a member.

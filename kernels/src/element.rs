@@ -40,7 +40,9 @@ mod sealed {
 }
 
 /// An element type the kernels accept: `f32`, `i32` or `u32`.
-pub trait Element: Pod + Send + Sync + PartialEq + std::fmt::Debug + sealed::Sealed {
+pub trait Element:
+    Pod + gpgpu_core::GpuType + Send + Sync + PartialEq + std::fmt::Debug + sealed::Sealed
+{
     /// Which one it is.
     const KIND: ElemKind;
     /// The additive identity.

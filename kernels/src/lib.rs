@@ -22,6 +22,7 @@ pub mod edt;
 mod element;
 pub mod reduce;
 pub mod scan;
+mod shaders;
 pub mod stencil;
 mod tuning;
 
@@ -29,62 +30,4 @@ mod tuning;
 mod testutil;
 
 pub use element::{ElemKind, Element};
-
-use gpgpu_core::Gpu;
-
-/// The WGSL files kernels pull in with `#include`, by name.
-const INCLUDES: &[(&str, &str)] = &[
-    (
-        "kernels/stencil/common.wgsl",
-        include_str!("wgsl/stencil/common.wgsl"),
-    ),
-    ("kernels/reduce.wgsl", include_str!("wgsl/reduce.wgsl")),
-    (
-        "kernels/reduce/acc_fsum.wgsl",
-        include_str!("wgsl/reduce/acc_fsum.wgsl"),
-    ),
-    (
-        "kernels/reduce/acc_dfsum.wgsl",
-        include_str!("wgsl/reduce/acc_dfsum.wgsl"),
-    ),
-    (
-        "kernels/reduce/acc_key.wgsl",
-        include_str!("wgsl/reduce/acc_key.wgsl"),
-    ),
-    (
-        "kernels/reduce/acc_argkey.wgsl",
-        include_str!("wgsl/reduce/acc_argkey.wgsl"),
-    ),
-    (
-        "kernels/reduce/acc_isum.wgsl",
-        include_str!("wgsl/reduce/acc_isum.wgsl"),
-    ),
-    (
-        "kernels/reduce/keys.wgsl",
-        include_str!("wgsl/reduce/keys.wgsl"),
-    ),
-    (
-        "kernels/reduce/wg_tree.wgsl",
-        include_str!("wgsl/reduce/wg_tree.wgsl"),
-    ),
-    (
-        "kernels/reduce/wg_subgroup.wgsl",
-        include_str!("wgsl/reduce/wg_subgroup.wgsl"),
-    ),
-    ("kernels/scan.wgsl", include_str!("wgsl/scan.wgsl")),
-    (
-        "kernels/scan/wg_tree.wgsl",
-        include_str!("wgsl/scan/wg_tree.wgsl"),
-    ),
-    (
-        "kernels/scan/wg_subgroup.wgsl",
-        include_str!("wgsl/scan/wg_subgroup.wgsl"),
-    ),
-];
-
-/// Makes the kernels' WGSL files known to `gpu` (idempotent).
-pub(crate) fn register_includes(gpu: &Gpu) {
-    for (name, src) in INCLUDES {
-        gpu.register_include(name, src);
-    }
-}
+pub use shaders::SHADERS;

@@ -108,6 +108,21 @@ pub(crate) fn front(registry: &crate::shader::Registry, spec: &KernelSpec<'_>) -
         )
     })?;
 
+    // naga cannot apply overrides to an array length that is an override expression other
+    // than a plain name (it panics), though WGSL allows one: refuse it with the way round it.
+    if module
+        .overrides
+        .iter()
+        .any(|(_, o)| o.name.is_none() && o.id.is_none())
+    {
+        return Err(Error::ShaderInvalid {
+            label: label.into(),
+            message: "an array's length is an override expression (such as `2u * WG`), which \
+                      wgpu's shader translator cannot specialise: declare it as an override of \
+                      its own (`override N: u32 = 2u * WG;`) and use `array<T, N>`"
+                .into(),
+        });
+    }
     let mut constants = naga::back::PipelineConstants::default();
     for (k, v) in spec.constants {
         let o = module.overrides.iter().find(|(_, o)| {

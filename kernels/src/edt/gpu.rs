@@ -11,23 +11,91 @@
 //! [`Tuning`] (or `GPGPU_EDT_TUNING`) changes band sizes, workgroup memory and the split search
 //! without a rebuild.
 
-use std::time::Duration;
-
-use bytemuck::{Pod, Zeroable};
-use gpgpu_core::{Buffer, Error, Gpu, Kernel, Recorder, Result, TimingSource};
+use gpgpu_core::{
+    BindingSpec, Buffer, Error, Gpu, Kernel, KernelOptions, KernelSpec, Recorder, Result, Value,
+};
 
 use super::geo::Geo;
 use super::{Grid, JfaVariant, Mask, Method, Options, Transform, jfa_steps};
 
-const INCLUDES: &[(&str, &str)] = &[
-    ("edt/common.wgsl", include_str!("wgsl/common.wgsl")),
-    ("edt/nearest1d.wgsl", include_str!("wgsl/nearest1d.wgsl")),
-    ("edt/envelope.wgsl", include_str!("wgsl/envelope.wgsl")),
-    ("edt/env_shared.wgsl", include_str!("wgsl/env_shared.wgsl")),
-    ("edt/env_global.wgsl", include_str!("wgsl/env_global.wgsl")),
-    ("edt/jfa.wgsl", include_str!("wgsl/jfa.wgsl")),
-    ("edt/jfa4.wgsl", include_str!("wgsl/jfa4.wgsl")),
-];
+/// The bindings every pass shares (`common.wgsl`).
+macro_rules! common_bindings {
+    ($($more:expr),*) => {
+        &[
+            BindingSpec::uniform::<Params>("P"),
+            BindingSpec::read::<u32>("mask"),
+            BindingSpec::read::<f32>("tables"),
+            BindingSpec::read_write::<u32>("out_feat"),
+            BindingSpec::read_write::<f32>("dist"),
+            $($more),*
+        ]
+    };
+}
+
+// Every workgroup value is written before it is read (the envelope's arrays are filled pass by
+// pass), so the kernels skip the zeroing of workgroup memory.
+// SAFETY: the transforms index their workgroup arrays by line, band and envelope node, each
+// below the counts the arrays are sized for (`Geo` and the tuning fix both), and every loop
+// walks a line, a band, an envelope or a tap list of bounded length.
+const OPTIONS: KernelOptions<'static> =
+    unsafe { KernelOptions::DEFAULT.uninit_workgroup_memory().unchecked() };
+
+/// The exact transform's first pass: each element's nearest seed along one line.
+const NEAREST: KernelSpec<'static> = KernelSpec::new(
+    "kernels/edt/nearest1d.wgsl",
+    include_str!("wgsl/nearest1d.wgsl"),
+    "summarize",
+)
+.lib(&crate::SHADERS)
+.includes(&["gpgpu/index.wgsl", "kernels/edt/common.wgsl"])
+.bindings(common_bindings!(
+    BindingSpec::read_write::<u32>("summ"),
+    BindingSpec::read_write::<u32>("temp")
+))
+.options(OPTIONS);
+
+/// The exact transform's later passes: lower envelopes of parabolas along one axis, with the
+/// envelope in workgroup memory (`env_shared.wgsl`) or, for long lines, in global memory.
+const ENVELOPE: KernelSpec<'static> = KernelSpec::new(
+    "kernels/edt/envelope.wgsl",
+    include_str!("wgsl/envelope.wgsl"),
+    "envelope",
+)
+.lib(&crate::SHADERS)
+.options(OPTIONS);
+const ENVELOPE_SHARED: &[BindingSpec<'static>] =
+    common_bindings!(BindingSpec::read::<u32>("in_feat"));
+const ENVELOPE_GLOBAL: &[BindingSpec<'static>] = common_bindings!(
+    BindingSpec::read::<u32>("in_feat"),
+    BindingSpec::read_write::<u32>("scratch")
+);
+
+/// A jump-flooding pass, one element an invocation.
+const JFA: KernelSpec<'static> = KernelSpec::new(
+    "kernels/edt/jfa.wgsl",
+    include_str!("wgsl/jfa.wgsl"),
+    "jfa_pass",
+)
+.lib(&crate::SHADERS)
+.includes(&["gpgpu/index.wgsl", "kernels/edt/common.wgsl"])
+.bindings(common_bindings!(BindingSpec::read::<u32>("in_feat")))
+.options(OPTIONS);
+
+/// A jump-flooding pass, four elements of a row an invocation, through vec4 views of the
+/// features and distances.
+const JFA4: KernelSpec<'static> = KernelSpec::new(
+    "kernels/edt/jfa4.wgsl",
+    include_str!("wgsl/jfa4.wgsl"),
+    "jfa_pass4",
+)
+.lib(&crate::SHADERS)
+.includes(&["gpgpu/index.wgsl", "kernels/edt/common.wgsl"])
+.bindings(common_bindings!(
+    BindingSpec::read::<[u32; 4]>("in_feat4"),
+    BindingSpec::read_write::<[u32; 4]>("out_feat4"),
+    BindingSpec::read_write::<[f32; 4]>("dist4")
+))
+.options(OPTIONS);
 
 const AXES: [&str; 3] = ["x", "y", "z"];
 
@@ -37,9 +105,9 @@ const F_SEED_NZ: u32 = 4;
 const F_CLAMP: u32 = 16;
 const F_BACK: u32 = 32;
 
-/// Mirrors `Params` in `wgsl/common.wgsl`.
-#[repr(C)]
-#[derive(Debug, Clone, Copy, Default, Pod, Zeroable)]
+gpgpu_core::host_struct! {
+/// `Params` in `wgsl/common.wgsl`.
+#[derive(Debug, Default)]
 struct Params {
     w: u32,
     h: u32,
@@ -76,6 +144,7 @@ struct Params {
     jy: u32,
     rz: u32,
     jz: u32,
+}
 }
 
 /// Knobs of the exact GPU transform. The defaults suit large grids; tests shrink the bands to
@@ -263,9 +332,6 @@ impl Edt {
     /// Makes the transforms' shaders known to `gpu` (they compile on first use), tuned by
     /// [`Tuning::from_env`].
     pub fn new(gpu: &Gpu) -> Result<Self> {
-        for (name, src) in INCLUDES {
-            gpu.register_include(name, src);
-        }
         Ok(Self {
             gpu: gpu.clone(),
             tuning: Tuning::from_env()?,
@@ -321,153 +387,216 @@ impl Edt {
         EdtPlan::new(self, grid, geo, method, opts)
     }
 
-    /// Compile-time switches: the metric (integer or table-summed f32), the periodic axes, and
-    /// the code's bit layout.
-    fn header(&self, geo: &Geo) -> String {
+    /// The overrides every pass shares: the metric (integer or table-summed f32), the periodic
+    /// axes, and the code's bit layout.
+    pub(super) fn common(geo: &Geo) -> [(&'static str, Value); 4] {
         let wrap: u32 = (0..3).map(|a| (geo.wrap[a] as u32) << a).sum();
-        format!(
-            "const FLOAT: bool = {};\nconst WRAP: u32 = {wrap}u;\nconst BY: u32 = {}u;\nconst BZ: u32 = {}u;\n",
-            geo.float, geo.bits[1], geo.bits[2]
-        )
-    }
-
-    // Every workgroup value is written before it is read (the envelope's arrays are filled pass
-    // by pass), so the kernels skip the zeroing of workgroup memory.
-    fn kernel(&self, label: &str, source: &str, entry: &str) -> Result<Kernel> {
-        // SAFETY: the transforms index their workgroup arrays by line, band and envelope node,
-        // each below the counts the arrays are sized for (`Geo` and the tuning fix both), and
-        // every loop walks a line, a band, an envelope or a tap list of bounded length.
-        let opts = unsafe {
-            gpgpu_core::KernelOptions::default()
-                .uninit_workgroup_memory()
-                .unchecked()
-        };
-        self.gpu.kernel_opts(
-            &gpgpu_core::KernelDesc {
-                label,
-                source,
-                entry,
-                constants: &[],
-            },
-            &opts,
-        )
+        [
+            ("FLOAT", Value::Bool(geo.float)),
+            ("WRAP", Value::U32(wrap)),
+            ("BY", Value::U32(geo.bits[1])),
+            ("BZ", Value::U32(geo.bits[2])),
+        ]
     }
 
     fn nearest_kernels(&self, geo: &Geo) -> Result<(Kernel, Kernel)> {
-        let src = format!(
-            "{}#include \"gpgpu/index.wgsl\"\n#include \"edt/common.wgsl\"\n#include \"edt/nearest1d.wgsl\"\n",
-            self.header(geo)
-        );
+        let c = Self::common(geo);
+        let spec = NEAREST.constants(&c);
         Ok((
-            self.kernel("edt/nearest1d", &src, "summarize")?,
-            self.kernel("edt/nearest1d", &src, "fill")?,
+            self.gpu.kernel(&spec)?,
+            self.gpu.kernel(&spec.entry("fill"))?,
         ))
     }
 
     fn envelope_kernel(&self, geo: &Geo, s: &EnvShape) -> Result<Kernel> {
-        let src = format!(
-            "{}const PARALLEL: bool = {};\nconst BRUTE: u32 = {}u;\nconst K: u32 = {}u;\nconst TPL: u32 = {}u;\nconst WG: u32 = {}u;\n\
-             const VSTRIDE: u32 = {}u;\nconst SSTRIDE: u32 = {}u;\nconst CSTRIDE: u32 = {}u;\nconst NODES: u32 = {}u;\n\
-             #include \"gpgpu/index.wgsl\"\n#include \"edt/common.wgsl\"\n#include \"edt/{}\"\n#include \"edt/envelope.wgsl\"\n",
-            self.header(geo),
-            self.tuning.parallel_splits,
-            if geo.n[2] > 1 {
-                self.tuning.brute
-            } else {
-                self.tuning.brute_2d
-            },
-            s.k,
-            s.tpl,
-            s.workgroup(),
-            s.vstride,
-            s.sstride,
-            s.cstride,
-            s.nodes,
-            if s.global {
-                "env_global.wgsl"
-            } else {
-                "env_shared.wgsl"
-            }
-        );
-        self.kernel("edt/envelope", &src, "envelope")
+        envelope_spec(&self.tuning, geo, s, |spec| self.gpu.kernel(spec))
     }
 
     /// The kernel of a jump-flooding pass of step `step` and how it covers the grid: quads of
     /// four elements where the width allows (`jfa4.wgsl`), else one element an invocation.
     fn jfa_kernel(&self, geo: &Geo, from_mask: bool, step: u32) -> Result<JfaKernel> {
-        let head = format!(
-            "{}const FROM_MASK: bool = {from_mask};\nconst RX: i32 = {};\nconst RY: i32 = {};\nconst RZ: i32 = {};\n",
-            self.header(geo),
-            (geo.n[0] > 1) as i32,
-            (geo.n[1] > 1) as i32,
-            (geo.n[2] > 1) as i32,
-        );
-        if self.tuning.quads && geo.n[0] % 4 == 0 {
-            let small = if step % 4 == 0 { 0 } else { step };
-            debug_assert!(small <= 2, "jump-flooding steps are powers of two");
-            // "No seed yet" as a seed at x = FAR_X, y = z = 0, outside the grid: with integer
-            // squared distances and no wrap it is farther than any seed in the grid and its
-            // squared distance fits u32 (axes of at most MAX_AXIS = 16384: (60000 - 16383)^2
-            // exceeds 3 * 16383^2, and 60000^2 + 2 * 16383^2 < 2^32), so a candidate needs no
-            // test for "no seed". The code must fit 16 + BY + BZ bits.
-            let far = !geo.float
-                && !geo.wrap.iter().any(|&w| w)
-                && geo.bits[1] + geo.bits[2] <= 16
-                && geo.n.iter().all(|&n| n as usize <= super::MAX_AXIS);
-            let [wgx, wgy] = match self.tuning.jfa_workgroup {
-                [Some(x), Some(y)] => [x, y],
-                [Some(x), None] => [x, 256 / x],
-                [None, Some(y)] => [256 / y, y],
-                [None, None] if geo.n[2] > 1 => [16, 16],
-                [None, None] => [256, 1],
-            };
-            if wgx * wgy > 256 {
-                return Err(Error::invalid(format!(
-                    "edt tuning: a jump-flooding workgroup of {wgx}x{wgy} quads has more than 256 invocations"
-                )));
-            }
-            let src = format!(
-                "{head}const SMALL: u32 = {small}u;\nconst USE_FAR: bool = {far};\n\
-                 const WGX: u32 = {wgx}u;\nconst WGY: u32 = {wgy}u;\n\
-                 #include \"gpgpu/index.wgsl\"\n#include \"edt/common.wgsl\"\n#include \"edt/jfa4.wgsl\"\n"
-            );
-            let kernel = self.kernel("edt/jfa4", &src, "jfa_pass4")?;
-            // Residue classes of the step along y (in blocks of the workgroup's rows) and z,
-            // with a power of two of blocks a class so that the shader splits a block index
-            // with a mask and a shift.
-            let order = |n: u32, block: u32, row_bytes: u64| -> (u32, u32, u32) {
-                let r = step / block;
-                if small == 0
-                    && r >= 2
-                    && step < n
-                    && 2 * step as u64 * row_bytes > self.tuning.jfa_rows_span as u64
-                {
-                    let j = n.div_ceil(block).div_ceil(r).next_power_of_two();
-                    (r, j.trailing_zeros(), r * j * block)
-                } else {
-                    (0, 0, n)
-                }
-            };
-            let row = 4 * geo.n[0] as u64;
-            let (ry, jy, gy) = order(geo.n[1], wgy, row);
-            let (rz, jz, gz) = order(geo.n[2], 1, row * geo.n[1] as u64);
-            return Ok(JfaKernel {
-                kernel,
-                cover: Cover::Grid([geo.n[0] / 4, gy, gz]),
-                order: [ry, jy, rz, jz],
-                views: true,
-            });
-        }
-        let src = format!(
-            "{head}#include \"gpgpu/index.wgsl\"\n#include \"edt/common.wgsl\"\n#include \"edt/jfa.wgsl\"\n"
-        );
+        let mut k = None;
+        let layout = jfa_spec(&self.tuning, geo, from_mask, step, |spec| {
+            k = Some(self.gpu.kernel(spec));
+        })?;
+        let kernel = k.expect("jfa_spec calls its closure")?;
         Ok(JfaKernel {
-            kernel: self.kernel("edt/jfa", &src, "jfa_pass")?,
-            cover: Cover::Grid(geo.n),
-            order: [0; 4],
-            views: false,
+            kernel,
+            cover: layout.cover,
+            order: layout.order,
+            views: layout.views,
         })
     }
+}
+
+/// Calls `f` with the envelope pass's spec for `geo` and `s`.
+fn envelope_spec<R>(
+    tuning: &Tuning,
+    geo: &Geo,
+    s: &EnvShape,
+    f: impl FnOnce(&KernelSpec<'_>) -> R,
+) -> R {
+    let mut c = Edt::common(geo).to_vec();
+    let brute = if geo.n[2] > 1 {
+        tuning.brute
+    } else {
+        tuning.brute_2d
+    };
+    c.extend([
+        ("PARALLEL", Value::Bool(tuning.parallel_splits)),
+        ("BRUTE", Value::U32(brute)),
+        ("K", Value::U32(s.k)),
+        ("TPL", Value::U32(s.tpl)),
+        ("WG", Value::U32(s.workgroup())),
+        ("VSTRIDE", Value::U32(s.vstride)),
+        ("SSTRIDE", Value::U32(s.sstride)),
+        ("CSTRIDE", Value::U32(s.cstride)),
+        ("NODES", Value::U32(s.nodes)),
+    ]);
+    let (includes, bindings): (&[&str], _) = if s.global {
+        (
+            &[
+                "gpgpu/index.wgsl",
+                "kernels/edt/common.wgsl",
+                "kernels/edt/env_global.wgsl",
+            ],
+            ENVELOPE_GLOBAL,
+        )
+    } else {
+        (
+            &[
+                "gpgpu/index.wgsl",
+                "kernels/edt/common.wgsl",
+                "kernels/edt/env_shared.wgsl",
+            ],
+            ENVELOPE_SHARED,
+        )
+    };
+    f(&ENVELOPE.includes(includes).bindings(bindings).constants(&c))
+}
+
+/// Calls `f` with the spec of a jump-flooding pass and returns how the pass covers the grid.
+fn jfa_spec(
+    tuning: &Tuning,
+    geo: &Geo,
+    from_mask: bool,
+    step: u32,
+    f: impl FnOnce(&KernelSpec<'_>),
+) -> Result<JfaLayout> {
+    let mut c = Edt::common(geo).to_vec();
+    c.extend([
+        ("FROM_MASK", Value::Bool(from_mask)),
+        ("RX", Value::I32((geo.n[0] > 1) as i32)),
+        ("RY", Value::I32((geo.n[1] > 1) as i32)),
+        ("RZ", Value::I32((geo.n[2] > 1) as i32)),
+    ]);
+    if tuning.quads && geo.n[0] % 4 == 0 {
+        let small = if step % 4 == 0 { 0 } else { step };
+        debug_assert!(small <= 2, "jump-flooding steps are powers of two");
+        // "No seed yet" as a seed at x = FAR_X, y = z = 0, outside the grid: with integer
+        // squared distances and no wrap it is farther than any seed in the grid and its
+        // squared distance fits u32 (axes of at most MAX_AXIS = 16384: (60000 - 16383)^2
+        // exceeds 3 * 16383^2, and 60000^2 + 2 * 16383^2 < 2^32), so a candidate needs no
+        // test for "no seed". The code must fit 16 + BY + BZ bits.
+        let far = !geo.float
+            && !geo.wrap.iter().any(|&w| w)
+            && geo.bits[1] + geo.bits[2] <= 16
+            && geo.n.iter().all(|&n| n as usize <= super::MAX_AXIS);
+        let [wgx, wgy] = match tuning.jfa_workgroup {
+            [Some(x), Some(y)] => [x, y],
+            [Some(x), None] => [x, 256 / x],
+            [None, Some(y)] => [256 / y, y],
+            [None, None] if geo.n[2] > 1 => [16, 16],
+            [None, None] => [256, 1],
+        };
+        if wgx * wgy > 256 {
+            return Err(Error::invalid(format!(
+                "edt tuning: a jump-flooding workgroup of {wgx}x{wgy} quads has more than 256 invocations"
+            )));
+        }
+        c.extend([
+            ("SMALL", Value::U32(small)),
+            ("USE_FAR", Value::Bool(far)),
+            ("WGX", Value::U32(wgx)),
+            ("WGY", Value::U32(wgy)),
+        ]);
+        f(&JFA4.constants(&c));
+        // Residue classes of the step along y (in blocks of the workgroup's rows) and z,
+        // with a power of two of blocks a class so that the shader splits a block index
+        // with a mask and a shift.
+        let order = |n: u32, block: u32, row_bytes: u64| -> (u32, u32, u32) {
+            let r = step / block;
+            if small == 0
+                && r >= 2
+                && step < n
+                && 2 * step as u64 * row_bytes > tuning.jfa_rows_span as u64
+            {
+                let j = n.div_ceil(block).div_ceil(r).next_power_of_two();
+                (r, j.trailing_zeros(), r * j * block)
+            } else {
+                (0, 0, n)
+            }
+        };
+        let row = 4 * geo.n[0] as u64;
+        let (ry, jy, gy) = order(geo.n[1], wgy, row);
+        let (rz, jz, gz) = order(geo.n[2], 1, row * geo.n[1] as u64);
+        return Ok(JfaLayout {
+            cover: Cover::Grid([geo.n[0] / 4, gy, gz]),
+            order: [ry, jy, rz, jz],
+            views: true,
+        });
+    }
+    f(&JFA.constants(&c));
+    Ok(JfaLayout {
+        cover: Cover::Grid(geo.n),
+        order: [0; 4],
+        views: false,
+    })
+}
+
+/// Calls `f` with the spec of every kernel `method` uses on `grid` with `opts` under `tuning`,
+/// on an adapter with `shared` bytes of workgroup memory (the kernels a plan would compile), for
+/// the test that validates every variant.
+pub fn for_each_spec(
+    tuning: &Tuning,
+    shared: u32,
+    grid: Grid,
+    method: Method,
+    opts: &Options,
+    mut f: impl FnMut(&KernelSpec<'_>) -> Result<()>,
+) -> Result<()> {
+    let geo = Geo::new(grid, opts)?;
+    let mut res = Ok(());
+    let mut keep = |r: Result<()>| {
+        if res.is_ok() {
+            res = r;
+        }
+    };
+    match method {
+        Method::Exact => {
+            let c = Edt::common(&geo);
+            keep(f(&NEAREST.constants(&c)));
+            keep(f(&NEAREST.constants(&c).entry("fill")));
+            for &a in geo.passes().iter().skip(1) {
+                let s = EnvShape::new(geo.n[a], geo.wrap[a], tuning, shared);
+                keep(envelope_spec(tuning, &geo, &s, &mut f));
+            }
+        }
+        Method::Jfa(variant) => {
+            for (i, &k) in jfa_steps(grid, opts, variant).iter().enumerate() {
+                jfa_spec(tuning, &geo, i == 0, k, |s| keep(f(s)))?;
+            }
+        }
+        Method::Danielsson => {}
+    }
+    res
+}
+
+/// How a jump-flooding pass covers the grid and orders its rows.
+struct JfaLayout {
+    cover: Cover,
+    order: [u32; 4],
+    views: bool,
 }
 
 /// A jump-flooding pass's kernel, its cover, its row order (`Params::ry, jy, rz, jz`) and whether
@@ -486,15 +615,15 @@ enum Cover {
     Grid([u32; 3]),
 }
 
-struct Step {
-    name: String,
+pub(super) struct Step {
+    pub(super) name: String,
     kernel: Kernel,
     bind: gpgpu_core::wgpu::BindGroup,
     cover: Cover,
 }
 
 impl Step {
-    fn record(&self, rec: &mut Recorder) -> Result<()> {
+    pub(super) fn record(&self, rec: &mut Recorder) -> Result<()> {
         match self.cover {
             Cover::Linear(n) => rec.dispatch_1d(&self.kernel, &[&self.bind], n),
             Cover::Grid(g) => rec.dispatch_grid(&self.kernel, &[&self.bind], g),
@@ -866,175 +995,8 @@ impl EdtPlan {
     pub fn gpu(&self) -> &Gpu {
         &self.gpu
     }
-}
-
-/// One of the issue's speed cases, on the mask `../shared/tools/anchors.py` gives CuPy: elements
-/// zero with probability `zero_share`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SpeedCase {
-    /// A short name for tables.
-    pub name: &'static str,
-    /// The grid.
-    pub grid: Grid,
-    /// Share of zero elements (seeds).
-    pub zero_share: f64,
-    /// The method.
-    pub method: Method,
-    /// The issue's bound on one H100, in ms (CuPy's time for the exact cases).
-    pub h100_target_ms: f64,
-}
-
-/// The issue's speed cases: time each with [`time_case`] on `Mask::random(grid, zero_share, _)`.
-pub const SPEED_CASES: [SpeedCase; 5] = [
-    SpeedCase {
-        name: "exact 2048^2",
-        grid: Grid {
-            width: 2048,
-            height: 2048,
-            depth: 1,
-        },
-        zero_share: 0.001,
-        method: Method::Exact,
-        h100_target_ms: 0.58,
-    },
-    SpeedCase {
-        name: "exact 4096^2",
-        grid: Grid {
-            width: 4096,
-            height: 4096,
-            depth: 1,
-        },
-        zero_share: 0.001,
-        method: Method::Exact,
-        h100_target_ms: 1.63,
-    },
-    SpeedCase {
-        name: "exact 256x256x16",
-        grid: Grid {
-            width: 256,
-            height: 256,
-            depth: 16,
-        },
-        zero_share: 0.01,
-        method: Method::Exact,
-        h100_target_ms: 1.28,
-    },
-    SpeedCase {
-        name: "exact 512x512x64",
-        grid: Grid {
-            width: 512,
-            height: 512,
-            depth: 64,
-        },
-        zero_share: 0.01,
-        method: Method::Exact,
-        h100_target_ms: 5.68,
-    },
-    SpeedCase {
-        name: "1+jfa 4096^2",
-        grid: Grid {
-            width: 4096,
-            height: 4096,
-            depth: 1,
-        },
-        zero_share: 0.001,
-        method: Method::Jfa(JfaVariant::OnePlusJfa),
-        h100_target_ms: 1.0,
-    },
-];
-
-/// GPU time of one transform, from `reps` recordings in one submit.
-#[derive(Debug, Clone, serde::Serialize)]
-pub struct CaseTiming {
-    /// Median time of one transform.
-    pub median: Duration,
-    /// Fastest repetition.
-    pub min: Duration,
-    /// Slowest repetition.
-    pub max: Duration,
-    /// Repetitions timed.
-    pub reps: usize,
-    /// GPU timestamps, or wall time where the adapter has none (each repetition then runs as its
-    /// own submit).
-    pub source: TimingSource,
-    /// Dispatches per transform.
-    pub dispatches: usize,
-    /// GPU memory the plan holds.
-    pub gpu_bytes: u64,
-}
-
-/// Times `method` on `mask`: one warm-up run, then `reps` repetitions recorded into one submit,
-/// each in its own timing scope. Returns the median scope time.
-pub fn time_case(
-    edt: &Edt,
-    mask: &Mask,
-    method: Method,
-    opts: &Options,
-    reps: usize,
-) -> Result<CaseTiming> {
-    let reps = reps.max(1);
-    let plan = edt.plan(mask.grid(), method, opts)?;
-    plan.upload(mask)?;
-    let mut warm = edt.gpu.recorder();
-    plan.record(&mut warm)?;
-    warm.run()?;
-    let mut rec = edt.gpu.recorder();
-    for i in 0..reps {
-        rec.scope(&format!("edt {i}"), |r| plan.record(r))?;
+    /// The dispatches, in order.
+    pub(super) fn steps(&self) -> &[Step] {
+        &self.steps
     }
-    let t = rec.run()?;
-    let mut d: Vec<Duration> = t.scopes.iter().map(|s| s.duration).collect();
-    d.sort();
-    let (Some(&min), Some(&max)) = (d.first(), d.last()) else {
-        return Err(Error::invalid("no timing scopes came back"));
-    };
-    Ok(CaseTiming {
-        median: d[d.len() / 2],
-        min,
-        max,
-        reps,
-        source: t.source,
-        dispatches: plan.dispatches(),
-        gpu_bytes: plan.gpu_bytes(),
-    })
-}
-
-/// Times each dispatch of `method` on `mask` on its own: `reps` recordings in one submit, every
-/// dispatch in its own timing scope. Returns (dispatch name, median) in dispatch order; where the
-/// time goes within one transform.
-pub fn time_passes(
-    edt: &Edt,
-    mask: &Mask,
-    method: Method,
-    opts: &Options,
-    reps: usize,
-) -> Result<Vec<(String, Duration)>> {
-    let reps = reps.max(1);
-    let plan = edt.plan(mask.grid(), method, opts)?;
-    plan.upload(mask)?;
-    let mut warm = edt.gpu.recorder();
-    plan.record(&mut warm)?;
-    warm.run()?;
-    let mut rec = edt.gpu.recorder();
-    for r in 0..reps {
-        for (i, s) in plan.steps.iter().enumerate() {
-            rec.scope(&format!("{r}/{i}"), |rec| s.record(rec))?;
-        }
-    }
-    let t = rec.run()?;
-    let n = plan.steps.len();
-    let mut out = Vec::with_capacity(n);
-    for (i, s) in plan.steps.iter().enumerate() {
-        let mut d: Vec<Duration> = t
-            .scopes
-            .iter()
-            .skip(i)
-            .step_by(n)
-            .map(|s| s.duration)
-            .collect();
-        d.sort();
-        let median = d.get(d.len() / 2).copied().unwrap_or_default();
-        out.push((s.name.clone(), median));
-    }
-    Ok(out)
 }

@@ -65,12 +65,14 @@ pub mod cpu;
 mod geo;
 mod gpu;
 mod report;
+mod timing;
 
 #[cfg(test)]
 mod tests;
 
-pub use gpu::{CaseTiming, Edt, EdtPlan, SPEED_CASES, SpeedCase, Tuning, time_case, time_passes};
+pub use gpu::{Edt, EdtPlan, Tuning, for_each_spec};
 pub use report::ErrorReport;
+pub use timing::time_passes;
 
 use gpgpu_core::{Error, Result};
 use ndarray::{ArrayBase, ArrayD, Data, Dimension, IxDyn};

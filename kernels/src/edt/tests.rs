@@ -673,15 +673,9 @@ fn edt_bad_inputs_are_errors() {
 }
 
 #[test]
-fn edt_time_case_reports_a_median() {
+fn edt_time_passes_names_and_times_every_dispatch() {
     let e = edt(Tuning::default());
     let mask = random_mask(Grid::new2(64, 64), 0.01, 3);
-    let t = time_case(&e, &mask, Method::Exact, &Options::default(), 3).unwrap();
-    assert_eq!(t.reps, 3);
-    assert!(t.min <= t.median && t.median <= t.max);
-    assert!(t.max > std::time::Duration::ZERO);
-    assert_eq!(t.dispatches, 3);
-    assert!(t.gpu_bytes >= 64 * 64 * 13);
     let p = time_passes(&e, &mask, Method::Exact, &Options::default(), 2).unwrap();
     let names: Vec<&str> = p.iter().map(|(n, _)| n.as_str()).collect();
     assert_eq!(names.len(), 3);

@@ -1,7 +1,6 @@
 // Shared by every distance-transform pass: parameters, feature codes, the metric, and the
-// output of a run's last pass. The including source defines `const FLOAT: bool`, `const WRAP:
-// u32` (bit a: axis a is periodic) and `const BY: u32`, `const BZ: u32` (the code's bits of y and
-// z), so each variant compiles only its own metric and decodes codes with constant shifts.
+// output of a run's last pass. Its overrides select the metric and the code layout, so each
+// variant compiles only its own metric and decodes codes with constant shifts.
 //
 // Feature codes pack a seed's coordinates as x << (by + bz) | y << bz | z, so comparing codes
 // compares seeds by (x, y, z): the tie rule. Squared distances travel as u32 bits: integers, or
@@ -17,6 +16,14 @@ struct Params {
     taxis: u32, kx: u32, ky: u32, kz: u32,
     ry: u32, jy: u32, rz: u32, jz: u32,
 }
+
+// Squared distances in f32 summed from per-axis tables (unequal spacings), else in integers.
+override FLOAT: bool;
+// Bit a: axis a is periodic.
+override WRAP: u32;
+// The feature code's bits of y and z.
+override BY: u32;
+override BZ: u32;
 
 @group(0) @binding(0) var<uniform> P: Params;
 @group(0) @binding(1) var<storage, read> mask: array<u32>;
@@ -97,7 +104,7 @@ fn dist2(x: u32, y: u32, z: u32, fx: u32, fy: u32, fz: u32) -> u32 {
     if (!FLOAT && WRAP == 0u) {
         // Wrapping differences square to the same value as their magnitudes (mod 2^32). The
         // seed's coordinate first: it is a shift of the code, which a compiler can fold into
-        // the subtraction (jfa4.wgsl's passes took 7% less time so, BENCHMARKS.md run 32).
+        // the subtraction (jfa4.wgsl's passes run measurably faster so).
         let ex = fx - x;
         let ey = fy - y;
         let ez = fz - z;

@@ -4,8 +4,10 @@
 // 1 mod 32 (VSTRIDE, SSTRIDE), so that invocations reading the same offset of different bands or
 // of different lines hit different banks.
 
-var<workgroup> sv: array<u32, K * VSTRIDE>;
-var<workgroup> sst: array<u32, K * SSTRIDE>;
+override SV_LEN: u32 = K * VSTRIDE;
+override SST_LEN: u32 = K * SSTRIDE;
+var<workgroup> sv: array<u32, SV_LEN>;
+var<workgroup> sst: array<u32, SST_LEN>;
 
 fn vidx(k: u32, p: u32) -> u32 {
     return k * VSTRIDE + p + (p >> 5u);

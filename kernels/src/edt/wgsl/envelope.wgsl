@@ -2,8 +2,8 @@
 // its line, valued by the squared distance to that element's seed) minimising
 // value + w * (y - p)^2, ties to the smaller p. That is the lower envelope of parabolas.
 //
-// A workgroup takes K lines with TPL invocations each (the header defines K, TPL, WG, the padded
-// per-line strides CSTRIDE, NODES, VSTRIDE and SSTRIDE, PARALLEL, FLOAT and WRAP). Each
+// A workgroup takes K lines with TPL invocations each (K, TPL, WG, the padded per-line strides
+// CSTRIDE, NODES, VSTRIDE and SSTRIDE, and PARALLEL are overrides). Each
 // invocation builds the envelope of its band of P.band sites with a Meijster-style stack. The
 // bands' envelopes are then merged up a binary tree: because a site to the right of another
 // beats it on a half-line to the right, the union of a left and a right group is won by the
@@ -23,6 +23,16 @@
 // costs about d probes, not a tree search. A workgroup any of whose elements is left unproven
 // after BRUTE offsets builds the envelopes instead, and writes every element again.
 
+override K: u32;
+override TPL: u32;
+override WG: u32;
+override VSTRIDE: u32;
+override SSTRIDE: u32;
+override CSTRIDE: u32;
+override NODES: u32;
+override PARALLEL: bool;
+override BRUTE: u32;
+
 @group(0) @binding(5) var<storage, read> in_feat: array<u32>;
 
 struct Line {
@@ -36,12 +46,14 @@ struct Win {
     c: u32,     // site coordinate
 }
 
-var<workgroup> scnt: array<u32, K * CSTRIDE>;
-var<workgroup> snode: array<u32, K * NODES>;
+override SCNT_LEN: u32 = K * CSTRIDE;
+override SNODE_LEN: u32 = K * NODES;
+var<workgroup> scnt: array<u32, SCNT_LEN>;
+var<workgroup> snode: array<u32, SNODE_LEN>;
 // A node's search interval [snode, shi] while its level is searched in parallel, and the first
 // of its probes that found the right subtree winning.
-var<workgroup> shi: array<u32, K * NODES>;
-var<workgroup> sfirst: array<atomic<u32>, K * NODES>;
+var<workgroup> shi: array<u32, SNODE_LEN>;
+var<workgroup> sfirst: array<atomic<u32>, SNODE_LEN>;
 // Set where an element's brute-force search ran out of offsets; then read uniformly.
 var<workgroup> sunproven: atomic<u32>;
 var<workgroup> sfallback: u32;

@@ -1,11 +1,16 @@
 // One jump-flooding pass of step P.step: each element keeps the nearest of its own seed and its
 // 3^d neighbours' seeds at offsets of -step, 0, +step per axis (one-element axes take only 0),
 // the first of the nearest in tap order (z, then y, then x offsets, each from -step to +step).
-// The including source defines FROM_MASK (the first pass reads seeds from the mask) and RX, RY,
-// RZ besides FLOAT, WRAP, BY and BZ. A neighbour holding the seed
-// already kept costs one compare: in the later passes most of them do. Taps outside the grid are
-// skipped, loads included: a branch-free variant that loaded every tap measured slower on an H100
-// (run 10 in BENCHMARKS.md), most of all in 3D, where large steps leave most taps outside.
+// Overrides: FROM_MASK (the first pass reads seeds from the mask) and RX, RY, RZ (1 where the
+// axis has more than one element), besides common.wgsl's. A neighbour holding the seed already
+// kept costs one compare: in the later passes most of them do. Taps outside the grid are
+// skipped, loads included: a branch-free variant that loaded every tap measured slower on an
+// H100, most of all in 3D, where large steps leave most taps outside.
+
+override FROM_MASK: bool;
+override RX: i32;
+override RY: i32;
+override RZ: i32;
 
 @group(0) @binding(5) var<storage, read> in_feat: array<u32>;
 

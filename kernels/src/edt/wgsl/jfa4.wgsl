@@ -6,28 +6,35 @@
 // Candidates come in jfa.wgsl's order (z, then y, then x offsets) and an element keeps the
 // first of its nearest, as jfa.wgsl does.
 //
-// The including source defines FROM_MASK, RY, RZ, SMALL (0, or the step when it is 1 or 2),
-// USE_FAR and the workgroup's shape WGX x WGY (quads by rows) besides FLOAT, WRAP, BY and BZ.
+// Overrides: FROM_MASK, RX, RY, RZ, SMALL (0, or the step when it is 1 or 2), USE_FAR and the
+// workgroup's shape WGX x WGY (quads by rows), besides common.wgsl's.
 //
 // With USE_FAR the passes carry "no seed yet" as FAR, a seed outside the grid that every seed
 // in it beats (see Edt::jfa_kernel for the bounds), so that a candidate takes no test for
 // "no seed". The run's last pass writes NONE for it.
 //
-// On an H100 a pass of 4096^2 is bound by the instructions it issues: with every tap read from
-// L1 it still takes 0.080 of its 0.084 ms, where a plain copy of its input takes 0.056 ms
-// (BENCHMARKS.md, runs 28 and 31). Loading every tap up front (rows outside the grid taken from
-// the element's own, so no branch parts the loads) and two quads an invocation were both slower
-// there (run 27).
+// On an H100 a pass is bound by the instructions it issues, not by memory: loading every tap up
+// front (rows outside the grid taken from the element's own, so no branch parts the loads) and
+// two quads an invocation were both slower (BENCHMARKS.md has the figures).
 
 @group(0) @binding(5) var<storage, read> in_feat4: array<vec4<u32>>;
 // Vector views of bindings 3 and 4 (the same buffers): a quad's results in one store each.
 @group(0) @binding(6) var<storage, read_write> out_feat4: array<vec4<u32>>;
 @group(0) @binding(7) var<storage, read_write> dist4: array<vec4<f32>>;
 
+override FROM_MASK: bool;
+override RX: i32;
+override RY: i32;
+override RZ: i32;
+override SMALL: u32;
+override USE_FAR: bool;
+override WGX: u32;
+override WGY: u32;
+
 const FAR_X: u32 = 60000u;
-const FAR: u32 = FAR_X << (BY + BZ);
+override FAR: u32 = FAR_X << (BY + BZ);
 // What a pass stores for "no seed yet".
-const NO_SEED: u32 = select(NONE, FAR, USE_FAR);
+override NO_SEED: u32 = select(NONE, FAR, USE_FAR);
 
 // A quad's best codes so far and their values (u32 bits in both metrics).
 struct Best4 {
@@ -53,7 +60,7 @@ fn consider4(b: Best4, c: Cands, tap_v: u32, x: u32, y: u32, z: u32) -> Best4 {
     } else {
         if (!FLOAT && WRAP == 0u) {
             // dist2's integer metric on the four candidates at once, the seed's coordinate
-            // first (see dist2): 1.077 -> 1.025 ms for 1+jfa 4096^2 on an H100 (run 32).
+            // first (see dist2), which measured faster than calling dist2 per lane.
             let ex = (c.f >> vec4<u32>(BY + BZ)) - vec4<u32>(x, x + 1u, x + 2u, x + 3u);
             let ey = ((c.f >> vec4<u32>(BZ)) & vec4<u32>((1u << BY) - 1u)) - vec4<u32>(y);
             let ez = (c.f & vec4<u32>((1u << BZ) - 1u)) - vec4<u32>(z);
@@ -148,7 +155,7 @@ fn row_candidates(b: Best4, row: u32, qx: u32, t: XTaps, ny: u32, nz: u32, oy: i
         // none. One outside loads the quad itself, whose candidates then come again right before
         // or after themselves, with the same value or (first pass) a larger one, which changes
         // no first-of-the-nearest. Branching around them instead kept the loads from being in
-        // flight together and was slower on an H200 (run 29).
+        // flight together and was slower.
         l = quad(row, t.lq, ny, nz);
         r = quad(row, t.rq, ny, nz);
     } else {
@@ -190,7 +197,7 @@ fn reorder(i: u32, r: u32, s: u32) -> u32 {
 // step^2 |o|^2 away, so an element's first of the nearest is the first seed in the order of
 // |o|^2, then of the taps. Going through the taps the other way round, each seed found replaces
 // the one before: a test and a select a candidate, no distance.
-const PRIORITY: bool = FROM_MASK && !FLOAT && WRAP == 0u && RZ == 0;
+override PRIORITY: bool = FROM_MASK && !FLOAT && WRAP == 0u && RZ == 0;
 
 // A tap row's seed words as the quad's elements see them: bit 8k + 7 of word ox + 1 is element
 // k's candidate at x offset ox (an x tap outside the grid: none for the small steps, the quad

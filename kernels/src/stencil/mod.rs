@@ -26,11 +26,15 @@
 //! # Ok(()) }
 //! ```
 
-use bytemuck::{Pod, Zeroable};
 use gpgpu_core::{
-    Buffer, Error, Gpu, Kernel, KernelDesc, PingPong, PingPongBindings, Recorder, Result,
+    BindingSpec, Buffer, Error, Gpu, Kernel, KernelSpec, PingPong, PingPongBindings, Recorder,
+    Result, Value,
 };
 use ndarray::{Array2, ArrayView2};
+
+pub mod cpu;
+#[cfg(test)]
+mod tests;
 
 /// Where neighbours past the grid's edge come from.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -44,11 +48,11 @@ pub enum Boundary {
 }
 
 impl Boundary {
-    fn code(self) -> f64 {
+    fn code(self) -> u32 {
         match self {
-            Boundary::Clamp => 0.0,
-            Boundary::Wrap => 1.0,
-            Boundary::Fixed(_) => 2.0,
+            Boundary::Clamp => 0,
+            Boundary::Wrap => 1,
+            Boundary::Fixed(_) => 2,
         }
     }
 }
@@ -87,19 +91,65 @@ impl Weights {
     }
 }
 
-#[repr(C)]
-#[derive(Debug, Clone, Copy, Pod, Zeroable)]
-struct Params {
-    w: u32,
-    h: u32,
-    center: f32,
-    neighbor: f32,
-    fixed: f32,
-    pad: [u32; 3],
+gpgpu_core::host_struct! {
+    /// The grid and the weights (`Params` in common.wgsl).
+    struct Params {
+        w: u32,
+        h: u32,
+        center: f32,
+        neighbor: f32,
+        fixed: f32,
+        pad: [u32; 3],
+    }
 }
+
+const BINDINGS: &[BindingSpec<'static>] = &[
+    BindingSpec::read::<f32>("src"),
+    BindingSpec::read_write::<f32>("dst"),
+    BindingSpec::uniform::<Params>("p"),
+];
+
+/// One cell an invocation, any width.
+const STEP: KernelSpec<'static> = KernelSpec::new(
+    "kernels/stencil/stencil.wgsl",
+    include_str!("wgsl/stencil.wgsl"),
+    "step",
+)
+.lib(&crate::SHADERS)
+.bindings(BINDINGS);
+
+/// Four cells an invocation, for widths that are a multiple of 4.
+const STEP4: KernelSpec<'static> = KernelSpec::new(
+    "kernels/stencil/stencil4.wgsl",
+    include_str!("wgsl/stencil4.wgsl"),
+    "step4",
+)
+.lib(&crate::SHADERS)
+.bindings(BINDINGS);
 
 const WGX: u32 = 32;
 const WGY: u32 = 8;
+
+/// Calls `f` with the spec of the stencil kernel for `quads` and `boundary`: the one place its
+/// constants are set, for [`Stencil::new`] and for the test that validates every variant.
+fn with_spec<R>(quads: bool, boundary: Boundary, f: impl FnOnce(&KernelSpec<'_>) -> R) -> R {
+    let constants = [
+        ("WGX", Value::U32(WGX)),
+        ("WGY", Value::U32(WGY)),
+        ("BOUNDARY", Value::U32(boundary.code())),
+    ];
+    f(&if quads { STEP4 } else { STEP }.constants(&constants))
+}
+
+/// Calls `f` with the spec of every stencil kernel (both widths, every boundary).
+pub fn for_each_spec(mut f: impl FnMut(&KernelSpec<'_>) -> Result<()>) -> Result<()> {
+    for quads in [false, true] {
+        for b in [Boundary::Clamp, Boundary::Wrap, Boundary::Fixed(0.0)] {
+            with_spec(quads, b, &mut f)?;
+        }
+    }
+    Ok(())
+}
 
 /// A compiled stencil for one grid size, weights and boundary.
 pub struct Stencil {
@@ -198,23 +248,8 @@ impl Stencil {
                 max: max as u64 * 4,
             });
         }
-        crate::register_includes(gpu);
         let quads = width % 4 == 0;
-        let (label, source, entry) = if quads {
-            ("stencil4.wgsl", include_str!("wgsl/stencil4.wgsl"), "step4")
-        } else {
-            ("stencil.wgsl", include_str!("wgsl/stencil.wgsl"), "step")
-        };
-        let kernel = gpu.kernel_with(&KernelDesc {
-            label,
-            source,
-            entry,
-            constants: &[
-                ("WGX", WGX as f64),
-                ("WGY", WGY as f64),
-                ("BOUNDARY", boundary.code()),
-            ],
-        })?;
+        let kernel = with_spec(quads, boundary, |s| gpu.kernel(s))?;
         let fixed = match boundary {
             Boundary::Fixed(v) => v,
             _ => 0.0,
@@ -279,7 +314,11 @@ impl Stencil {
         let back = Buffer::<f32>::zeroed(&self.gpu, front.len())?;
         let pp = PingPong::new(front, back)?;
         let bindings = pp.bind(&self.kernel, |r, w| {
-            vec![r.binding(), w.binding(), self.params.binding()]
+            vec![
+                ("src", r.binding()),
+                ("dst", w.binding()),
+                ("p", self.params.binding()),
+            ]
         })?;
         Ok(Field {
             pp,
@@ -297,15 +336,15 @@ impl Stencil {
                 field.width, field.height, self.width, self.height
             )));
         }
+        let x = if self.quads {
+            self.width / 4
+        } else {
+            self.width
+        };
         for _ in 0..steps {
-            let bg = field.bindings.current(&field.pp);
-            let x = if self.quads {
-                self.width / 4
-            } else {
-                self.width
-            };
-            rec.dispatch_grid(&self.kernel, &[bg], [x as u32, self.height as u32, 1])?;
-            field.pp.swap();
+            field
+                .pp
+                .step_grid(rec, &field.bindings, &[], [x as u32, self.height as u32, 1])?;
         }
         Ok(())
     }
@@ -317,233 +356,5 @@ impl Stencil {
         self.record(&mut rec, &mut field, steps)?;
         rec.run()?;
         field.read()
-    }
-}
-
-/// The CPU twin, rows in parallel.
-pub mod cpu {
-    use ndarray::{Array2, ArrayView2, ArrayViewMut2, Axis, Zip};
-
-    use super::{Boundary, Weights};
-
-    /// One step from `src` into `dst` (both `(height, width)`), in the GPU's order of additions.
-    pub fn step(
-        src: ArrayView2<'_, f32>,
-        mut dst: ArrayViewMut2<'_, f32>,
-        w: Weights,
-        b: Boundary,
-    ) {
-        let (h, wd) = src.dim();
-        let at = |x: isize, y: isize| -> f32 {
-            let (wi, hi) = (wd as isize, h as isize);
-            let (xx, yy) = match b {
-                Boundary::Clamp => (x.clamp(0, wi - 1), y.clamp(0, hi - 1)),
-                Boundary::Wrap => (x.rem_euclid(wi), y.rem_euclid(hi)),
-                Boundary::Fixed(v) => {
-                    if x < 0 || x >= wi || y < 0 || y >= hi {
-                        return v;
-                    }
-                    (x, y)
-                }
-            };
-            src[[yy as usize, xx as usize]]
-        };
-        Zip::indexed(dst.axis_iter_mut(Axis(0))).par_for_each(|y, mut row| {
-            let y = y as isize;
-            for (x, out) in row.iter_mut().enumerate() {
-                let x = x as isize;
-                let s = (at(x - 1, y) + at(x + 1, y)) + (at(x, y - 1) + at(x, y + 1));
-                *out = w.center * src[[y as usize, x as usize]] + w.neighbor * s;
-            }
-        });
-    }
-
-    /// `steps` steps from `init`.
-    pub fn run(init: ArrayView2<'_, f32>, steps: u32, w: Weights, b: Boundary) -> Array2<f32> {
-        let mut a = init.to_owned();
-        let mut tmp = Array2::<f32>::zeros(a.dim());
-        for _ in 0..steps {
-            step(a.view(), tmp.view_mut(), w, b);
-            std::mem::swap(&mut a, &mut tmp);
-        }
-        a
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use std::f64::consts::PI;
-
-    use ndarray::Array2;
-    use rand::Rng;
-
-    use super::*;
-    use crate::testutil::{gpu, rng};
-
-    const BOUNDARIES: [Boundary; 3] = [Boundary::Clamp, Boundary::Wrap, Boundary::Fixed(0.75)];
-
-    fn max_diff(a: &Array2<f32>, b: &Array2<f32>) -> f32 {
-        a.iter()
-            .zip(b)
-            .map(|(x, y)| (x - y).abs())
-            .fold(0.0, f32::max)
-    }
-
-    #[test]
-    fn steps_match_the_twin_for_every_boundary() {
-        let g = gpu();
-        let mut rg = rng(1);
-        for &(w, h) in &[
-            (1usize, 1usize),
-            (1, 7),
-            (4, 1),
-            (4, 5),
-            (5, 3),
-            (8, 2),
-            (33, 17),
-            (64, 64),
-            (130, 70),
-            (132, 37),
-        ] {
-            let init = Array2::from_shape_fn((h, w), |_| rg.random::<f32>());
-            for b in BOUNDARIES {
-                for weights in [Weights::heat(0.2), Weights::jacobi()] {
-                    let st = Stencil::new(g, w, h, weights, b).unwrap();
-                    assert_eq!(st.steps_quads(), w % 4 == 0);
-                    // Odd and even step counts end in either buffer of the pair.
-                    for steps in [0u32, 1, 2, 7] {
-                        let gpu_out = st.run(init.view(), steps).unwrap();
-                        let cpu_out = cpu::run(init.view(), steps, weights, b);
-                        let d = max_diff(&gpu_out, &cpu_out);
-                        assert!(
-                            d <= 1e-5,
-                            "{w}x{h} {b:?} {weights:?} {steps} steps: max diff {d}"
-                        );
-                    }
-                }
-            }
-        }
-    }
-
-    #[test]
-    fn a_constant_field_stays_constant() {
-        let g = gpu();
-        let c = 0.625f32;
-        for b in [Boundary::Clamp, Boundary::Wrap, Boundary::Fixed(c)] {
-            let st = Stencil::new(g, 37, 21, Weights::heat(0.125), b).unwrap();
-            let out = st.run(Array2::from_elem((21, 37), c).view(), 50).unwrap();
-            // 0.125 and 0.5 are exact, so every step is exact too.
-            assert!(out.iter().all(|&v| v == c), "{b:?}");
-        }
-    }
-
-    /// Checks that `steps` steps scale `mode` (a discrete eigenfunction for the boundary) by
-    /// `factor^steps`.
-    fn check_mode(
-        b: Boundary,
-        w: usize,
-        h: usize,
-        mode: impl Fn(usize, usize) -> f64,
-        theta: (f64, f64),
-    ) {
-        let g = gpu();
-        let weights = Weights::heat(0.2);
-        let steps = 25;
-        let init = Array2::from_shape_fn((h, w), |(y, x)| mode(x, y) as f32);
-        let st = Stencil::new(g, w, h, weights, b).unwrap();
-        let out = st.run(init.view(), steps).unwrap();
-        let f = weights.mode_factor(theta.0, theta.1).powi(steps as i32);
-        assert!(
-            f < 0.9 && f > 0.01,
-            "factor {f}: pick a mode that decays visibly"
-        );
-        for ((y, x), &v) in out.indexed_iter() {
-            let want = f * mode(x, y);
-            assert!(
-                (v as f64 - want).abs() <= 2e-6,
-                "{b:?} ({x}, {y}): {v} vs {want}"
-            );
-        }
-    }
-
-    #[test]
-    fn fourier_mode_decays_by_the_known_factor_with_wrap() {
-        let (w, h, kx, ky) = (64, 32, 3.0, 2.0);
-        let tx = 2.0 * PI * kx / w as f64;
-        let ty = 2.0 * PI * ky / h as f64;
-        check_mode(
-            Boundary::Wrap,
-            w,
-            h,
-            |x, y| (tx * x as f64).cos() * (ty * y as f64 + 0.3).cos(),
-            (tx, ty),
-        );
-    }
-
-    #[test]
-    fn sine_mode_decays_by_the_known_factor_with_fixed_zero() {
-        // Zero ghost cells at -1 and w are the nodes of sin(pi k (x + 1) / (w + 1)).
-        let (w, h, kx, ky) = (40, 23, 2.0, 3.0);
-        let tx = PI * kx / (w + 1) as f64;
-        let ty = PI * ky / (h + 1) as f64;
-        check_mode(
-            Boundary::Fixed(0.0),
-            w,
-            h,
-            |x, y| (tx * (x + 1) as f64).sin() * (ty * (y + 1) as f64).sin(),
-            (tx, ty),
-        );
-    }
-
-    #[test]
-    fn cosine_mode_decays_by_the_known_factor_with_clamp() {
-        // Repeating the edge cell is the mirror symmetry of cos(pi k (x + 1/2) / w).
-        let (w, h, kx, ky) = (48, 30, 2.0, 1.0);
-        let tx = PI * kx / w as f64;
-        let ty = PI * ky / h as f64;
-        check_mode(
-            Boundary::Clamp,
-            w,
-            h,
-            |x, y| (tx * (x as f64 + 0.5)).cos() * (ty * (y as f64 + 0.5)).cos(),
-            (tx, ty),
-        );
-    }
-
-    #[test]
-    fn many_steps_in_one_submit_and_recording_continues() {
-        let g = gpu();
-        let mut rg = rng(2);
-        let init = Array2::from_shape_fn((50, 60), |_| rg.random::<f32>());
-        let st = Stencil::new(g, 60, 50, Weights::jacobi(), Boundary::Fixed(1.0)).unwrap();
-        let mut field = st.field(init.view()).unwrap();
-        let mut rec = g.recorder();
-        st.record(&mut rec, &mut field, 100).unwrap();
-        assert_eq!(rec.dispatch_count(), 100);
-        rec.run().unwrap();
-        let mut rec = g.recorder();
-        st.record(&mut rec, &mut field, 3).unwrap();
-        rec.run().unwrap();
-        let d = max_diff(
-            &field.read().unwrap(),
-            &cpu::run(init.view(), 103, Weights::jacobi(), Boundary::Fixed(1.0)),
-        );
-        assert!(d <= 1e-5, "{d}");
-    }
-
-    #[test]
-    fn bad_shapes_are_errors() {
-        let g = gpu();
-        assert!(Stencil::new(g, 0, 5, Weights::jacobi(), Boundary::Wrap).is_err());
-        let st = Stencil::new(g, 4, 3, Weights::jacobi(), Boundary::Wrap).unwrap();
-        let e = st
-            .field(Array2::<f32>::zeros((4, 3)).view())
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("(3, 4)"), "{e}");
-        let other = Stencil::new(g, 5, 3, Weights::jacobi(), Boundary::Wrap).unwrap();
-        let mut f = other.field(Array2::<f32>::zeros((3, 5)).view()).unwrap();
-        let mut rec = g.recorder();
-        assert!(st.record(&mut rec, &mut f, 1).is_err());
     }
 }

@@ -1,12 +1,12 @@
 // Exact integer sum (or sum of squares) in 96 bits, two's complement, as three u32 words: enough
 // for 2^32 squares of 32-bit integers. Integer addition is associative, so the tree's shape does
 // not matter.
-// Needs from the header: ELEM (1 i32, 2 u32), SQUARE, MEAN.
+// Uses the overrides of reduce.wgsl: ELEM (1 i32, 2 u32), SQUARE, MEAN.
 
 struct Acc { w: vec3<u32> }
 
 // Only sums of i32 can be negative.
-const SIGNED: bool = ELEM == 1u && !SQUARE;
+override SIGNED: bool = ELEM == 1u && !SQUARE;
 
 fn add96(a: vec3<u32>, b: vec3<u32>) -> vec3<u32> {
     let x = a.x + b.x;

@@ -1,5 +1,5 @@
 // Fast f32 sum (or sum of squares): one f32 per accumulator, a plain f32 tree.
-// Needs from the header: SQUARE, MEAN.
+// Uses the overrides of reduce.wgsl: SQUARE, MEAN.
 
 struct Acc { s: f32 }
 

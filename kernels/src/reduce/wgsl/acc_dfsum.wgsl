@@ -2,7 +2,7 @@
 // significand). Within a thread each element goes in by TwoSum, its rounding error into lo; across
 // threads and levels pairs are added with TwoSum on both halves. No FastTwoSum anywhere: it needs
 // |a| >= |b|, which cancellation breaks.
-// Needs from the header: SQUARE, MEAN.
+// Uses the overrides of reduce.wgsl: SQUARE, MEAN.
 
 struct Acc { hi: f32, lo: f32 }
 

@@ -13,9 +13,9 @@
 //
 // Every invocation owns ITEMS consecutive elements, loaded straight into registers (vec4 loads
 // where ITEMS is a multiple of 4: a subgroup's loads then cover whole cache lines between them)
-// and stored through workgroup memory, so that the stores stay coalesced. The header defines E
-// (f32, i32 or u32), WG, ITEMS, SPINS, LOOK, and includes a wg_* file (Lane, wg_sum,
-// wg_exclusive). i32 and u32 sums wrap, as integer addition does on the CPU with wrapping_add.
+// and stored through workgroup memory, so that the stores stay coalesced. The kernel's spec
+// includes an elem_* file (the element type E: f32, i32 or u32) and a wg_* file (Lane, wg_sum,
+// wg_exclusive) before this one, and defines ITEMS and LOOK. i32 and u32 sums wrap, as integer addition does on the CPU with wrapping_add.
 #include "gpgpu/index.wgsl"
 
 struct Params {
@@ -45,7 +45,12 @@ const PREDICATE: u32 = 8u;
 // Instead of the scan, write each set element's index at its exclusive prefix.
 const COMPACT: u32 = 16u;
 
-const TILE: u32 = WG * ITEMS;
+// Invocations per workgroup; polls of an unpublished predecessor before a tile sums its
+// elements itself.
+override WG: u32;
+override SPINS: u32;
+// Elements a workgroup scans.
+override TILE: u32 = WG * ITEMS;
 
 @group(0) @binding(0) var<storage, read> src: array<E>;
 @group(0) @binding(1) var<storage, read_write> dst: array<E>;
@@ -61,7 +66,8 @@ const TILE: u32 = WG * ITEMS;
 @group(0) @binding(6) var<storage, read> src4: array<vec4<E>>;
 
 // Padded so that invocations reading ITEMS consecutive elements hit distinct banks.
-var<workgroup> tile: array<E, TILE + TILE / 32u>;
+override TILE_PADDED: u32 = TILE + TILE / 32u;
+var<workgroup> tile: array<E, TILE_PADDED>;
 
 fn slot(i: u32) -> u32 {
     return i + (i >> 5u);

@@ -1,5 +1,5 @@
 // min or max over order-preserving keys.
-// Needs from the header: ELEM, MAXIMUM.
+// Uses the overrides of reduce.wgsl: ELEM, MAXIMUM.
 #include "kernels/reduce/keys.wgsl"
 
 struct Acc { k: u32 }

@@ -1,5 +1,5 @@
 // Workgroup reduction through workgroup memory, for adapters without subgroup operations.
-// Needs from the header: WG (a power of two); from the accumulator: Acc and its functions.
+// Uses the overrides of reduce.wgsl: WG (a power of two); from the accumulator: Acc and its functions.
 
 struct Lane {
     @builtin(local_invocation_index) lid: u32,

@@ -1,7 +1,7 @@
 // Order-preserving u32 keys, so that min and max of every element type are unsigned integer min
 // and max: exact, associative, and indifferent to how the compiler treats NaN. f32 keys follow
 // IEEE 754 totalOrder (Rust's f32::total_cmp): -NaN < -inf < ... < -0 < +0 < ... < +inf < +NaN.
-// Needs from the header: ELEM (0 f32, 1 i32, 2 u32).
+// Uses the overrides of reduce.wgsl: ELEM (0 f32, 1 i32, 2 u32).
 
 fn key_of(bits: u32) -> u32 {
     if ELEM == 0u {

@@ -7,7 +7,9 @@ struct Lane {
     @builtin(num_workgroups) nwg: vec3<u32>,
 }
 
-var<workgroup> wg_scan: array<E, 2u * WG>;
+// Array lengths that depend on overrides are overrides of their own (see the layer's docs).
+override WG2: u32 = 2u * WG;
+var<workgroup> wg_scan: array<E, WG2>;
 
 // Sum of x over the workgroup, in a fixed tree order; every invocation gets it.
 fn wg_sum(x: E, l: Lane) -> E {

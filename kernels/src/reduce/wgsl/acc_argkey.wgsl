@@ -1,6 +1,6 @@
 // argmin or argmax: (key, index), ties going to the smaller index, so the result is the first
 // extreme whatever order partials meet in.
-// Needs from the header: ELEM, MAXIMUM.
+// Uses the overrides of reduce.wgsl: ELEM, MAXIMUM.
 #include "kernels/reduce/keys.wgsl"
 
 struct Acc { k: u32, i: u32 }

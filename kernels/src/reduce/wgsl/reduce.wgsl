@@ -1,12 +1,23 @@
 // Reductions over 32-bit elements in passes of per-workgroup partials.
 //
-// The header that includes this file defines WG, ITEMS (vec4 loads per invocation per tile in the
-// first pass), CITEMS (partials per invocation in later passes), the accumulator (Acc, acc_*), and
-// wg_reduce with its Lane struct of builtins. Elements come in as raw u32 bits; the accumulator
+// The kernel's spec includes the accumulator (Acc, acc_*) and wg_reduce with its Lane struct of
+// builtins before this file, and defines ITEMS (vec4 loads per invocation per tile in the first
+// pass). Elements come in as raw u32 bits; the accumulator
 // knows their type. Partials are packed accumulators, one vec4<u32> each. The pass that is left
 // with one workgroup writes the result record instead:
 //   dst[0] = (value bits, index, element count, 0), dst[1] = packed accumulator.
 #include "gpgpu/index.wgsl"
+
+// Invocations per workgroup.
+override WG: u32;
+// Partials per invocation in the later passes.
+override CITEMS: u32;
+// The element type: 0 f32, 1 i32, 2 u32.
+override ELEM: u32;
+// Sums of squares, maxima (rather than minima), means.
+override SQUARE: bool;
+override MAXIMUM: bool;
+override MEAN: bool;
 
 struct Params {
     // First pass: elements of this chunk. Later passes: partials to read.

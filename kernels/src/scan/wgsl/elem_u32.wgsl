@@ -1,0 +1,2 @@
+// The scan's element type.
+alias E = u32;
