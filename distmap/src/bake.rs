@@ -3,8 +3,7 @@
 
 use std::time::{Duration, Instant};
 
-use bytemuck::{Pod, Zeroable};
-use gpgpu_core::{Buffer, Gpu, Kernel, KernelDesc, Recorder, Timings, wgpu};
+use gpgpu_core::{BindingSpec, Buffer, Gpu, Kernel, KernelSpec, Recorder, Timings, Value, wgpu};
 use kernels::edt::{self, Edt, EdtPlan, Grid, Method};
 
 use crate::map::{DistanceMap, Geometry, MapFormat, SHRINK};
@@ -181,32 +180,93 @@ pub fn bake_cpu(height: &HeightMap, opts: &BakeOptions) -> Result<Baked> {
     })
 }
 
-/// Mirrors `Params` in `wgsl/voxelize.wgsl`.
-#[repr(C)]
-#[derive(Debug, Clone, Copy, Pod, Zeroable)]
-struct VoxParams {
-    w: u32,
-    h: u32,
-    d: u32,
-    floor: u32,
-    words: u32,
-    depth: f32,
-    pad: [u32; 2],
+gpgpu_core::host_struct! {
+    /// `Params` in `wgsl/voxelize.wgsl`.
+    struct VoxParams {
+        w: u32,
+        h: u32,
+        d: u32,
+        floor: u32,
+        words: u32,
+        depth: f32,
+        pad: [u32; 2],
+    }
 }
 
-/// Mirrors `Params` in `wgsl/finish.wgsl`.
-#[repr(C)]
-#[derive(Debug, Clone, Copy, Pod, Zeroable)]
-struct FinParams {
-    n: u32,
-    words: u32,
-    l: f32,
-    inv_l: f32,
-    bound: f32,
-    pad: [u32; 3],
+gpgpu_core::host_struct! {
+    /// `Params` in `wgsl/finish.wgsl`.
+    struct FinParams {
+        n: u32,
+        words: u32,
+        l: f32,
+        inv_l: f32,
+        bound: f32,
+        pad: [u32; 3],
+    }
 }
 
-const INCLUDES: &[(&str, &str)] = &[];
+/// Height map to a packed occupancy mask, one bit a voxel (the EDT's seeds).
+const VOXELIZE: KernelSpec<'static> = KernelSpec::new(
+    "distmap/voxelize.wgsl",
+    include_str!("wgsl/voxelize.wgsl"),
+    "voxelize",
+)
+.lib(&crate::SHADERS)
+.bindings(&[
+    BindingSpec::read::<f32>("heights"),
+    BindingSpec::read_write::<u32>("mask"),
+    BindingSpec::uniform::<VoxParams>("p"),
+]);
+
+/// Distances to the stored format (and the raw f32 distances).
+const FINISH: KernelSpec<'static> = KernelSpec::new(
+    "distmap/finish.wgsl",
+    include_str!("wgsl/finish.wgsl"),
+    "finish",
+)
+.lib(&crate::SHADERS)
+.bindings(&[
+    BindingSpec::read::<f32>("dist"),
+    BindingSpec::read_write::<u32>("stored"),
+    BindingSpec::read_write::<f32>("raw"),
+    BindingSpec::uniform::<FinParams>("p"),
+]);
+
+/// Calls `f` with the finish pass's spec for `format` and `conservative`.
+fn finish_spec<R>(
+    format: MapFormat,
+    conservative: bool,
+    f: impl FnOnce(&KernelSpec<'_>) -> R,
+) -> R {
+    let code = match format {
+        MapFormat::R8 => 0,
+        MapFormat::R16 => 1,
+        MapFormat::R16F => 2,
+        MapFormat::R32F => 3,
+    };
+    f(&FINISH.constants(&[
+        ("FORMAT", Value::U32(code)),
+        ("CONSERVATIVE", Value::Bool(conservative)),
+    ]))
+}
+
+/// Calls `f` with the spec of every kernel of the bake (every format, conservative or not).
+pub fn for_each_spec(
+    mut f: impl FnMut(&KernelSpec<'_>) -> gpgpu_core::Result<()>,
+) -> gpgpu_core::Result<()> {
+    f(&VOXELIZE)?;
+    for format in [
+        MapFormat::R8,
+        MapFormat::R16,
+        MapFormat::R16F,
+        MapFormat::R32F,
+    ] {
+        for conservative in [false, true] {
+            finish_spec(format, conservative, &mut f)?;
+        }
+    }
+    Ok(())
+}
 
 /// The GPU baker: compiles the voxelize pass once and holds the EDT.
 pub struct Baker {
@@ -218,15 +278,7 @@ pub struct Baker {
 impl Baker {
     /// A baker on `gpu`.
     pub fn new(gpu: &Gpu) -> Result<Self> {
-        for (name, src) in INCLUDES {
-            gpu.register_include(name, src);
-        }
-        let voxelize = gpu.kernel_with(&KernelDesc {
-            label: "distmap/voxelize.wgsl",
-            source: include_str!("wgsl/voxelize.wgsl"),
-            entry: "voxelize",
-            constants: &[],
-        })?;
+        let voxelize = gpu.kernel(&VOXELIZE)?;
         Ok(Self {
             gpu: gpu.clone(),
             edt: Edt::new(gpu)?,
@@ -328,21 +380,7 @@ impl BakePlan {
                 pad: [0; 3],
             }],
         )?;
-        let code = match opts.format {
-            MapFormat::R8 => 0.0,
-            MapFormat::R16 => 1.0,
-            MapFormat::R16F => 2.0,
-            MapFormat::R32F => 3.0,
-        };
-        let finish = gpu.kernel_with(&KernelDesc {
-            label: "distmap/finish.wgsl",
-            source: include_str!("wgsl/finish.wgsl"),
-            entry: "finish",
-            constants: &[
-                ("FORMAT", code),
-                ("CONSERVATIVE", opts.conservative as u32 as f64),
-            ],
-        })?;
+        let finish = finish_spec(opts.format, opts.conservative, |s| gpu.kernel(s))?;
         let vox_bg =
             baker
                 .voxelize

@@ -25,10 +25,12 @@ mod map;
 pub mod npy;
 pub mod render;
 mod report;
+mod shaders;
 pub mod voxel;
 
-pub use bake::{BakeOptions, BakePlan, Baked, Baker, Device, bake_cpu};
+pub use bake::{BakeOptions, BakePlan, Baked, Baker, Device, bake_cpu, for_each_spec};
 pub use error::{Error, Result};
 pub use height::{HeightMap, MAX_SIDE, Pattern};
 pub use map::{DistanceMap, Geometry, MapFormat};
 pub use report::BakeError;
+pub use shaders::SHADERS;

@@ -42,9 +42,9 @@ pub mod sweep;
 
 use std::time::Duration;
 
-use bytemuck::{Pod, Zeroable};
 use gpgpu_core::{
-    Binding, Buffer, Gpu, Kernel, KernelDesc, TexFormat, Texture, TimingSource, Timings, wgpu,
+    Binding, BindingSpec, Buffer, Gpu, Kernel, KernelSpec, TexFormat, Texture, TimingSource,
+    Timings, Value, wgpu,
 };
 
 pub use camera::{Camera, Rays};
@@ -117,18 +117,18 @@ impl Method {
         }
     }
 
-    fn code(self) -> f64 {
+    fn code(self) -> u32 {
         match self {
-            Method::Bump => 0.0,
-            Method::Parallax => 1.0,
-            Method::Linear => 2.0,
-            Method::Relief => 3.0,
-            Method::Pom => 4.0,
-            Method::Sphere => 5.0,
-            Method::Reference => 6.0,
-            Method::Cone => 7.0,
-            Method::SphereBisect => 8.0,
-            Method::RelaxedCone => 9.0,
+            Method::Bump => 0,
+            Method::Parallax => 1,
+            Method::Linear => 2,
+            Method::Relief => 3,
+            Method::Pom => 4,
+            Method::Sphere => 5,
+            Method::Reference => 6,
+            Method::Cone => 7,
+            Method::SphereBisect => 8,
+            Method::RelaxedCone => 9,
         }
     }
 
@@ -431,22 +431,101 @@ pub struct FrameTime {
     pub source: TimingSource,
 }
 
-/// Mirrors `Params` in `wgsl/render.wgsl`.
-#[repr(C)]
-#[derive(Debug, Clone, Copy, Pod, Zeroable)]
-struct Params {
-    eye: [f32; 4],
-    dir0: [f32; 4],
-    ddx: [f32; 4],
-    ddy: [f32; 4],
-    light: [f32; 4],
-    slab: [f32; 4],
-    shade: [f32; 4],
-    bg: [f32; 4],
-    counts: [u32; 4],
-    /// The relief's steepest slopes along x and y (texel widths per texel), for the finish's
-    /// safe steps.
-    slopes: [f32; 4],
+gpgpu_core::host_struct! {
+    /// `Params` in `wgsl/render.wgsl`.
+    struct Params {
+        eye: [f32; 4],
+        dir0: [f32; 4],
+        ddx: [f32; 4],
+        ddy: [f32; 4],
+        light: [f32; 4],
+        slab: [f32; 4],
+        shade: [f32; 4],
+        bg: [f32; 4],
+        counts: [u32; 4],
+        /// The relief's steepest slopes along x and y (texel widths per texel), for the finish's
+        /// safe steps.
+        slopes: [f32; 4],
+    }
+}
+
+/// One frame of any method; the method and its options are overrides.
+const RENDER: KernelSpec<'static> = KernelSpec::new(
+    "distmap/render.wgsl",
+    include_str!("wgsl/render.wgsl"),
+    "render",
+)
+.lib(&crate::SHADERS)
+.bindings(&[
+    BindingSpec::uniform::<Params>("params"),
+    BindingSpec::texture("dist_tex"),
+    BindingSpec::texture("height_tex"),
+    BindingSpec::texture("color_tex"),
+    BindingSpec::texture("normal_tex"),
+    BindingSpec::sampler("map_samp"),
+    BindingSpec::sampler("mat_samp"),
+    BindingSpec::read_write::<u32>("out_rgba"),
+    BindingSpec::read_write::<[f32; 4]>("out_hit"),
+    BindingSpec::read::<[f32; 4]>("ref_hit"),
+    BindingSpec::texture("cone_tex"),
+]);
+
+/// The renderer's switches: the method, self-shadowing, filtering by hand, a map that wraps,
+/// writing the hits.
+#[derive(Debug, Clone, Copy)]
+struct Switches {
+    method: Method,
+    shadows: bool,
+    manual_filter: bool,
+    wrap: bool,
+    hits: bool,
+}
+
+/// Calls `f` with the renderer's spec for `s`: the one place its constants are set.
+fn render_spec<R>(s: Switches, f: impl FnOnce(&KernelSpec<'_>) -> R) -> R {
+    let (wrap, hits) = (s.wrap, s.hits);
+    f(&RENDER.constants(&[
+        ("METHOD", Value::U32(s.method.code())),
+        ("SHADOWS", Value::Bool(s.shadows)),
+        ("MANUAL_FILTER", Value::Bool(s.manual_filter)),
+        ("WRAP", Value::Bool(wrap)),
+        ("WRITE_HITS", Value::Bool(hits)),
+        ("WGX", Value::U32(WGX)),
+        ("WGY", Value::U32(WGY)),
+        ("REFINE_MIN_STEP", Value::F32(REFINE.0 as f32)),
+        ("REFINE_PROBES", Value::U32(REFINE.1)),
+    ]))
+}
+
+/// Calls `f` with the spec of every renderer kernel (every method and switch).
+pub fn for_each_spec(
+    mut f: impl FnMut(&KernelSpec<'_>) -> gpgpu_core::Result<()>,
+) -> gpgpu_core::Result<()> {
+    let methods = [
+        Method::Bump,
+        Method::Parallax,
+        Method::Linear,
+        Method::Relief,
+        Method::Pom,
+        Method::Sphere,
+        Method::SphereBisect,
+        Method::Cone,
+        Method::RelaxedCone,
+        Method::Reference,
+    ];
+    for method in methods {
+        for bits in 0..16u32 {
+            let s = Switches {
+                method,
+                shadows: bits & 1 != 0,
+                manual_filter: bits & 2 != 0,
+                wrap: bits & 4 != 0,
+                hits: bits & 8 != 0,
+            };
+            render_spec(s, &mut f)?;
+        }
+    }
+    Ok(())
 }
 
 const BACKGROUND: [f32; 3] = [0.08, 0.09, 0.11];
@@ -759,22 +838,14 @@ impl Renderer {
     }
 
     fn kernel(&self, s: &Settings, hits: bool) -> Result<Kernel> {
-        Ok(self.gpu.kernel_with(&KernelDesc {
-            label: "distmap/render.wgsl",
-            source: include_str!("wgsl/render.wgsl"),
-            entry: "render",
-            constants: &[
-                ("METHOD", s.method.code()),
-                ("SHADOWS", s.shadows as u32 as f64),
-                ("MANUAL_FILTER", s.manual_filter as u32 as f64),
-                ("WRAP", self.map.geometry.wrap as u32 as f64),
-                ("WRITE_HITS", hits as u32 as f64),
-                ("WGX", WGX as f64),
-                ("WGY", WGY as f64),
-                ("REFINE_MIN_STEP", REFINE.0),
-                ("REFINE_PROBES", REFINE.1 as f64),
-            ],
-        })?)
+        let sw = Switches {
+            method: s.method,
+            shadows: s.shadows,
+            manual_filter: s.manual_filter,
+            wrap: self.map.geometry.wrap,
+            hits,
+        };
+        Ok(render_spec(sw, |spec| self.gpu.kernel(spec))?)
     }
 
     /// Writes the parameters, sizes the outputs, compiles and binds.
@@ -851,8 +922,8 @@ impl Renderer {
             self.params.binding(),
             self.map_tex.binding(),
             self.height_tex.binding(),
-            Binding::Texture(&self.color.1),
-            Binding::Texture(&self.normal.1),
+            Binding::texture_view(&self.color.1),
+            Binding::texture_view(&self.normal.1),
             Binding::Sampler(&self.map_samp),
             Binding::Sampler(&self.mat_samp[s.anisotropic as usize]),
             t.rgba.binding(),
