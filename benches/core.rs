@@ -2,7 +2,7 @@
 //! (N tiny dispatches in one submit against N submits).
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
-use gpgpu::core::{Buffer, Gpu};
+use gpgpu::core::{Buffer, Gpu, KernelSpec};
 
 const TINY: &str = "@group(0) @binding(0) var<storage, read_write> c: array<u32>;\n\
 @compute @workgroup_size(64) fn tiny(@builtin(global_invocation_id) g: vec3<u32>) { if g.x < arrayLength(&c) { c[g.x] = c[g.x] + 1u; } }\n";
@@ -39,9 +39,37 @@ fn bench(c: &mut Criterion) {
     }
     g.finish();
 
-    let k = gpu.kernel("tiny", TINY, "tiny").unwrap();
+    let k = gpu.kernel(&KernelSpec::new("tiny", TINY, "tiny")).unwrap();
     let buf = Buffer::<u32>::zeroed(&gpu, 64).unwrap();
     let bg = k.bind(&[buf.binding()]).unwrap();
+
+    // What a checked bind costs: the checks alone (element type, size, access against the
+    // shader's reflection), and the whole bind group with them.
+    let mut g = c.benchmark_group("bind");
+    g.bench_function("checks only", |b| {
+        b.iter(|| k.check(0, &[buf.binding()]).unwrap())
+    });
+    g.bench_function("checked bind", |b| {
+        b.iter(|| k.bind(&[buf.binding()]).unwrap())
+    });
+    g.bench_function("checked bind by name", |b| {
+        b.iter(|| k.bind_named(&[("c", buf.binding())]).unwrap())
+    });
+    g.bench_function("plain wgpu bind", |b| {
+        let layout = k.pipeline().get_bind_group_layout(0);
+        b.iter(|| {
+            gpu.device()
+                .create_bind_group(&gpgpu::core::wgpu::BindGroupDescriptor {
+                    label: None,
+                    layout: &layout,
+                    entries: &[gpgpu::core::wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: buf.raw().as_entire_binding(),
+                    }],
+                })
+        })
+    });
+    g.finish();
     let mut g = c.benchmark_group("dispatch");
     let n = 100u64;
     g.throughput(Throughput::Elements(n));

@@ -4,7 +4,7 @@ mod common;
 
 use common::{gpu, skip};
 use gpgpu::core::{
-    Buffer, Error, Gpu, GpuOptions, KernelDesc, PingPong, SamplerDesc, TexFormat, Texture,
+    Buffer, Error, Gpu, GpuOptions, KernelSpec, PingPong, SamplerDesc, TexFormat, Texture, Value,
     TimingSource,
 };
 
@@ -118,7 +118,7 @@ fn sizes_past_the_limits_are_refused_naming_the_limit() {
 #[test]
 fn wgsl_compile_errors_carry_the_line() {
     let src = "@group(0) @binding(0) var<storage, read_write> o: array<u32>;\n\n@compute @workgroup_size(1)\nfn main() {\n    o[0] = undefined_thing + 1u;\n}\n";
-    let e = gpu().kernel("bad.wgsl", src, "main").unwrap_err();
+    let e = gpu().kernel(&KernelSpec::new("bad.wgsl", src, "main")).unwrap_err();
     match &e {
         Error::ShaderCompile { location, .. } => {
             assert_eq!(location.file, "bad.wgsl");
@@ -130,37 +130,38 @@ fn wgsl_compile_errors_carry_the_line() {
     assert!(e.to_string().contains("bad.wgsl:5"), "{e}");
 
     // An error inside an include points into the include.
-    gpu().register_include(
-        "test/broken.wgsl",
-        "fn helper() -> u32 {\n    return 1u +;\n}\n",
-    );
-    let e = gpu()
-        .kernel(
-            "user.wgsl",
-            "#include \"test/broken.wgsl\"\n@compute @workgroup_size(1) fn main() {}\n",
-            "main",
+    let name = gpu()
+        .register_include(
+            "test/broken.wgsl",
+            "fn helper() -> u32 {\n    return 1u +;\n}\n",
         )
+        .unwrap();
+    assert_eq!(name, "user/test/broken.wgsl");
+    let e = gpu()
+        .kernel(&KernelSpec::new(
+            "user.wgsl",
+            "#include \"user/test/broken.wgsl\"\n@compute @workgroup_size(1) fn main() {}\n",
+            "main",
+        ))
         .unwrap_err();
-    assert!(e.to_string().contains("test/broken.wgsl:2"), "{e}");
+    assert!(e.to_string().contains("user/test/broken.wgsl:2"), "{e}");
 
     let e = gpu()
-        .kernel("k", "@compute @workgroup_size(1) fn main() {}", "nope")
+        .kernel(&KernelSpec::new("k", "@compute @workgroup_size(1) fn main() {}", "nope"))
         .unwrap_err();
     assert!(
         matches!(e, Error::NoEntryPoint { .. }) && e.to_string().contains("main"),
         "{e}"
     );
     let e = gpu()
-        .kernel_with(&KernelDesc {
-            label: "k",
-            source: "@compute @workgroup_size(1) fn main() {}",
-            entry: "main",
-            constants: &[("WG", 64.0)],
-        })
+        .kernel(
+            &KernelSpec::new("k", "@compute @workgroup_size(1) fn main() {}", "main")
+                .constants(&[("WG", Value::U32(64))]),
+        )
         .unwrap_err();
     assert!(e.to_string().contains("WG"), "{e}");
     let e = gpu()
-        .kernel("k", "#include \"missing.wgsl\"\n", "main")
+        .kernel(&KernelSpec::new("k", "#include \"missing.wgsl\"\n", "main"))
         .unwrap_err();
     assert!(
         e.to_string().contains("missing.wgsl") && e.to_string().contains("k:1"),
@@ -173,7 +174,7 @@ fn validation_errors_are_returned_not_panicked() {
     // A uniform binding past max_uniform_buffer_binding_size passes our own checks and is
     // refused by wgpu's validation: it must come back as an error value.
     let src = "struct Big { v: array<vec4<f32>, 4096> }\n@group(0) @binding(0) var<uniform> u: Big;\n@group(0) @binding(1) var<storage, read_write> o: array<f32>;\n@compute @workgroup_size(1) fn main() { o[0] = u.v[0].x; }\n";
-    let k = gpu().kernel("uniform.wgsl", src, "main").unwrap();
+    let k = gpu().kernel(&KernelSpec::new("uniform.wgsl", src, "main")).unwrap();
     let too_big = Buffer::<f32>::zeroed(
         gpu(),
         (gpu().limits().max_uniform_buffer_binding_size as usize) / 4 + 64,
@@ -212,12 +213,7 @@ fn pingpong_100_swaps_match_the_closed_form() {
     let w = 2.0 * std::f64::consts::PI * k / n as f64;
     let init: Vec<f32> = (0..n).map(|i| (w * i as f64).cos() as f32).collect();
     let kernel = gpu()
-        .kernel_with(&KernelDesc {
-            label: "ring",
-            source: RING,
-            entry: "step",
-            constants: &[("WG", 64.0)],
-        })
+        .kernel(&KernelSpec::new("ring", RING, "step").constants(&[("WG", Value::U32(64))]))
         .unwrap();
     let p = Buffer::from_slice(gpu(), &[n as u32]).unwrap();
     let mut pp = PingPong::new(
@@ -226,11 +222,13 @@ fn pingpong_100_swaps_match_the_closed_form() {
     )
     .unwrap();
     let binds = pp
-        .bind(&kernel, |r, w| vec![r.binding(), w.binding(), p.binding()])
+        .bind(&kernel, |r, w| {
+            vec![("src", r.binding()), ("dst", w.binding()), ("p", p.binding())]
+        })
         .unwrap();
     let mut rec = gpu().recorder();
     for _ in 0..steps {
-        rec.dispatch_1d(&kernel, &[binds.current(&pp)], n as u64)
+        rec.dispatch_1d(&kernel, &[binds.current(&pp).unwrap()], n as u64)
             .unwrap();
         pp.swap();
     }
@@ -252,7 +250,7 @@ const INC: &str = "@group(0) @binding(0) var<storage, read_write> c: array<u32>;
 
 #[test]
 fn one_submit_with_1000_dispatches() {
-    let k = gpu().kernel("inc", INC, "inc").unwrap();
+    let k = gpu().kernel(&KernelSpec::new("inc", INC, "inc")).unwrap();
     let c = Buffer::<u32>::zeroed(gpu(), 100).unwrap();
     let bg = k.bind(&[c.binding()]).unwrap();
     let mut rec = gpu().recorder();
@@ -271,33 +269,18 @@ fn kernels_compile_once_per_source_entry_and_constants() {
     let gpu = || &gpu;
     let before = gpu().compiled_kernels();
     let a = gpu()
-        .kernel_with(&KernelDesc {
-            label: "ring",
-            source: RING,
-            entry: "step",
-            constants: &[("WG", 32.0)],
-        })
+        .kernel(&KernelSpec::new("ring", RING, "step").constants(&[("WG", Value::U32(32))]))
         .unwrap();
     let after_one = gpu().compiled_kernels();
     let b = gpu()
-        .kernel_with(&KernelDesc {
-            label: "ring again",
-            source: RING,
-            entry: "step",
-            constants: &[("WG", 32.0)],
-        })
+        .kernel(&KernelSpec::new("ring again", RING, "step").constants(&[("WG", Value::U32(32))]))
         .unwrap();
     assert_eq!(gpu().compiled_kernels(), after_one);
     assert!(after_one > before || before > 0);
     assert_eq!(a.workgroup_size(), [32, 1, 1]);
     assert_eq!(b.workgroup_size(), [32, 1, 1]);
     let c = gpu()
-        .kernel_with(&KernelDesc {
-            label: "ring",
-            source: RING,
-            entry: "step",
-            constants: &[("WG", 128.0)],
-        })
+        .kernel(&KernelSpec::new("ring", RING, "step").constants(&[("WG", Value::U32(128))]))
         .unwrap();
     assert_eq!(c.workgroup_size(), [128, 1, 1]);
     assert_eq!(gpu().compiled_kernels(), after_one + 1);
@@ -309,7 +292,7 @@ const IOTA: &str = "#include \"gpgpu/index.wgsl\"\n@group(0) @binding(0) var<sto
 fn dispatches_past_the_per_dimension_limit_are_folded() {
     let max = gpu().limits().max_compute_workgroups_per_dimension as usize;
     let n = max + 4321;
-    let k = gpu().kernel("iota", IOTA, "iota").unwrap();
+    let k = gpu().kernel(&KernelSpec::new("iota", IOTA, "iota")).unwrap();
     let o = Buffer::<u32>::zeroed(gpu(), n).unwrap();
     let bg = k.bind(&[o.binding()]).unwrap();
     let mut rec = gpu().recorder();
@@ -325,7 +308,7 @@ fn dispatches_past_the_per_dimension_limit_are_folded() {
 
 #[test]
 fn timing_scopes_are_present_and_ordered() {
-    let k = gpu().kernel("inc", INC, "inc").unwrap();
+    let k = gpu().kernel(&KernelSpec::new("inc", INC, "inc")).unwrap();
     let c = Buffer::<u32>::zeroed(gpu(), 1 << 16).unwrap();
     let bg = k.bind(&[c.binding()]).unwrap();
     for wall in [false, true] {
@@ -408,7 +391,7 @@ fn textures_store_sample_and_round_trip() {
     let store = "@group(0) @binding(0) var t: texture_storage_2d<r32float, write>;\n@compute @workgroup_size(8, 8) fn main(@builtin(global_invocation_id) g: vec3<u32>) { if g.x < 13u && g.y < 7u { textureStore(t, g.xy, vec4<f32>(f32(g.x) + 100.0 * f32(g.y), 0.0, 0.0, 1.0)); } }\n";
     let t = Texture::new_2d(gpu(), 13, 7, TexFormat::R32Float).unwrap();
     assert!(t.is_storage());
-    let k = gpu().kernel("store", store, "main").unwrap();
+    let k = gpu().kernel(&KernelSpec::new("store", store, "main")).unwrap();
     let bg = k.bind(&[t.binding()]).unwrap();
     let mut rec = gpu().recorder();
     rec.dispatch_grid(&k, &[&bg], [13, 7, 1]).unwrap();
@@ -421,7 +404,7 @@ fn textures_store_sample_and_round_trip() {
     vol.upload(&texels).unwrap();
     assert_eq!(vol.download::<u8>().unwrap(), texels);
     let sample = "@group(0) @binding(0) var v: texture_3d<f32>;\n@group(0) @binding(1) var s: sampler;\n@group(0) @binding(2) var<storage, read_write> o: array<f32>;\n@compute @workgroup_size(1) fn main() {\n  o[0] = textureSampleLevel(v, s, vec3<f32>(0.625, 0.5, 0.25), 0.0).r;\n  o[1] = textureSampleLevel(v, s, vec3<f32>(0.75, 0.5, 0.5), 0.0).r;\n}\n";
-    let k = gpu().kernel("sample", sample, "main").unwrap();
+    let k = gpu().kernel(&KernelSpec::new("sample", sample, "main")).unwrap();
     let sampler = gpu().sampler(SamplerDesc {
         linear: true,
         repeat: false,

@@ -8,7 +8,6 @@ use std::sync::{Arc, Mutex};
 /// What tells two compiled kernels apart.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub(crate) struct KernelKey {
-    pub label: String,
     pub lib: &'static str,
     pub source_hash: u64,
     pub entry: String,

@@ -31,7 +31,7 @@ pub struct Overhead {
 
 /// Measures the fixed costs with `n` dispatches per submit and `reps` repetitions.
 pub fn measure(gpu: &Gpu, n: u32, reps: usize) -> Result<Overhead> {
-    let k = gpu.kernel("tiny.wgsl", TINY, "tiny")?;
+    let k = gpu.kernel(&gpgpu_core::KernelSpec::new("tiny.wgsl", TINY, "tiny"))?;
     let buf = Buffer::<u32>::zeroed(gpu, 64)?;
     let bg = k.bind(&[buf.binding()])?;
     let ts = gpu.info().has_timestamps();

@@ -53,8 +53,8 @@ impl Gpu {
     /// hashed, never the source expanded).
     pub fn kernel(&self, spec: &KernelSpec<'_>) -> Result<Kernel> {
         let checks = spec.options.checks || self.inner.force_checks;
+        // The label only names the kernel: two specs that differ in it alone share a pipeline.
         let key = KernelKey {
-            label: spec.label.to_string(),
             lib: spec.lib.namespace,
             source_hash: {
                 let mut h = std::collections::hash_map::DefaultHasher::new();
