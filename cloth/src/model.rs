@@ -5,8 +5,6 @@
 //! a (particle, direction) pair whose `alive` bit is set, its rest length is the spacing times the
 //! offset's length, and both ends hold the bit (the mask is kept symmetric).
 
-use bytemuck::{Pod, Zeroable};
-
 use crate::error::{Error, Result};
 use crate::scene::{self, Keyframe, PinSelect, Plane, Scene, ShapeKind, SolverMethod};
 
@@ -69,63 +67,68 @@ pub mod collider_kind {
     pub const ORIENTED_BOX: u32 = 4;
 }
 
-/// Per-substep uniform, laid out for WGSL (`vec4` groups, 16-byte aligned, 192 bytes).
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
-pub struct SimParams {
-    pub width: u32,
-    pub height: u32,
-    /// [`flags`] bits.
-    pub flags: u32,
-    pub collider_count: u32,
-    /// Substep length, s.
-    pub h: f32,
-    /// Verlet damping factor per substep: `1 - exp(-rate * h)`.
-    pub damping: f32,
-    /// Jacobi over-relaxation.
-    pub omega: f32,
-    /// Collision thickness, m.
-    pub thickness: f32,
-    /// xyz: gravity, m/s^2.
-    pub gravity: [f32; 4],
-    /// PBD stiffness per type (structural, shear, bending, -).
-    pub stiffness: [f32; 4],
-    /// XPBD `compliance / h^2` per type; negative: that type uses `stiffness` (PBD).
-    pub alpha: [f32; 4],
-    /// Rest length per type: spacing * (1, sqrt 2, 2); w: spacing.
-    pub rest_length: [f32; 4],
-    /// xyz: mean wind velocity, m/s.
-    pub wind: [f32; 4],
-    /// drag, lift, turbulence amplitude, -.
-    pub aero: [f32; 4],
-    /// Per-axis turbulence phase `(2 pi f t + phi) mod 2 pi`, made in f64 on the host so long
-    /// runs keep their precision.
-    pub turb_phase: [f32; 4],
-    /// Per-axis turbulence wave vector, grid-x and grid-y components, rad/m.
-    pub turb_kx: [f32; 4],
-    pub turb_ky: [f32; 4],
-    /// stretch limit (< 0: off), tear threshold (< 0: off), tether length factor (1 + slack), -.
-    pub limits: [f32; 4],
+gpgpu_core::host_struct! {
+    /// Per-substep uniform, laid out for WGSL (`vec4` groups, 16-byte aligned, 192 bytes): the twin
+    /// of types.wgsl's `SimParams`, checked against it field by field when a kernel is created.
+    #[derive(Debug, Default, PartialEq)]
+    pub struct SimParams {
+        pub width: u32,
+        pub height: u32,
+        /// [`flags`] bits.
+        pub flags: u32,
+        pub collider_count: u32,
+        /// Substep length, s.
+        pub h: f32,
+        /// Verlet damping factor per substep: `1 - exp(-rate * h)`.
+        pub damping: f32,
+        /// Jacobi over-relaxation.
+        pub omega: f32,
+        /// Collision thickness, m.
+        pub thickness: f32,
+        /// xyz: gravity, m/s^2.
+        pub gravity: [f32; 4],
+        /// PBD stiffness per type (structural, shear, bending, -).
+        pub stiffness: [f32; 4],
+        /// XPBD `compliance / h^2` per type; negative: that type uses `stiffness` (PBD).
+        pub alpha: [f32; 4],
+        /// Rest length per type: spacing * (1, sqrt 2, 2); w: spacing.
+        pub rest_length: [f32; 4],
+        /// xyz: mean wind velocity, m/s.
+        pub wind: [f32; 4],
+        /// drag, lift, turbulence amplitude, -.
+        pub aero: [f32; 4],
+        /// Per-axis turbulence phase `(2 pi f t + phi) mod 2 pi`, made in f64 on the host so long
+        /// runs keep their precision.
+        pub turb_phase: [f32; 4],
+        /// Per-axis turbulence wave vector, grid-x and grid-y components, rad/m.
+        pub turb_kx: [f32; 4],
+        pub turb_ky: [f32; 4],
+        /// stretch limit (< 0: off), tear threshold (< 0: off), tether length factor
+        /// (1 + slack), -.
+        pub limits: [f32; 4],
+    }
 }
 
-/// A collider at one substep, in local coordinates (112 bytes, WGSL-aligned).
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
-pub struct GpuCollider {
-    /// [`collider_kind`].
-    pub kind: u32,
-    pub friction: f32,
-    /// Sphere and capsule radius.
-    pub radius: f32,
-    pub _pad: u32,
-    /// Sphere/box centre, capsule end `a`, a point on the plane.
-    pub center: [f32; 4],
-    /// Capsule end `b`, plane normal (unit), box half extents.
-    pub axis: [f32; 4],
-    /// Oriented box: rows of the world-to-box rotation (identity otherwise).
-    pub rot: [[f32; 4]; 3],
-    /// Displacement of the collider over this substep (friction acts on the relative motion).
-    pub delta: [f32; 4],
+gpgpu_core::host_struct! {
+    /// A collider at one substep, in local coordinates (112 bytes, WGSL-aligned): the twin of
+    /// types.wgsl's `Collider`.
+    #[derive(Debug, Default, PartialEq)]
+    pub struct GpuCollider {
+        /// [`collider_kind`].
+        pub kind: u32,
+        pub friction: f32,
+        /// Sphere and capsule radius.
+        pub radius: f32,
+        pub _pad: u32,
+        /// Sphere/box centre, capsule end `a`, a point on the plane.
+        pub center: [f32; 4],
+        /// Capsule end `b`, plane normal (unit), box half extents.
+        pub axis: [f32; 4],
+        /// Oriented box: rows of the world-to-box rotation (identity otherwise).
+        pub rot: [[f32; 4]; 3],
+        /// Displacement of the collider over this substep (friction acts on the relative motion).
+        pub delta: [f32; 4],
+    }
 }
 
 /// Pin group at one substep: xyz offset from the rest position, w = 1 while pinned, 0 once

@@ -20,9 +20,8 @@ struct Collider {
     kind: u32, friction: f32, radius: f32, pad: u32,
     center: vec4<f32>,
     axis: vec4<f32>,
-    rot0: vec4<f32>,
-    rot1: vec4<f32>,
-    rot2: vec4<f32>,
+    // Oriented box: rows of the world-to-box rotation.
+    rot: array<vec4<f32>, 3>,
     delta: vec4<f32>,
 }
 
@@ -94,8 +93,11 @@ fn collider_sdf(c: Collider, x: vec3<f32>) -> vec4<f32> {
         case 3u: { return box_sdf(x - c.center.xyz, c.axis.xyz); }
         case 4u: {
             let q = x - c.center.xyz;
-            let r = box_sdf(vec3<f32>(dot(c.rot0.xyz, q), dot(c.rot1.xyz, q), dot(c.rot2.xyz, q)), c.axis.xyz);
-            return vec4<f32>(c.rot0.xyz * r.x + c.rot1.xyz * r.y + c.rot2.xyz * r.z, r.w);
+            let r0 = c.rot[0].xyz;
+            let r1 = c.rot[1].xyz;
+            let r2 = c.rot[2].xyz;
+            let r = box_sdf(vec3<f32>(dot(r0, q), dot(r1, q), dot(r2, q)), c.axis.xyz);
+            return vec4<f32>(r0 * r.x + r1 * r.y + r2 * r.z, r.w);
         }
         default: { return vec4<f32>(0.0, 1.0, 0.0, 3.0e38); }
     }
