@@ -16,7 +16,12 @@
 //! (integration, the first iteration and, where nothing comes between, collisions, in one pass),
 //! so the roles rotate and a plain substep of the built-in scenes is a single dispatch.
 
+mod plan;
+mod tuning;
+
 use gpgpu_core::{Buffer, Gpu, Kernel, KernelDesc, KernelOptions, Recorder, fold_groups};
+use plan::{Pass, PassKind, binding_of, fuses_constrain, group_index, plan};
+pub use tuning::Tuning;
 
 use crate::cpu::likely_cause;
 use crate::error::{Error, Result};
@@ -48,71 +53,6 @@ const ARG_PARTIALS: usize = 6;
 const ARG_ONE: usize = 9;
 const ARG_TILES: usize = 12;
 
-/// Knobs of the GPU solver. `GPGPU_CLOTH_TUNING` (see [`Tuning::parse`]) sets them without a
-/// rebuild, for sweeps on real hardware.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Tuning {
-    /// Width of the fused pass's tile of particles (`TILE_W` in step.wgsl): a workgroup
-    /// predicts its tile and a two-particle ring around it once, in workgroup memory.
-    pub tile_w: u32,
-    /// Height of that tile.
-    pub tile_h: u32,
-}
-
-impl Default for Tuning {
-    fn default() -> Self {
-        Self {
-            tile_w: 16,
-            tile_h: 8,
-        }
-    }
-}
-
-impl Tuning {
-    /// The defaults, overridden by `GPGPU_CLOTH_TUNING` where it is set.
-    pub fn from_env() -> Result<Self> {
-        gpgpu_core::tuning::from_env().map_err(gerr)
-    }
-
-    /// The defaults, overridden by a comma list of `tile_w=N` and `tile_h=N` (1 to 64 each).
-    pub fn parse(spec: &str) -> Result<Self> {
-        gpgpu_core::tuning::parse(spec).map_err(gerr)
-    }
-
-    /// Checks the tile against the adapter's workgroup limits.
-    fn check(&self, gpu: &Gpu) -> gpgpu_core::Result<()> {
-        let l = gpu.limits();
-        let n = self.tile_w * self.tile_h;
-        if n > l.max_compute_invocations_per_workgroup
-            || self.tile_w > l.max_compute_workgroup_size_x
-        {
-            return Err(gpgpu_core::Error::invalid(format!(
-                "cloth tuning: a {} x {} tile is {n} invocations a workgroup; this adapter allows {} ({} along x)",
-                self.tile_w,
-                self.tile_h,
-                l.max_compute_invocations_per_workgroup,
-                l.max_compute_workgroup_size_x
-            )));
-        }
-        Ok(())
-    }
-}
-
-impl gpgpu_core::tuning::Knobs for Tuning {
-    const VAR: &'static str = "GPGPU_CLOTH_TUNING";
-    const WHAT: &'static str = "cloth tuning";
-    const EXPECTED: &'static str = "tile_w=N or tile_h=N (1 to 64)";
-
-    fn set(&mut self, key: &str, v: u32) -> bool {
-        match key {
-            "tile_w" if (1..=64).contains(&v) => self.tile_w = v,
-            "tile_h" if (1..=64).contains(&v) => self.tile_h = v,
-            _ => return false,
-        }
-        true
-    }
-}
-
 const FLAG_AWAKE: u32 = 1;
 const FLAG_SCRIPTED: u32 = 2;
 const ST_SLOT: usize = 0;
@@ -134,160 +74,6 @@ struct Control {
 struct BatchParams {
     dir: u32,
     class: u32,
-}
-
-/// The per-particle (or per-cell) passes of a substep, each a `step.wgsl` entry point.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum PassKind {
-    Wind,
-    Integrate,
-    IntegrateJacobi,
-    Split,
-    Jacobi,
-    Colored,
-    Stretch,
-    Constrain,
-    TearMark,
-    TearApply,
-    EndFrame,
-}
-
-impl PassKind {
-    const ALL: [PassKind; 11] = [
-        PassKind::Wind,
-        PassKind::Integrate,
-        PassKind::IntegrateJacobi,
-        PassKind::Split,
-        PassKind::Jacobi,
-        PassKind::Colored,
-        PassKind::Stretch,
-        PassKind::Constrain,
-        PassKind::TearMark,
-        PassKind::TearApply,
-        PassKind::EndFrame,
-    ];
-
-    fn entry(self) -> &'static str {
-        match self {
-            PassKind::Wind => "wind_cells",
-            PassKind::Integrate => "integrate",
-            PassKind::IntegrateJacobi => "integrate_jacobi",
-            PassKind::Split => "split_counts",
-            PassKind::Jacobi => "jacobi",
-            PassKind::Colored => "colored",
-            PassKind::Stretch => "stretch_clamp",
-            PassKind::Constrain => "constrain",
-            PassKind::TearMark => "tear_mark",
-            PassKind::TearApply => "tear_apply",
-            PassKind::EndFrame => "end_frame",
-        }
-    }
-}
-
-/// One dispatch of a frame: its pass, substep, batch (coloured Gauss-Seidel) and which of the
-/// three position buffers hold the current and the previous positions (`pos_in` and `prev`;
-/// `pos_out` is the third).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-struct Pass {
-    kind: PassKind,
-    sub: u32,
-    batch: usize,
-    cur: usize,
-    prev: usize,
-}
-
-/// The frame's dispatches, in order, for a solver configuration and scene feature `flags`.
-/// Ends with the state back in buffers 0 (current) and 1 (previous).
-fn plan(method: SolverMethod, substeps: u32, iterations: u32, f: u32) -> Vec<Pass> {
-    let on = |bit: u32| f & bit != 0;
-    let (mut cur, mut prev) = (0, 1);
-    let mut passes = Vec::new();
-    for sub in 0..substeps {
-        let mut push = |kind, batch, cur, prev| {
-            passes.push(Pass {
-                kind,
-                sub,
-                batch,
-                cur,
-                prev,
-            })
-        };
-        // A pass that writes pos_out makes it current; the old current buffer is then free.
-        let free = |cur: usize, prev: usize| 3 - cur - prev;
-        if on(flags::WIND) {
-            push(PassKind::Wind, 0, cur, prev);
-        }
-        match method {
-            SolverMethod::Jacobi => {
-                if on(flags::TEARING) {
-                    // Split counts depend on the topology only, which the last tear changed.
-                    push(PassKind::Split, 0, cur, prev);
-                }
-                push(PassKind::IntegrateJacobi, 0, cur, prev);
-                (cur, prev) = (free(cur, prev), cur);
-                for _ in 1..iterations {
-                    push(PassKind::Jacobi, 0, cur, prev);
-                    cur = free(cur, prev);
-                }
-            }
-            SolverMethod::Colored => {
-                push(PassKind::Integrate, 0, cur, prev);
-                for _ in 0..iterations {
-                    for b in 0..crate::cpu::kernels::BATCHES.len() {
-                        push(PassKind::Colored, b, cur, prev);
-                        cur = free(cur, prev);
-                    }
-                }
-            }
-        }
-        if on(flags::STRETCH_LIMIT) {
-            push(PassKind::Stretch, 0, cur, prev);
-            cur = free(cur, prev);
-        }
-        if on(flags::TETHERS | flags::COLLIDERS) && !fuses_constrain(method, iterations, f) {
-            push(PassKind::Constrain, 0, cur, prev);
-            cur = free(cur, prev);
-        }
-        if on(flags::TEARING) {
-            push(PassKind::TearMark, 0, cur, prev);
-            push(PassKind::TearApply, 0, cur, prev);
-        }
-    }
-    if (cur, prev) != (0, 1) {
-        passes.push(Pass {
-            kind: PassKind::EndFrame,
-            sub: substeps.saturating_sub(1),
-            batch: 0,
-            cur,
-            prev,
-        });
-    }
-    passes
-}
-
-/// Whether integrate_jacobi also applies tethers and collisions: where no other pass comes
-/// between the first iteration and them.
-fn fuses_constrain(method: SolverMethod, iterations: u32, f: u32) -> bool {
-    method == SolverMethod::Jacobi
-        && iterations == 1
-        && f & flags::STRETCH_LIMIT == 0
-        && f & (flags::TETHERS | flags::COLLIDERS) != 0
-}
-
-/// Index of the step bind group whose `pos_in` is buffer `cur` and `prev` buffer `prev`.
-fn group_index(cur: usize, prev: usize) -> usize {
-    cur * 2 + if prev > cur { prev - 1 } else { prev }
-}
-
-/// The binding (0 `pos_in`, 1 `pos_out`, 2 `prev`) that holds position buffer `buffer`.
-fn binding_of(buffer: usize, cur: usize, prev: usize) -> f64 {
-    if buffer == cur {
-        0.0
-    } else if buffer == prev {
-        2.0
-    } else {
-        1.0
-    }
 }
 
 struct Kernels {
@@ -1029,79 +815,5 @@ impl Solver for GpuSolver {
         next.wake_requested = true;
         *self = next;
         Ok(())
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// Replays a plan's buffer roles: every pass must find the state the one before left.
-    fn end_state(passes: &[Pass]) -> (usize, usize) {
-        let (mut cur, mut prev) = (0, 1);
-        for p in passes {
-            assert_eq!((p.cur, p.prev), (cur, prev), "{p:?}");
-            match p.kind {
-                PassKind::IntegrateJacobi => (cur, prev) = (3 - cur - prev, cur),
-                PassKind::Jacobi | PassKind::Colored | PassKind::Stretch | PassKind::Constrain => {
-                    cur = 3 - cur - prev
-                }
-                PassKind::EndFrame => (cur, prev) = (0, 1),
-                _ => {}
-            }
-        }
-        (cur, prev)
-    }
-
-    #[test]
-    fn a_plain_substep_is_one_pass_and_every_plan_ends_in_place() {
-        let drape = flags::COLLIDERS;
-        let p = plan(SolverMethod::Jacobi, 30, 1, drape);
-        assert_eq!(p.len(), 30);
-        assert!(p.iter().all(|p| p.kind == PassKind::IntegrateJacobi));
-        assert!(fuses_constrain(SolverMethod::Jacobi, 1, drape));
-        assert!(!fuses_constrain(SolverMethod::Jacobi, 2, drape));
-        assert!(!fuses_constrain(
-            SolverMethod::Jacobi,
-            1,
-            drape | flags::STRETCH_LIMIT
-        ));
-
-        // The layouts a frame can end in: Jacobi substeps rotate all three buffers or trade the
-        // first two, coloured ones keep `prev` in place ((0, 2) cannot occur).
-        let mut ends = std::collections::HashSet::new();
-        for method in [SolverMethod::Jacobi, SolverMethod::Colored] {
-            for substeps in 1..=4 {
-                for iterations in 1..=3 {
-                    for f in [
-                        0,
-                        drape,
-                        flags::STRETCH_LIMIT | flags::TEARING | flags::WIND,
-                    ] {
-                        let p = plan(method, substeps, iterations, f);
-                        assert_eq!(end_state(&p), (0, 1));
-                        let last = p.last().unwrap();
-                        if last.kind == PassKind::EndFrame {
-                            ends.insert((last.cur, last.prev));
-                        }
-                    }
-                }
-            }
-        }
-        let want = [(2, 0), (1, 2), (1, 0), (2, 1)];
-        assert_eq!(ends, want.into_iter().collect(), "{ends:?}");
-        for (cur, prev) in [(0, 1), (1, 0), (2, 1)] {
-            assert_eq!(binding_of(cur, cur, prev), 0.0);
-            assert_eq!(binding_of(prev, cur, prev), 2.0);
-            assert_eq!(binding_of(3 - cur - prev, cur, prev), 1.0);
-        }
-        let idx: std::collections::HashSet<_> = (0..3)
-            .flat_map(|c| {
-                (0..3)
-                    .filter(move |&p| p != c)
-                    .map(move |p| group_index(c, p))
-            })
-            .collect();
-        assert_eq!(idx, (0..6).collect());
     }
 }
