@@ -88,7 +88,7 @@ pub mod solver;
 pub use cpu::CpuSolver;
 pub use error::{Error, Result};
 pub use export::{Mesh, MeshFormat, StatsWriter, write_stats_csv};
-pub use gpu::{GpuSolver, Tuning};
+pub use gpu::{GpuSolver, SHADERS, Tuning};
 pub use metrics::{FrameMetrics, StrainStats};
 pub use model::Cloth;
 pub use scene::{Scene, SolverMethod};

@@ -17,10 +17,13 @@
 //! so the roles rotate and a plain substep of the built-in scenes is a single dispatch.
 
 mod plan;
+mod shaders;
 mod tuning;
 
 use gpgpu_core::{Buffer, Gpu, Kernel, KernelDesc, KernelOptions, Recorder, fold_groups};
 use plan::{Pass, PassKind, binding_of, fuses_constrain, group_index, plan};
+use shaders::{FRAME, GATE, STEP};
+pub use shaders::SHADERS;
 pub use tuning::Tuning;
 
 use crate::cpu::likely_cause;
@@ -29,13 +32,6 @@ use crate::metrics::{FrameMetrics, StrainStats, measure};
 use crate::model::{Cloth, DIRS, GpuCollider, SimParams, flags};
 use crate::scene::{Scene, SolverMethod};
 use crate::solver::Solver;
-
-const TYPES: &str = include_str!("wgsl/types.wgsl");
-const INPUTS: &str = include_str!("wgsl/inputs.wgsl");
-const CONTROL: &str = include_str!("wgsl/control.wgsl");
-const STEP: &str = include_str!("wgsl/step.wgsl");
-const FRAME: &str = include_str!("wgsl/frame.wgsl");
-const GATE: &str = include_str!("wgsl/gate.wgsl");
 
 /// Invocations per workgroup of the per-particle passes.
 const WG: u32 = 64;
@@ -172,9 +168,6 @@ impl GpuSolver {
         cloth
             .check_buffers()
             .map_err(|e| gpgpu_core::Error::invalid(e.to_string()))?;
-        gpu.register_include("cloth/types.wgsl", TYPES);
-        gpu.register_include("cloth/inputs.wgsl", INPUTS);
-        gpu.register_include("cloth/control.wgsl", CONTROL);
         let f = cloth.flags();
         let on = |bit: u32| if f & bit != 0 { 1.0 } else { 0.0 };
         let sc = cloth.scene();

@@ -1,0 +1,27 @@
+//! The cloth crate's WGSL, registered once as the `cloth` shader library.
+
+use gpgpu_core::ShaderLib;
+
+/// The substep passes, one entry point each.
+pub(super) const STEP: &str = include_str!("wgsl/step.wgsl");
+/// Once per frame: the state saved, the metrics reduced.
+pub(super) const FRAME: &str = include_str!("wgsl/frame.wgsl");
+/// Start of a frame: whether it runs, and every pass's indirect arguments.
+pub(super) const GATE: &str = include_str!("wgsl/gate.wgsl");
+
+/// Every WGSL file of the cloth solver, included as `cloth/<file>`: the kernels' own modules
+/// (`step.wgsl`, `frame.wgsl`, `gate.wgsl`) and what they include (`types.wgsl` the structs and
+/// helpers shared with the CPU twin, `inputs.wgsl` the per-substep bindings, `control.wgsl` the
+/// frame control the gate and the metrics share).
+pub static SHADERS: ShaderLib = ShaderLib {
+    namespace: "cloth",
+    files: &[
+        ("types.wgsl", include_str!("wgsl/types.wgsl")),
+        ("inputs.wgsl", include_str!("wgsl/inputs.wgsl")),
+        ("control.wgsl", include_str!("wgsl/control.wgsl")),
+        ("step.wgsl", STEP),
+        ("frame.wgsl", FRAME),
+        ("gate.wgsl", GATE),
+    ],
+    deps: &[&gpgpu_core::SHADERS],
+};
