@@ -15,21 +15,32 @@
 //! second the previous ones; the Jacobi solver's first pass reads both and writes the third
 //! (integration, the first iteration and, where nothing comes between, collisions, in one pass),
 //! so the roles rotate and a plain substep of the built-in scenes is a single dispatch.
+//!
+//! The code follows the parts of a solver: `shaders` registers the WGSL ([`SHADERS`]), `plan`
+//! orders a frame's dispatches, `kernels` declares and builds the kernels (and
+//! [`KernelConfig::for_each_spec`] hands out their specs, for the test that validates them),
+//! `buffers` makes the buffers and bind groups, and this module records frames and reads their
+//! metrics back.
 
+mod buffers;
+mod kernels;
 mod plan;
 mod shaders;
 mod tuning;
 
-use gpgpu_core::{Buffer, Gpu, Kernel, KernelDesc, KernelOptions, Recorder, fold_groups};
-use plan::{Pass, PassKind, binding_of, fuses_constrain, group_index, plan};
-use shaders::{FRAME, GATE, STEP};
+use gpgpu_core::{Gpu, Recorder};
+
+use buffers::{ARG_CELLS, ARG_ONE, ARG_PARTIALS, ARG_PARTICLES, ARG_TILES, Buffers, Groups, fold};
+pub use kernels::KernelConfig;
+use kernels::Kernels;
+use plan::{Pass, PassKind, group_index};
 pub use shaders::SHADERS;
 pub use tuning::Tuning;
 
 use crate::cpu::likely_cause;
 use crate::error::{Error, Result};
 use crate::metrics::{FrameMetrics, StrainStats, measure};
-use crate::model::{Cloth, DIRS, GpuCollider, SimParams, flags};
+use crate::model::{Cloth, flags};
 use crate::scene::{Scene, SolverMethod};
 use crate::solver::Solver;
 
@@ -42,74 +53,10 @@ const SLOT: usize = 16;
 /// Frames recorded into one submit at most.
 pub const MAX_FRAMES_PER_SUBMIT: u32 = 32;
 
-/// Indirect-argument triples in `args`.
-const ARG_PARTICLES: usize = 0;
-const ARG_CELLS: usize = 3;
-const ARG_PARTIALS: usize = 6;
-const ARG_ONE: usize = 9;
-const ARG_TILES: usize = 12;
-
 const FLAG_AWAKE: u32 = 1;
 const FLAG_SCRIPTED: u32 = 2;
 const ST_SLOT: usize = 0;
 const ST_FAILED: usize = 3;
-
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
-struct Control {
-    n_partials: u32,
-    sleep_enabled: u32,
-    sleep_frames: u32,
-    sleep_speed: f32,
-    last_slot: u32,
-    _pad: [u32; 3],
-}
-
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
-struct BatchParams {
-    dir: u32,
-    class: u32,
-}
-
-struct Kernels {
-    /// The passes the plan uses, in `PassKind::ALL` order; `None` where unused.
-    passes: Vec<Option<Kernel>>,
-    save: Kernel,
-    partial: Kernel,
-    final_: Kernel,
-    gate: Kernel,
-}
-
-struct Buffers {
-    /// Current positions (w: inverse mass), previous positions, and a third for the rotation.
-    pos: [Buffer<[f32; 4]>; 3],
-    alive: Buffer<u32>,
-    backup_pos: Buffer<[f32; 4]>,
-    backup_prev: Buffer<[f32; 4]>,
-    backup_alive: Buffer<u32>,
-    params: Buffer<u32>,
-    colliders: Buffer<u32>,
-    pins: Buffer<u32>,
-    ring: Buffer<f32>,
-    state: Buffer<u32>,
-    frame_flags: Buffer<u32>,
-    args: Buffer<u32>,
-    // Bound only through the bind groups, kept alive here.
-    _rest: Vec<Buffer<[f32; 4]>>,
-    _u32s: Vec<Buffer<u32>>,
-    _f32s: Vec<Buffer<f32>>,
-    _uniforms: Vec<Buffer<BatchParams>>,
-    _ctl: Buffer<Control>,
-}
-
-/// Byte strides of the per-substep slots (multiples of the dynamic-offset alignment).
-#[derive(Clone, Copy)]
-struct Strides {
-    params: u64,
-    colliders: u64,
-    pins: u64,
-}
 
 /// Steps a [`Cloth`] on the GPU; the [`Solver`] the CPU twin is compared against.
 pub struct GpuSolver {
@@ -118,14 +65,8 @@ pub struct GpuSolver {
     synced: bool,
     k: Kernels,
     b: Buffers,
+    g: Groups,
     plan: Vec<Pass>,
-    /// Bound position buffers by [`group_index`].
-    step_groups: Vec<wgpu::BindGroup>,
-    input_group: wgpu::BindGroup,
-    batch_groups: Vec<wgpu::BindGroup>,
-    frame_group: wgpu::BindGroup,
-    gate_group: wgpu::BindGroup,
-    strides: Strides,
     cap: u32,
     prepared: u32,
     recorded: u32,
@@ -137,14 +78,8 @@ pub struct GpuSolver {
     last: FrameMetrics,
 }
 
-use gpgpu_core::wgpu;
-
 fn gerr(e: gpgpu_core::Error) -> Error {
     Error::Gpu(e.to_string())
-}
-
-fn align_up(v: u64, a: u64) -> u64 {
-    v.div_ceil(a) * a
 }
 
 impl GpuSolver {
@@ -168,301 +103,30 @@ impl GpuSolver {
         cloth
             .check_buffers()
             .map_err(|e| gpgpu_core::Error::invalid(e.to_string()))?;
-        let f = cloth.flags();
-        let on = |bit: u32| if f & bit != 0 { 1.0 } else { 0.0 };
-        let sc = cloth.scene();
-        let (method, iterations) = (sc.solver.method, sc.solver.iterations);
-        let plan = plan(method, sc.solver.substeps, iterations, f);
-        let step_consts = [
-            ("WG", WG as f64),
-            ("WIND", on(flags::WIND)),
-            ("TURBULENCE", on(flags::TURBULENCE)),
-            ("PINS", on(flags::PINS)),
-            ("XPBD", on(flags::XPBD)),
-            ("STRETCH", on(flags::STRETCH_LIMIT)),
-            ("TETHERS", on(flags::TETHERS)),
-            ("COLLIDERS", on(flags::COLLIDERS)),
-        ];
-        let frame_consts = [("WG", WG as f64), ("COLLIDERS", on(flags::COLLIDERS))];
-        let dynamic = [(1, 0), (1, 1), (1, 2)];
-        // SAFETY: the cloth's kernels index their workgroup and function arrays within bounds
-        // by construction (span slots, the tile's ring of HALO, three constraint types) and
-        // every loop has a fixed trip count or one bounded by a count the host checked.
-        // They write every workgroup value they read, except span slots outside the cloth,
-        // whose constraints are dead and dropped by a select.
-        let opts = unsafe {
-            KernelOptions::default()
-                .dynamic(&dynamic)
-                .uninit_workgroup_memory()
-                .unchecked()
-        };
-        let kernel = |label, source, entry, constants: &[(&str, f64)]| {
-            gpu.kernel_opts(
-                &KernelDesc {
-                    label,
-                    source,
-                    entry,
-                    constants,
-                },
-                &opts,
-            )
-        };
-        // On the file's first line (a comment), so compile errors keep step.wgsl's line numbers.
-        let step_src = format!(
-            "const TILE_W: u32 = {}u; const TILE_H: u32 = {}u; {STEP}",
-            tuning.tile_w, tuning.tile_h
-        );
-        let step = |kind: PassKind| {
-            let mut consts = step_consts.to_vec();
-            match kind {
-                PassKind::IntegrateJacobi => consts.push((
-                    "FUSE_CONSTRAIN",
-                    if fuses_constrain(method, iterations, f) {
-                        1.0
-                    } else {
-                        0.0
-                    },
-                )),
-                PassKind::EndFrame => {
-                    if let Some(last) = plan.last() {
-                        consts.push(("NORM_CUR", binding_of(0, last.cur, last.prev)));
-                        consts.push(("NORM_PREV", binding_of(1, last.cur, last.prev)));
-                    }
-                }
-                _ => {}
-            }
-            kernel("cloth/step.wgsl", &step_src, kind.entry(), &consts)
-        };
-        // Split counts are made once up front where the topology cannot change.
-        let needed = |kind: PassKind| {
-            plan.iter().any(|p| p.kind == kind)
-                || (kind == PassKind::Split && method == SolverMethod::Jacobi)
-        };
-        let mut passes = Vec::with_capacity(PassKind::ALL.len());
-        for kind in PassKind::ALL {
-            passes.push(if needed(kind) {
-                Some(step(kind)?)
-            } else {
-                None
-            });
-        }
-        // The bind groups' layout: any step kernel's, since they share one module's bindings.
-        let layout_kernel = match passes.iter().flatten().next() {
-            Some(k) => k.clone(),
-            None => step(PassKind::Integrate)?,
-        };
-        let k = Kernels {
-            passes,
-            save: kernel("cloth/frame.wgsl", FRAME, "save", &frame_consts)?,
-            partial: kernel("cloth/frame.wgsl", FRAME, "metrics_partial", &frame_consts)?,
-            final_: kernel("cloth/frame.wgsl", FRAME, "metrics_final", &frame_consts)?,
-            gate: gpu.kernel("cloth/gate.wgsl", GATE, "gate")?,
-        };
-
-        let n = cloth.len();
-        let (w, h) = (cloth.width as usize, cloth.height as usize);
-        let cells = if w >= 2 && h >= 2 {
-            (w - 1) * (h - 1)
-        } else {
-            0
-        };
-        let substeps = cloth.scene().solver.substeps as u64;
+        let cfg = KernelConfig::of(&cloth, tuning);
+        let plan = cfg.plan();
+        let k = Kernels::build(gpu, &cfg, &plan)?;
         let cap = MAX_FRAMES_PER_SUBMIT;
-        let slots = cap as u64 * substeps;
-        let l = gpu.limits();
-        let align = (l
-            .min_uniform_buffer_offset_alignment
-            .max(l.min_storage_buffer_offset_alignment) as u64)
-            .max(16);
-        let strides = Strides {
-            params: align_up(size_of::<SimParams>() as u64, align),
-            colliders: align_up(
-                (cloth.colliders.len().max(1) * size_of::<GpuCollider>()) as u64,
-                align,
-            ),
-            pins: align_up((cloth.pins.len().max(1) * 16) as u64, align),
-        };
-        let words = |stride: u64| (stride * slots / 4) as usize;
-        let partials = n.div_ceil(MWG);
-
-        // The Verlet step gives a particle in no pin group its inverse mass as pos.w; doing it
-        // up front lets the GPU read it there (an edited cloth may have other values).
-        let mut cur = cloth.pos.clone();
-        for ((p, r), &g) in cur.iter_mut().zip(&cloth.rest).zip(&cloth.pin_group) {
-            if g == crate::model::NONE {
-                p[3] = r[3];
-            }
-        }
-        let pos = [
-            Buffer::from_slice(gpu, &cur)?,
-            Buffer::from_slice(gpu, &cloth.prev)?,
-            Buffer::<[f32; 4]>::zeroed(gpu, n)?,
-        ];
-        let rest = Buffer::from_slice(gpu, &cloth.rest)?;
-        let alive = Buffer::from_slice(gpu, &cloth.alive)?;
-        let marks = Buffer::<u32>::zeroed(gpu, n)?;
-        let pin_group = Buffer::from_slice(gpu, &cloth.pin_group)?;
-        let tether_anchor = Buffer::from_slice(gpu, &cloth.tether_anchor)?;
-        let tether_length = Buffer::from_slice(gpu, &cloth.tether_length)?;
-        // Unused buffers still need one element to be bindable.
-        let lambda = Buffer::<f32>::zeroed(gpu, if f & flags::XPBD != 0 { n * DIRS } else { 1 })?;
-        let cell_force = Buffer::<[f32; 4]>::zeroed(
-            gpu,
-            if f & flags::WIND != 0 {
-                (cells * 4).max(1)
-            } else {
-                1
-            },
-        )?;
-        let split = Buffer::<f32>::from_slice(gpu, &vec![1.0; n])?;
-        let params = Buffer::<u32>::zeroed(gpu, words(strides.params))?;
-        let colliders = Buffer::<u32>::zeroed(gpu, words(strides.colliders))?;
-        let pins = Buffer::<u32>::zeroed(gpu, words(strides.pins))?;
-        let backup_pos = Buffer::from_slice(gpu, &cloth.pos)?;
-        let backup_prev = Buffer::from_slice(gpu, &cloth.prev)?;
-        let backup_alive = Buffer::from_slice(gpu, &cloth.alive)?;
-        let partial_buf = Buffer::<f32>::zeroed(gpu, partials * SLOT)?;
-        let ring = Buffer::<f32>::zeroed(gpu, (cap as usize + 1) * SLOT)?;
-        let state = Buffer::<u32>::zeroed(gpu, 8)?;
-        let frame_flags = Buffer::<u32>::zeroed(gpu, cap as usize)?;
-        let sleep = cloth.scene().sleep.clone();
-        let ctl = Buffer::from_slice(
-            gpu,
-            &[Control {
-                n_partials: partials as u32,
-                sleep_enabled: sleep.is_some() as u32,
-                sleep_frames: sleep.as_ref().map_or(u32::MAX, |s| s.frames),
-                sleep_speed: sleep.as_ref().map_or(0.0, |s| s.speed),
-                last_slot: cap,
-                _pad: [0; 3],
-            }],
-        )?;
-        let max_dim = l.max_compute_workgroups_per_dimension;
-        let fold = |groups: u64| {
-            fold_groups(groups, max_dim).ok_or_else(|| gpgpu_core::Error::LimitExceeded {
-                limit: "max_compute_workgroups_per_dimension",
-                what: format!("cloth of {w} x {h} particles"),
-                requested: groups,
-                max: (max_dim as u64).pow(3),
-            })
-        };
-        let mut real = Vec::with_capacity(15);
-        real.extend(fold((n as u64).div_ceil(WG as u64))?);
-        real.extend(fold((cells as u64).div_ceil(WG as u64))?);
-        real.extend(fold(partials as u64)?);
-        real.extend([1, 1, 1]);
-        let tiles =
-            w.div_ceil(tuning.tile_w as usize) as u64 * h.div_ceil(tuning.tile_h as usize) as u64;
-        real.extend(fold(tiles)?);
-        let args_real = Buffer::from_slice(gpu, &real)?;
-        let args = Buffer::<u32>::zeroed(gpu, real.len())?;
-        let batch_bufs: Vec<Buffer<BatchParams>> = crate::cpu::kernels::BATCHES
-            .iter()
-            .map(|&(d, class)| {
-                Buffer::from_slice(
-                    gpu,
-                    &[BatchParams {
-                        dir: d as u32,
-                        class,
-                    }],
-                )
-            })
-            .collect::<gpgpu_core::Result<_>>()?;
-
-        let mut step_groups = Vec::with_capacity(6);
-        for cur in 0..3 {
-            for prev in (0..3).filter(|&p| p != cur) {
-                debug_assert_eq!(group_index(cur, prev), step_groups.len());
-                step_groups.push(layout_kernel.bind(&[
-                    pos[cur].binding(),
-                    pos[3 - cur - prev].binding(),
-                    pos[prev].binding(),
-                    rest.binding(),
-                    alive.binding(),
-                    marks.binding(),
-                    pin_group.binding(),
-                    tether_anchor.binding(),
-                    tether_length.binding(),
-                    lambda.binding(),
-                    cell_force.binding(),
-                    split.binding(),
-                ])?);
-            }
-        }
-        let input_group = layout_kernel.bind_group(
-            1,
-            &[
-                params.binding_bytes(0, size_of::<SimParams>() as u64)?,
-                colliders.binding_bytes(0, strides.colliders)?,
-                pins.binding_bytes(0, strides.pins)?,
-            ],
-        )?;
-        let batch_groups = batch_bufs
-            .iter()
-            .map(|b| layout_kernel.bind_group(2, &[b.binding()]))
-            .collect::<gpgpu_core::Result<Vec<_>>>()?;
-        let frame_group = k.save.bind(&[
-            pos[0].binding(),
-            pos[1].binding(),
-            alive.binding(),
-            backup_pos.binding(),
-            backup_prev.binding(),
-            backup_alive.binding(),
-            partial_buf.binding(),
-            ring.binding(),
-            state.binding(),
-            frame_flags.binding(),
-            ctl.binding(),
-        ])?;
-        let gate_group = k.gate.bind(&[
-            state.binding(),
-            args.binding(),
-            args_real.binding(),
-            frame_flags.binding(),
-            ring.binding(),
-            ctl.binding(),
-        ])?;
+        let b = Buffers::new(gpu, &cloth, tuning, cap)?;
+        let g = Groups::new(&k, &b)?;
 
         // The initial metrics seed the slot a sleeping frame repeats.
         let h_sub = cloth.substep_len();
         let last = measure(&cloth, &cloth.colliders_at(0.0, h_sub), h_sub);
-        ring.write(
+        let initial_constraints = cloth.alive_count().iter().sum();
+        b.frame.ring.write(
             cap as usize * SLOT,
-            &metrics_slot(&last, cloth.alive_count().iter().sum()),
+            &metrics_slot(&last, initial_constraints),
         )?;
 
-        let initial_constraints = cloth.alive_count().iter().sum();
-        let mut solver = GpuSolver {
+        let solver = GpuSolver {
             gpu: gpu.clone(),
             cloth,
             synced: true,
             k,
-            b: Buffers {
-                pos,
-                alive,
-                backup_pos,
-                backup_prev,
-                backup_alive,
-                params,
-                colliders,
-                pins,
-                ring,
-                state,
-                frame_flags,
-                args,
-                _rest: vec![rest, cell_force],
-                _u32s: vec![marks, pin_group, tether_anchor, args_real],
-                _f32s: vec![tether_length, lambda, split, partial_buf],
-                _uniforms: batch_bufs,
-                _ctl: ctl,
-            },
+            b,
+            g,
             plan,
-            step_groups,
-            input_group,
-            batch_groups,
-            frame_group,
-            gate_group,
-            strides,
             cap,
             prepared: 0,
             recorded: 0,
@@ -473,85 +137,54 @@ impl GpuSolver {
             initial_constraints,
             last,
         };
-        if f & flags::TEARING == 0 && method == SolverMethod::Jacobi {
-            // Without tearing the topology never changes: the split counts are made once.
-            solver.write_inputs(0, 1)?;
-            let mut rec = gpu.recorder();
-            let off = solver.offsets(0);
-            let direct = fold((n as u64).div_ceil(WG as u64))?;
-            rec.dispatch_with_offsets(
-                solver.kernel(PassKind::Split)?,
-                &[
-                    &solver.step_groups[group_index(0, 1)],
-                    &solver.input_group,
-                    &solver.batch_groups[0],
-                ],
-                &off,
-                direct,
-            )?;
-            rec.run()?;
+        if cfg.flags & flags::TEARING == 0 && cfg.method == SolverMethod::Jacobi {
+            solver.split_counts_once()?;
         }
         Ok(solver)
     }
 
-    fn kernel(&self, kind: PassKind) -> gpgpu_core::Result<&Kernel> {
-        let at = PassKind::ALL.iter().position(|&k| k == kind);
-        at.and_then(|i| self.k.passes[i].as_ref()).ok_or_else(|| {
-            gpgpu_core::Error::invalid(format!("cloth pass {kind:?} was not planned"))
-        })
+    /// Makes the split counts once, where the topology never changes (no tearing).
+    fn split_counts_once(&self) -> gpgpu_core::Result<()> {
+        self.write_inputs(0, 1)?;
+        let mut rec = self.gpu.recorder();
+        let groups = fold(
+            &self.gpu,
+            &self.cloth,
+            (self.cloth.len() as u64).div_ceil(WG as u64),
+        )?;
+        rec.dispatch_with_offsets(
+            self.k.pass(PassKind::Split)?,
+            &[
+                &self.g.step[group_index(0, 1)],
+                &self.g.input,
+                &self.g.batch[0],
+            ],
+            &self.b.inputs.offsets(0),
+            groups,
+        )?;
+        rec.run()?;
+        Ok(())
     }
 
-    /// Dynamic offsets (bytes) of substep slot `slot`.
-    fn offsets(&self, slot: u64) -> [u32; 3] {
-        let s = &self.strides;
-        [
-            (slot * s.params) as u32,
-            (slot * s.colliders) as u32,
-            (slot * s.pins) as u32,
-        ]
-    }
-
-    /// Writes the substep inputs of `frames` frames starting at the current frame.
-    fn write_inputs(&mut self, first_frame: u64, frames: u32) -> gpgpu_core::Result<()> {
+    /// Writes the substep inputs of `frames` frames starting at frame `first_frame`.
+    fn write_inputs(&self, first_frame: u64, frames: u32) -> gpgpu_core::Result<()> {
         let substeps = self.cloth.scene().solver.substeps;
         let dt = self.cloth.scene().solver.dt;
-        let s = self.strides;
-        let slots = (frames * substeps) as usize;
-        let mut params = vec![0u8; slots * s.params as usize];
-        let mut colliders = vec![0u8; slots * s.colliders as usize];
-        let mut pins = vec![0u8; slots * s.pins as usize];
-        for f in 0..frames {
+        self.b.inputs.write((frames * substeps) as usize, |slot| {
+            let (f, sub) = (slot as u32 / substeps, slot as u32 % substeps);
             let t = (first_frame + f as u64) as f64 * dt;
-            for sub in 0..substeps {
-                let slot = (f * substeps + sub) as usize;
-                let inp = self.cloth.substep_inputs(t, sub);
-                let at = slot * s.params as usize;
-                params[at..at + size_of::<SimParams>()]
-                    .copy_from_slice(bytemuck::bytes_of(&inp.params));
-                let cb: &[u8] = bytemuck::cast_slice(&inp.colliders);
-                let at = slot * s.colliders as usize;
-                colliders[at..at + cb.len()].copy_from_slice(cb);
-                let pb: &[u8] = bytemuck::cast_slice(&inp.pin_offsets);
-                let at = slot * s.pins as usize;
-                pins[at..at + pb.len()].copy_from_slice(pb);
-            }
-        }
-        self.b.params.write(0, bytemuck::cast_slice(&params))?;
-        self.b
-            .colliders
-            .write(0, bytemuck::cast_slice(&colliders))?;
-        self.b.pins.write(0, bytemuck::cast_slice(&pins))?;
-        Ok(())
+            self.cloth.substep_inputs(t, sub)
+        })
     }
 
     /// Records frames `start..start + frames` of the prepared batch (inputs already written).
     fn record(&self, rec: &mut Recorder, start: u32, frames: u32) -> gpgpu_core::Result<()> {
         let substeps = self.cloth.scene().solver.substeps;
-        let args = &self.b.args;
+        let args = &self.b.dispatch.args;
         for fr in start..start + frames {
-            rec.dispatch(&self.k.gate, &[&self.gate_group], [1, 1, 1])?;
-            let first = self.offsets((fr * substeps) as u64);
-            let frame_groups = [&self.frame_group, &self.input_group];
+            rec.dispatch(&self.k.gate, &[&self.g.gate], [1, 1, 1])?;
+            let first = self.b.inputs.offsets((fr * substeps) as u64);
+            let frame_groups = [&self.g.frame, &self.g.input];
             rec.dispatch_indirect_with_offsets(
                 &self.k.save,
                 &frame_groups,
@@ -566,18 +199,18 @@ impl GpuSolver {
                     _ => ARG_PARTICLES,
                 };
                 rec.dispatch_indirect_with_offsets(
-                    self.kernel(pass.kind)?,
+                    self.k.pass(pass.kind)?,
                     &[
-                        &self.step_groups[group_index(pass.cur, pass.prev)],
-                        &self.input_group,
-                        &self.batch_groups[pass.batch],
+                        &self.g.step[group_index(pass.cur, pass.prev)],
+                        &self.g.input,
+                        &self.g.batch[pass.batch],
                     ],
-                    &self.offsets((fr * substeps + pass.sub) as u64),
+                    &self.b.inputs.offsets((fr * substeps + pass.sub) as u64),
                     args,
                     arg,
                 )?;
             }
-            let last = self.offsets((fr * substeps + substeps - 1) as u64);
+            let last = self.b.inputs.offsets((fr * substeps + substeps - 1) as u64);
             rec.dispatch_indirect_with_offsets(
                 &self.k.partial,
                 &frame_groups,
@@ -641,8 +274,8 @@ impl GpuSolver {
             }
             self.wake_requested = false;
         }
-        self.b.frame_flags.write(0, &ff)?;
-        self.b.state.write(ST_SLOT, &[0])?;
+        self.b.frame.frame_flags.write(0, &ff)?;
+        self.b.frame.state.write(ST_SLOT, &[0])?;
         self.prepared = frames;
         self.recorded = 0;
         Ok(())
@@ -654,8 +287,8 @@ impl GpuSolver {
         self.record(&mut rec, 0, frames).map_err(gerr)?;
         rec.run().map_err(gerr)?;
         self.synced = false;
-        let ring = self.b.ring.read_blocking().map_err(gerr)?;
-        let state = self.b.state.read_blocking().map_err(gerr)?;
+        let ring = self.b.frame.ring.read_blocking().map_err(gerr)?;
+        let state = self.b.frame.state.read_blocking().map_err(gerr)?;
         let dt = self.cloth.scene().solver.dt;
         for k in 0..frames as usize {
             let s = &ring[k * SLOT..(k + 1) * SLOT];
@@ -686,11 +319,12 @@ impl GpuSolver {
     /// Puts back the state saved at the start of the failed frame and clears the halt.
     fn restore(&mut self) -> gpgpu_core::Result<()> {
         let mut rec = self.gpu.recorder();
-        rec.copy(&self.b.backup_pos, &self.b.pos[0])?;
-        rec.copy(&self.b.backup_prev, &self.b.pos[1])?;
-        rec.copy(&self.b.backup_alive, &self.b.alive)?;
+        let (f, s) = (&self.b.frame, &self.b.state);
+        rec.copy(&f.backup_pos, &s.pos[0])?;
+        rec.copy(&f.backup_prev, &s.pos[1])?;
+        rec.copy(&f.backup_alive, &s.alive)?;
         rec.run()?;
-        self.b.state.write(ST_FAILED, &[0])?;
+        self.b.frame.state.write(ST_FAILED, &[0])?;
         self.synced = false;
         Ok(())
     }
@@ -761,9 +395,10 @@ impl Solver for GpuSolver {
 
     fn sync(&mut self) -> Result<&Cloth> {
         if !self.synced {
-            self.cloth.pos = self.b.pos[0].read_blocking().map_err(gerr)?;
-            self.cloth.prev = self.b.pos[1].read_blocking().map_err(gerr)?;
-            self.cloth.alive = self.b.alive.read_blocking().map_err(gerr)?;
+            let s = &self.b.state;
+            self.cloth.pos = s.pos[0].read_blocking().map_err(gerr)?;
+            self.cloth.prev = s.pos[1].read_blocking().map_err(gerr)?;
+            self.cloth.alive = s.alive.read_blocking().map_err(gerr)?;
             self.synced = true;
         }
         Ok(&self.cloth)

@@ -142,19 +142,28 @@ pub(super) fn fuses_constrain(method: SolverMethod, iterations: u32, f: u32) -> 
         && f & (flags::TETHERS | flags::COLLIDERS) != 0
 }
 
+/// Whether a frame of `plan` needs `kind`'s kernel: the passes it dispatches, the split counts
+/// of the Jacobi solver (made once up front where the topology cannot change), and `integrate`
+/// where nothing else would give the step bind groups their layout.
+pub(super) fn needs(plan: &[Pass], method: SolverMethod, kind: PassKind) -> bool {
+    plan.iter().any(|p| p.kind == kind)
+        || (kind == PassKind::Split && method == SolverMethod::Jacobi)
+        || (kind == PassKind::Integrate && plan.is_empty() && method != SolverMethod::Jacobi)
+}
+
 /// Index of the step bind group whose `pos_in` is buffer `cur` and `prev` buffer `prev`.
 pub(super) fn group_index(cur: usize, prev: usize) -> usize {
     cur * 2 + if prev > cur { prev - 1 } else { prev }
 }
 
 /// The binding (0 `pos_in`, 1 `pos_out`, 2 `prev`) that holds position buffer `buffer`.
-pub(super) fn binding_of(buffer: usize, cur: usize, prev: usize) -> f64 {
+pub(super) fn binding_of(buffer: usize, cur: usize, prev: usize) -> u32 {
     if buffer == cur {
-        0.0
+        0
     } else if buffer == prev {
-        2.0
+        2
     } else {
-        1.0
+        1
     }
 }
 
@@ -217,9 +226,9 @@ mod tests {
         let want = [(2, 0), (1, 2), (1, 0), (2, 1)];
         assert_eq!(ends, want.into_iter().collect(), "{ends:?}");
         for (cur, prev) in [(0, 1), (1, 0), (2, 1)] {
-            assert_eq!(binding_of(cur, cur, prev), 0.0);
-            assert_eq!(binding_of(prev, cur, prev), 2.0);
-            assert_eq!(binding_of(3 - cur - prev, cur, prev), 1.0);
+            assert_eq!(binding_of(cur, cur, prev), 0);
+            assert_eq!(binding_of(prev, cur, prev), 2);
+            assert_eq!(binding_of(3 - cur - prev, cur, prev), 1);
         }
         let idx: std::collections::HashSet<_> = (0..3)
             .flat_map(|c| {

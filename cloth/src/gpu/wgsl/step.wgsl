@@ -1,6 +1,7 @@
 // The passes of one substep, one invocation per particle (or per cell), ported line by line from
 // cloth::cpu::kernels. Feature switches are overrides, so a scene compiles only what it uses.
-// The including header defines TILE_W and TILE_H, integrate_jacobi's tile (cloth::gpu::Tuning).
+// The kernel spec defines TILE_W and TILE_H, integrate_jacobi's tile (cloth::gpu::Tuning), as
+// `const`s: SLOTS, made from them, sizes function-scope arrays, which an override cannot.
 #include "gpgpu/index.wgsl"
 #include "cloth/inputs.wgsl"
 
@@ -102,8 +103,8 @@ fn aero(a: vec3<f32>, b: vec3<f32>, c: vec3<f32>, vel: vec3<f32>, wind: vec3<f32
 
 // What the Verlet step makes of particle i (w: its inverse mass), read from the state before it:
 // the integrate pass stores it, integrate_jacobi recomputes it for each neighbour instead.
-// A particle in no pin group keeps its inverse mass in pos.w (see GpuSolver::build), which
-// saves reading `rest` for it: a sixth of the fused pass's memory traffic.
+// A particle in no pin group keeps its inverse mass in pos.w (set when the state is uploaded),
+// which saves reading `rest` for it: a sixth of the fused pass's memory traffic.
 fn predict(i: u32) -> vec4<f32> {
     let cur = pos_in[i];
     let old = cur.xyz;
