@@ -4,8 +4,8 @@ mod common;
 
 use common::{gpu, skip};
 use gpgpu::core::{
-    Buffer, Error, Gpu, GpuOptions, KernelSpec, PingPong, SamplerDesc, TexFormat, Texture, Value,
-    TimingSource,
+    Buffer, Error, Gpu, GpuOptions, KernelSpec, PingPong, SamplerDesc, TexFormat, Texture,
+    TimingSource, Value,
 };
 
 const LENGTHS: [usize; 5] = [1, 255, 256, 257, 1_000_003];
@@ -118,7 +118,9 @@ fn sizes_past_the_limits_are_refused_naming_the_limit() {
 #[test]
 fn wgsl_compile_errors_carry_the_line() {
     let src = "@group(0) @binding(0) var<storage, read_write> o: array<u32>;\n\n@compute @workgroup_size(1)\nfn main() {\n    o[0] = undefined_thing + 1u;\n}\n";
-    let e = gpu().kernel(&KernelSpec::new("bad.wgsl", src, "main")).unwrap_err();
+    let e = gpu()
+        .kernel(&KernelSpec::new("bad.wgsl", src, "main"))
+        .unwrap_err();
     match &e {
         Error::ShaderCompile { location, .. } => {
             assert_eq!(location.file, "bad.wgsl");
@@ -147,7 +149,11 @@ fn wgsl_compile_errors_carry_the_line() {
     assert!(e.to_string().contains("user/test/broken.wgsl:2"), "{e}");
 
     let e = gpu()
-        .kernel(&KernelSpec::new("k", "@compute @workgroup_size(1) fn main() {}", "nope"))
+        .kernel(&KernelSpec::new(
+            "k",
+            "@compute @workgroup_size(1) fn main() {}",
+            "nope",
+        ))
         .unwrap_err();
     assert!(
         matches!(e, Error::NoEntryPoint { .. }) && e.to_string().contains("main"),
@@ -174,7 +180,9 @@ fn validation_errors_are_returned_not_panicked() {
     // A uniform binding past max_uniform_buffer_binding_size passes our own checks and is
     // refused by wgpu's validation: it must come back as an error value.
     let src = "struct Big { v: array<vec4<f32>, 4096> }\n@group(0) @binding(0) var<uniform> u: Big;\n@group(0) @binding(1) var<storage, read_write> o: array<f32>;\n@compute @workgroup_size(1) fn main() { o[0] = u.v[0].x; }\n";
-    let k = gpu().kernel(&KernelSpec::new("uniform.wgsl", src, "main")).unwrap();
+    let k = gpu()
+        .kernel(&KernelSpec::new("uniform.wgsl", src, "main"))
+        .unwrap();
     let too_big = Buffer::<f32>::zeroed(
         gpu(),
         (gpu().limits().max_uniform_buffer_binding_size as usize) / 4 + 64,
@@ -223,7 +231,11 @@ fn pingpong_100_swaps_match_the_closed_form() {
     .unwrap();
     let binds = pp
         .bind(&kernel, |r, w| {
-            vec![("src", r.binding()), ("dst", w.binding()), ("p", p.binding())]
+            vec![
+                ("src", r.binding()),
+                ("dst", w.binding()),
+                ("p", p.binding()),
+            ]
         })
         .unwrap();
     let mut rec = gpu().recorder();
@@ -292,7 +304,9 @@ const IOTA: &str = "#include \"gpgpu/index.wgsl\"\n@group(0) @binding(0) var<sto
 fn dispatches_past_the_per_dimension_limit_are_folded() {
     let max = gpu().limits().max_compute_workgroups_per_dimension as usize;
     let n = max + 4321;
-    let k = gpu().kernel(&KernelSpec::new("iota", IOTA, "iota")).unwrap();
+    let k = gpu()
+        .kernel(&KernelSpec::new("iota", IOTA, "iota"))
+        .unwrap();
     let o = Buffer::<u32>::zeroed(gpu(), n).unwrap();
     let bg = k.bind(&[o.binding()]).unwrap();
     let mut rec = gpu().recorder();
@@ -391,7 +405,9 @@ fn textures_store_sample_and_round_trip() {
     let store = "@group(0) @binding(0) var t: texture_storage_2d<r32float, write>;\n@compute @workgroup_size(8, 8) fn main(@builtin(global_invocation_id) g: vec3<u32>) { if g.x < 13u && g.y < 7u { textureStore(t, g.xy, vec4<f32>(f32(g.x) + 100.0 * f32(g.y), 0.0, 0.0, 1.0)); } }\n";
     let t = Texture::new_2d(gpu(), 13, 7, TexFormat::R32Float).unwrap();
     assert!(t.is_storage());
-    let k = gpu().kernel(&KernelSpec::new("store", store, "main")).unwrap();
+    let k = gpu()
+        .kernel(&KernelSpec::new("store", store, "main"))
+        .unwrap();
     let bg = k.bind(&[t.binding()]).unwrap();
     let mut rec = gpu().recorder();
     rec.dispatch_grid(&k, &[&bg], [13, 7, 1]).unwrap();
@@ -404,7 +420,9 @@ fn textures_store_sample_and_round_trip() {
     vol.upload(&texels).unwrap();
     assert_eq!(vol.download::<u8>().unwrap(), texels);
     let sample = "@group(0) @binding(0) var v: texture_3d<f32>;\n@group(0) @binding(1) var s: sampler;\n@group(0) @binding(2) var<storage, read_write> o: array<f32>;\n@compute @workgroup_size(1) fn main() {\n  o[0] = textureSampleLevel(v, s, vec3<f32>(0.625, 0.5, 0.25), 0.0).r;\n  o[1] = textureSampleLevel(v, s, vec3<f32>(0.75, 0.5, 0.5), 0.0).r;\n}\n";
-    let k = gpu().kernel(&KernelSpec::new("sample", sample, "main")).unwrap();
+    let k = gpu()
+        .kernel(&KernelSpec::new("sample", sample, "main"))
+        .unwrap();
     let sampler = gpu().sampler(SamplerDesc {
         linear: true,
         repeat: false,

@@ -11,17 +11,22 @@ host_struct! {
     struct Params { n: u32, shift: u32 }
 }
 
-const HISTOGRAM: KernelSpec =
-    KernelSpec::new("histogram.wgsl", include_str!("histogram.wgsl"), "histogram")
-        .includes(&["gpgpu/index.wgsl"])
-        .bindings(&[
-            BindingSpec::read::<u32>("values"),
-            BindingSpec::read_write::<u32>("bins"),
-            BindingSpec::uniform::<Params>("params"),
-        ]);
+const HISTOGRAM: KernelSpec = KernelSpec::new(
+    "histogram.wgsl",
+    include_str!("histogram.wgsl"),
+    "histogram",
+)
+.includes(&["gpgpu/index.wgsl"])
+.bindings(&[
+    BindingSpec::read::<u32>("values"),
+    BindingSpec::read_write::<u32>("bins"),
+    BindingSpec::uniform::<Params>("params"),
+]);
 
 fn run(n: usize) -> Result<(), Box<dyn std::error::Error>> {
-    let values: Vec<u32> = (0..n as u32).map(|i| i.wrapping_mul(2_654_435_761) ^ (i >> 3)).collect();
+    let values: Vec<u32> = (0..n as u32)
+        .map(|i| i.wrapping_mul(2_654_435_761) ^ (i >> 3))
+        .collect();
     let shift = 8;
     let gpu = Gpu::new()?;
     let kernel = gpu.kernel(&HISTOGRAM)?;
@@ -43,14 +48,26 @@ fn run(n: usize) -> Result<(), Box<dyn std::error::Error>> {
         want[((v >> shift) & 255) as usize] += 1;
     }
     let got = bins.read_blocking()?;
-    println!("histogram of {n} values on {}: {} bins differ", gpu.info().name, got.iter().zip(&want).filter(|(a, b)| a != b).count());
+    println!(
+        "histogram of {n} values on {}: {} bins differ",
+        gpu.info().name,
+        got.iter().zip(&want).filter(|(a, b)| a != b).count()
+    );
     if got != want {
         return Err("GPU and CPU twin differ".into());
     }
     // The mistake the layer catches at bind time: bins too small for the shader.
     let small = Buffer::<u32>::zeroed_labelled(&gpu, "small", 16)?;
-    let e = kernel.bind_named(&[("values", vb.binding()), ("bins", small.binding()), ("params", params.binding())]);
-    println!("binding 16 words as `bins`: {}", e.as_ref().map_or_else(|e| e.to_string(), |_| "accepted".into()));
+    let e = kernel.bind_named(&[
+        ("values", vb.binding()),
+        ("bins", small.binding()),
+        ("params", params.binding()),
+    ]);
+    println!(
+        "binding 16 words as `bins`: {}",
+        e.as_ref()
+            .map_or_else(|e| e.to_string(), |_| "accepted".into())
+    );
     if e.is_ok() {
         return Err("a 16-word buffer was accepted for 256 bins".into());
     }
@@ -58,7 +75,11 @@ fn run(n: usize) -> Result<(), Box<dyn std::error::Error>> {
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    run(std::env::args().nth(1).map(|s| s.parse()).transpose()?.unwrap_or(1 << 22))
+    run(std::env::args()
+        .nth(1)
+        .map(|s| s.parse())
+        .transpose()?
+        .unwrap_or(1 << 22))
 }
 
 #[test]

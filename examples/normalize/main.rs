@@ -7,17 +7,23 @@
 use gpgpu_core::{BindingSpec, Buffer, Gpu, KernelSpec};
 use kernels::reduce::{ReduceOp, Reducer, SumMode};
 
-const NORMALIZE: KernelSpec = KernelSpec::new("normalize.wgsl", include_str!("normalize.wgsl"), "normalize")
-    .lib(&kernels::SHADERS)
-    .includes(&["gpgpu/index.wgsl", "kernels/reduce/result.wgsl"])
-    .bindings(&[
-        BindingSpec::read::<f32>("x"),
-        BindingSpec::read::<u32>("sumsq"),
-        BindingSpec::read_write::<f32>("y"),
-    ]);
+const NORMALIZE: KernelSpec = KernelSpec::new(
+    "normalize.wgsl",
+    include_str!("normalize.wgsl"),
+    "normalize",
+)
+.lib(&kernels::SHADERS)
+.includes(&["gpgpu/index.wgsl", "kernels/reduce/result.wgsl"])
+.bindings(&[
+    BindingSpec::read::<f32>("x"),
+    BindingSpec::read::<u32>("sumsq"),
+    BindingSpec::read_write::<f32>("y"),
+]);
 
 fn run(n: usize) -> Result<(), Box<dyn std::error::Error>> {
-    let x: Vec<f32> = (0..n).map(|i| ((i * 37) % 1001) as f32 * 0.01 - 5.0).collect();
+    let x: Vec<f32> = (0..n)
+        .map(|i| ((i * 37) % 1001) as f32 * 0.01 - 5.0)
+        .collect();
     let gpu = Gpu::new()?;
     let reducer = Reducer::new(&gpu)?;
     let kernel = gpu.kernel(&NORMALIZE)?;
@@ -37,9 +43,16 @@ fn run(n: usize) -> Result<(), Box<dyn std::error::Error>> {
     // The CPU twin: the norm in f64, each element divided by it.
     let norm = x.iter().map(|&v| v as f64 * v as f64).sum::<f64>().sqrt();
     let got = yb.read_blocking()?;
-    let err = got.iter().zip(&x).map(|(g, &v)| (*g as f64 - v as f64 / norm).abs()).fold(0.0, f64::max);
+    let err = got
+        .iter()
+        .zip(&x)
+        .map(|(g, &v)| (*g as f64 - v as f64 / norm).abs())
+        .fold(0.0, f64::max);
     let len2: f64 = got.iter().map(|&v| v as f64 * v as f64).sum();
-    println!("normalize n={n} on {}: max |gpu - cpu| = {err:e}, |y|^2 = {len2}", gpu.info().name);
+    println!(
+        "normalize n={n} on {}: max |gpu - cpu| = {err:e}, |y|^2 = {len2}",
+        gpu.info().name
+    );
     if err > 1e-6 || (len2 - 1.0).abs() > 1e-4 {
         return Err(format!("GPU and CPU twin differ by {err} (|y|^2 = {len2})").into());
     }
@@ -47,7 +60,11 @@ fn run(n: usize) -> Result<(), Box<dyn std::error::Error>> {
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    run(std::env::args().nth(1).map(|s| s.parse()).transpose()?.unwrap_or(1 << 20))
+    run(std::env::args()
+        .nth(1)
+        .map(|s| s.parse())
+        .transpose()?
+        .unwrap_or(1 << 20))
 }
 
 #[test]

@@ -31,7 +31,10 @@ fn run(n: usize) -> Result<(), Box<dyn std::error::Error>> {
     let y0: Vec<f32> = (0..n).map(|i| (i % 7) as f32).collect();
     let gpu = Gpu::new()?;
     let kernel = gpu.kernel(&SAXPY)?;
-    let (xb, yb) = (Buffer::from_slice(&gpu, &x)?, Buffer::from_slice(&gpu, &y0)?);
+    let (xb, yb) = (
+        Buffer::from_slice(&gpu, &x)?,
+        Buffer::from_slice(&gpu, &y0)?,
+    );
     let args = [("a", Value::F32(a)), ("n", Value::U32(n as u32))];
     let bind = kernel.bind_named(&[
         ("x", xb.binding()),
@@ -44,25 +47,51 @@ fn run(n: usize) -> Result<(), Box<dyn std::error::Error>> {
     let gpu_y = yb.read_blocking()?;
 
     // The same kernel from its expression: the layer writes index, bounds check and bindings.
-    let ew = Elementwise::new(&gpu, "saxpy", "x: array<f32>, a: f32", "y: array<f32>", "y = a * x + y;")?;
+    let ew = Elementwise::new(
+        &gpu,
+        "saxpy",
+        "x: array<f32>, a: f32",
+        "y: array<f32>",
+        "y = a * x + y;",
+    )?;
     let yb2 = Buffer::from_slice(&gpu, &y0)?;
-    ew.run(&ElementwiseArgs::new().array("x", &xb).scalar("a", a).array("y", &yb2))?;
+    ew.run(
+        &ElementwiseArgs::new()
+            .array("x", &xb)
+            .scalar("a", a)
+            .array("y", &yb2),
+    )?;
 
     let mut y = y0;
     saxpy_cpu(a, &x, &mut y);
     for (what, got) in [("kernel", gpu_y), ("elementwise", yb2.read_blocking()?)] {
-        let err = got.iter().zip(&y).map(|(g, c)| (g - c).abs()).fold(0.0, f32::max);
-        println!("saxpy ({what}) n={n} on {}: max |gpu - cpu| = {err:e}", gpu.info().name);
+        let err = got
+            .iter()
+            .zip(&y)
+            .map(|(g, c)| (g - c).abs())
+            .fold(0.0, f32::max);
+        println!(
+            "saxpy ({what}) n={n} on {}: max |gpu - cpu| = {err:e}",
+            gpu.info().name
+        );
         if err > 1e-6 {
             return Err(format!("{what}: GPU and CPU twin differ by {err}").into());
         }
     }
-    println!("kernel time {:?} ({:?})", timings.get("saxpy").unwrap_or_default(), timings.source);
+    println!(
+        "kernel time {:?} ({:?})",
+        timings.get("saxpy").unwrap_or_default(),
+        timings.source
+    );
     Ok(())
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    run(std::env::args().nth(1).map(|s| s.parse()).transpose()?.unwrap_or(1_000_003))
+    run(std::env::args()
+        .nth(1)
+        .map(|s| s.parse())
+        .transpose()?
+        .unwrap_or(1_000_003))
 }
 
 #[test]

@@ -155,7 +155,7 @@ fn reads(body: &str, name: &str) -> bool {
         [] => false,
         [e] => {
             let rest = body[*e..].trim_start();
-            !(rest.starts_with('=') && !rest.starts_with("=="))
+            !rest.starts_with('=') || rest.starts_with("==")
         }
         _ => true,
     }

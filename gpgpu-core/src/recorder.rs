@@ -340,7 +340,7 @@ impl Recorder {
     }
 
     /// Dispatches `groups` workgroups with dynamic offsets (bytes) for the kernel's dynamic
-    /// bindings, group by group in binding order (see [`Gpu::kernel_dynamic`]).
+    /// bindings, group by group in binding order (named in [`crate::KernelOptions::dynamic`]).
     pub fn dispatch_with_offsets(
         &mut self,
         kernel: &Kernel,

@@ -179,7 +179,11 @@ fn measure(gpu: &Gpu, op: BenchOp, size: usize, s: &Settings) -> Result<Outcome>
             let (timing, passes) = if op == BenchOp::Copy {
                 (time_gpu(gpu, w, r, true, |rec| rec.copy(&src, &dst))?, 1)
             } else {
-                let k: Kernel = gpu.kernel(&gpgpu_core::KernelSpec::new("kernel_copy.wgsl", KERNEL_COPY, "copy4"))?;
+                let k: Kernel = gpu.kernel(&gpgpu_core::KernelSpec::new(
+                    "kernel_copy.wgsl",
+                    KERNEL_COPY,
+                    "copy4",
+                ))?;
                 let bind = k.bind(&[src.binding(), dst.binding()])?;
                 let n4 = (padded / 4) as u64;
                 (

@@ -92,14 +92,12 @@ pub(crate) fn front(registry: &crate::shader::Registry, spec: &KernelSpec<'_>) -
             e.message().to_string(),
         )
     })?;
-    let validate = |m: &naga::Module| {
-        naga::valid::Validator::new(
-            naga::valid::ValidationFlags::all(),
-            naga::valid::Capabilities::all(),
-        )
-        .validate(m)
-    };
-    let info = validate(&module).map_err(|e| {
+    let info = naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        naga::valid::Capabilities::all(),
+    )
+    .validate(&module)
+    .map_err(|e| {
         compile_error(
             label,
             &exp,
@@ -143,13 +141,13 @@ pub(crate) fn front(registry: &crate::shader::Registry, spec: &KernelSpec<'_>) -
                 }
             )));
         };
-        let fits = match (override_kind(&module, o), v) {
-            (Some(OverrideKind::Bool), Value::Bool(_)) => true,
-            (Some(OverrideKind::Scalar(ScalarKind::U32)), Value::U32(_)) => true,
-            (Some(OverrideKind::Scalar(ScalarKind::I32)), Value::I32(_)) => true,
-            (Some(OverrideKind::Scalar(ScalarKind::F32)), Value::F32(_)) => true,
-            _ => false,
-        };
+        let fits = matches!(
+            (override_kind(&module, o), v),
+            (Some(OverrideKind::Bool), Value::Bool(_))
+                | (Some(OverrideKind::Scalar(ScalarKind::U32)), Value::U32(_))
+                | (Some(OverrideKind::Scalar(ScalarKind::I32)), Value::I32(_))
+                | (Some(OverrideKind::Scalar(ScalarKind::F32)), Value::F32(_))
+        );
         if !fits {
             return Err(Error::invalid(format!(
                 "{label}: `override {k}` is {} in WGSL, given {} {}",
