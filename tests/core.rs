@@ -267,7 +267,7 @@ fn one_submit_with_1000_dispatches() {
 #[test]
 fn kernels_compile_once_per_source_entry_and_constants() {
     // A Gpu of its own: the shared one's cache grows while other tests run beside this one.
-    let gpu = Gpu::new().unwrap();
+    let gpu = gpgpu_core::testing::new_gpu();
     let gpu = || &gpu;
     let before = gpu().compiled_kernels();
     let a = gpu()

@@ -1,15 +1,8 @@
 //! The GPU solver against its CPU twin, scene feature by scene feature, on whatever adapter is
 //! present (lavapipe in CI, llvmpipe with WGPU_BACKEND=gl).
 
-use std::sync::OnceLock;
-
 use cloth::{CpuSolver, FrameMetrics, GpuSolver, Scene, Solver};
-use gpgpu_core::Gpu;
-
-fn gpu() -> &'static Gpu {
-    static G: OnceLock<Gpu> = OnceLock::new();
-    G.get_or_init(|| Gpu::new().unwrap_or_else(|e| panic!("tests need a GPU adapter: {e}")))
-}
+use gpgpu_core::testing::gpu;
 
 struct Compared {
     max_diff: f64,

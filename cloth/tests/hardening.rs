@@ -3,10 +3,8 @@
 //! parses is valid, finite and round-trips), non-finite values refused, and the solvers
 //! deterministic: the same scene run twice gives bit-identical states on one adapter.
 
-use std::sync::OnceLock;
-
 use cloth::{CpuSolver, GpuSolver, Scene, Solver};
-use gpgpu_core::Gpu;
+use gpgpu_core::testing::gpu;
 use proptest::prelude::*;
 
 /// Case counts scale with `HARDENING_SCALE` (default 1), for long fuzzing runs by hand.
@@ -15,14 +13,6 @@ fn scaled(n: u32) -> u32 {
         .ok()
         .and_then(|s| s.parse::<u32>().ok())
         .map_or(n, |k| n.saturating_mul(k.max(1)))
-}
-
-fn gpu() -> &'static Gpu {
-    static GPU: OnceLock<Gpu> = OnceLock::new();
-    GPU.get_or_init(|| match Gpu::new() {
-        Ok(g) => g,
-        Err(e) => panic!("these tests need a GPU adapter: {e}"),
-    })
 }
 
 fn builtins() -> Vec<&'static str> {

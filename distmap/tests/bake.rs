@@ -8,12 +8,9 @@ use distmap::{
     voxel,
 };
 use gpgpu_core::Gpu;
+use gpgpu_core::testing::gpu;
 use kernels::edt::{JfaVariant, Method};
 use rand::{Rng, SeedableRng, rngs::StdRng};
-
-fn gpu() -> Gpu {
-    Gpu::new().expect("a GPU adapter (lavapipe on CI)")
-}
 
 /// Software adapters compute square roots correctly rounded, as the CPU does; hardware ones
 /// may be an ulp off, which the rounding margins absorb but which can move a value by one
@@ -73,8 +70,8 @@ fn assert_same(c: &distmap::Baked, q: &distmap::Baked, exact: bool, what: &str) 
 #[test]
 fn gpu_exact_bake_equals_cpu_exact_bake() {
     let g = gpu();
-    let baker = Baker::new(&g).unwrap();
-    let exact = exact_sqrt(&g);
+    let baker = Baker::new(g).unwrap();
+    let exact = exact_sqrt(g);
     for (name, h) in inputs() {
         for (depth, bump, wrap, floor) in
             [(7, 1.0, false, 0), (16, 0.25, true, 2), (5, 2.5, false, 1)]
@@ -105,7 +102,7 @@ fn gpu_exact_bake_equals_cpu_exact_bake() {
 #[test]
 fn gpu_jump_flooding_bakes_equal_cpu_ones() {
     let g = gpu();
-    let baker = Baker::new(&g).unwrap();
+    let baker = Baker::new(g).unwrap();
     let h = HeightMap::pattern(Pattern::Cobbles, 45, 38).unwrap();
     for v in [
         JfaVariant::Jfa,
@@ -121,7 +118,7 @@ fn gpu_jump_flooding_bakes_equal_cpu_ones() {
         };
         let c = bake_cpu(&h, &opts).unwrap();
         let q = baker.bake(&h, &opts).unwrap();
-        assert_same(&c, &q, exact_sqrt(&g), &format!("{v:?}"));
+        assert_same(&c, &q, exact_sqrt(g), &format!("{v:?}"));
     }
     let err = baker
         .bake(
@@ -139,7 +136,7 @@ fn gpu_jump_flooding_bakes_equal_cpu_ones() {
 #[test]
 fn gpu_bakes_are_bit_identical_run_to_run() {
     let g = gpu();
-    let baker = Baker::new(&g).unwrap();
+    let baker = Baker::new(g).unwrap();
     let h = HeightMap::pattern(Pattern::Text, 64, 48).unwrap();
     for format in MapFormat::ALL {
         let opts = BakeOptions {
@@ -582,7 +579,7 @@ fn demo_height_maps_bake_the_same_on_gpu_and_cpu() {
         return;
     }
     let g = gpu();
-    let baker = Baker::new(&g).unwrap();
+    let baker = Baker::new(g).unwrap();
     for name in ["stone", "text", "fan", "nveye"] {
         let path = dir.join(format!("{name}-height.png"));
         if !path.exists() {
@@ -596,7 +593,7 @@ fn demo_height_maps_bake_the_same_on_gpu_and_cpu() {
         };
         let c = bake_cpu(&h, &opts).unwrap();
         let q = baker.bake(&h, &opts).unwrap();
-        assert_same(&c, &q, exact_sqrt(&g), name);
+        assert_same(&c, &q, exact_sqrt(g), name);
         let ms = |d: std::time::Duration| d.as_secs_f64() * 1e3;
         eprintln!(
             "{name} {}x{}x16: GPU {:.2} ms of GPU time ({:.1} ms wall), CPU {:.1} ms",

@@ -3,19 +3,13 @@
 //! linear search at grazing angles, the stone demo against the reference, and bad inputs.
 
 use std::path::PathBuf;
-use std::sync::OnceLock;
 
 use distmap::render::{
     Camera, Frame, Method, Metrics, ReferenceHits, Relief, Renderer, Scene, Settings, compare,
     refine_cpu, sphere_cpu, sweep,
 };
 use distmap::{BakeOptions, HeightMap, Pattern, bake_cpu};
-use gpgpu_core::Gpu;
-
-fn gpu() -> &'static Gpu {
-    static GPU: OnceLock<Gpu> = OnceLock::new();
-    GPU.get_or_init(|| Gpu::new().expect("tests need a GPU adapter"))
-}
+use gpgpu_core::testing::gpu;
 
 const W: u32 = 128;
 const H: u32 = 96;

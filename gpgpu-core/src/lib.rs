@@ -26,6 +26,8 @@ mod include;
 mod kernel;
 mod pingpong;
 mod recorder;
+#[cfg(feature = "testing")]
+pub mod testing;
 mod texture;
 pub mod tuning;
 mod warmup;

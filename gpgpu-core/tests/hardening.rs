@@ -4,11 +4,10 @@
 
 use std::collections::HashMap;
 
-use gpgpu_core::{Buffer, Error, Gpu, TexFormat, Texture, expand_includes};
+use gpgpu_core::{Buffer, Error, TexFormat, Texture, expand_includes};
 use proptest::prelude::*;
 
-mod common;
-use common::gpu;
+use gpgpu_core::testing::gpu;
 
 /// Case counts scale with `HARDENING_SCALE` (default 1), for long fuzzing runs by hand.
 fn scaled(n: u32) -> u32 {
@@ -160,7 +159,8 @@ fn allocating_until_a_bound_or_the_first_error_is_clean() {
 /// next call, never as a panic.
 #[test]
 fn a_destroyed_device_is_reported_by_the_next_call() {
-    let g = Gpu::new().unwrap();
+    // A Gpu of its own: this test destroys its device.
+    let g = gpgpu_core::testing::new_gpu();
     let b = Buffer::from_slice(&g, &[1u32, 2, 3, 4]).unwrap();
     g.device().destroy();
     let _ = g.device().poll(gpgpu_core::wgpu::PollType::Poll);

@@ -4,8 +4,7 @@
 
 use gpgpu_core::{Buffer, KernelDesc, KernelOptions};
 
-mod common;
-use common::gpu;
+use gpgpu_core::testing::gpu;
 
 // Each element i becomes TABLE[x[i]] plus the sum 0 + 1 + ... + x[i] from a loop, and a
 // workgroup array carries the values between invocations (each reads its neighbour's slot).

@@ -5,8 +5,7 @@ use std::time::{Duration, Instant};
 
 use gpgpu_core::{WARMUP_MAX, WARMUP_TIME, warm_up};
 
-mod common;
-use common::gpu;
+use gpgpu_core::testing::gpu;
 
 #[test]
 fn batches_grow_and_the_warm_up_ends_within_its_bounds() {

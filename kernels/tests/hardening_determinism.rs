@@ -2,7 +2,6 @@
 //! reduction (f32 Fast sums included, whose tree order is fixed), scans, stencil steps, and the
 //! EDT's distances and features, each computed twice by freshly built kernel objects.
 
-use gpgpu_core::Gpu;
 use kernels::edt::{Edt, Grid, JfaVariant, Mask, Method, Options};
 use kernels::reduce::{ReduceOp, Reducer, Scalar, SumMode};
 use kernels::scan::{ScanKind, Scanner};
@@ -22,7 +21,7 @@ fn bits(s: Scalar) -> u64 {
 
 #[test]
 fn reductions_scans_stencils_and_edt_repeat_bit_for_bit() {
-    let gpu = Gpu::new().unwrap();
+    let gpu = gpgpu_core::testing::gpu();
     let mut r = StdRng::seed_from_u64(42);
     // Mixed scales, so that the order of additions shows in the last bits.
     let xs: Vec<f32> = (0..(1 << 20) + 333)
@@ -31,7 +30,7 @@ fn reductions_scans_stencils_and_edt_repeat_bit_for_bit() {
     let ints: Vec<i32> = (0..100_003).map(|_| r.random()).collect();
 
     let run_all = || {
-        let red = Reducer::new(&gpu).unwrap();
+        let red = Reducer::new(gpu).unwrap();
         let mut out = Vec::new();
         for op in ReduceOp::ALL {
             for mode in [SumMode::Fast, SumMode::Accurate] {
@@ -41,7 +40,7 @@ fn reductions_scans_stencils_and_edt_repeat_bit_for_bit() {
                 out.push((bits(v.value), v.index));
             }
         }
-        let sc = Scanner::new(&gpu).unwrap();
+        let sc = Scanner::new(gpu).unwrap();
         let scan: Vec<u32> = sc
             .scan_slice(&xs, ScanKind::Inclusive)
             .unwrap()
@@ -49,7 +48,7 @@ fn reductions_scans_stencils_and_edt_repeat_bit_for_bit() {
             .map(f32::to_bits)
             .collect();
         let init = ndarray::Array2::from_shape_fn((97, 131), |(y, x)| xs[y * 131 + x]);
-        let st = Stencil::new(&gpu, 131, 97, Weights::heat(0.23), Boundary::Fixed(0.5)).unwrap();
+        let st = Stencil::new(gpu, 131, 97, Weights::heat(0.23), Boundary::Fixed(0.5)).unwrap();
         let field: Vec<u32> = st
             .run(init.view(), 25)
             .unwrap()
@@ -57,7 +56,7 @@ fn reductions_scans_stencils_and_edt_repeat_bit_for_bit() {
             .map(|v| v.to_bits())
             .collect();
         let mask = Mask::random(Grid::new3(48, 40, 12), 0.02, 9).unwrap();
-        let edt = Edt::new(&gpu).unwrap();
+        let edt = Edt::new(gpu).unwrap();
         let mut e = Vec::new();
         for (method, opts) in [
             (Method::Exact, Options::default()),

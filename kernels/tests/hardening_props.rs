@@ -7,20 +7,12 @@
 
 use std::sync::OnceLock;
 
-use gpgpu_core::Gpu;
+use gpgpu_core::testing::gpu;
 use kernels::edt::{Edt, Grid, JfaVariant, Mask, Method, Options, cpu as edt_cpu};
 use kernels::reduce::{self, ReduceOp, Reducer, Scalar, SumMode};
 use kernels::scan::{self, ScanKind, Scanner};
 use kernels::stencil::{self, Boundary, Stencil, Weights};
 use proptest::prelude::*;
-
-fn gpu() -> &'static Gpu {
-    static GPU: OnceLock<Gpu> = OnceLock::new();
-    GPU.get_or_init(|| match Gpu::new() {
-        Ok(g) => g,
-        Err(e) => panic!("these tests need a GPU adapter: {e}"),
-    })
-}
 
 fn reducer() -> &'static Reducer {
     static R: OnceLock<Reducer> = OnceLock::new();

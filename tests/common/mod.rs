@@ -4,18 +4,7 @@
 
 pub mod cli;
 
-use std::sync::OnceLock;
-
-use gpgpu::core::Gpu;
-
-/// The Gpu the rules pick (lavapipe in CI; llvmpipe with WGPU_BACKEND=gl).
-pub fn gpu() -> &'static Gpu {
-    static GPU: OnceLock<Gpu> = OnceLock::new();
-    GPU.get_or_init(|| match Gpu::new() {
-        Ok(g) => g,
-        Err(e) => panic!("tests need a GPU adapter: {e}"),
-    })
-}
+pub use gpgpu_core::testing::gpu;
 
 /// Prints why a test skips part of itself (the GL backend lacks some features).
 pub fn skip(what: &str) {

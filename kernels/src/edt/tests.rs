@@ -1,22 +1,12 @@
 //! GPU against CPU twins against the brute-force oracle, on whatever adapter is present
 //! (lavapipe in CI).
 
-use std::sync::OnceLock;
-
-use gpgpu_core::Gpu;
+use gpgpu_core::testing::gpu;
 use rand::rngs::SmallRng;
 use rand::{Rng, SeedableRng};
 
 use super::cpu;
 use super::*;
-
-fn gpu() -> &'static Gpu {
-    static GPU: OnceLock<Gpu> = OnceLock::new();
-    GPU.get_or_init(|| match Gpu::new() {
-        Ok(g) => g,
-        Err(e) => panic!("tests need a GPU adapter: {e}"),
-    })
-}
 
 fn edt(tuning: Tuning) -> Edt {
     Edt::new(gpu()).unwrap().with_tuning(tuning)
