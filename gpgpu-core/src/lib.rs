@@ -26,6 +26,7 @@ mod include;
 mod kernel;
 mod pingpong;
 mod recorder;
+pub mod stats;
 #[cfg(feature = "testing")]
 pub mod testing;
 mod texture;

@@ -1,4 +1,4 @@
-//! Median and spread of repeated timings.
+//! Median and spread of repeated timings, in seconds for the bench's tables and arithmetic.
 
 use std::time::Duration;
 
@@ -16,38 +16,16 @@ pub struct Stats {
 }
 
 impl Stats {
-    /// Statistics of `samples` (all zero when empty).
+    /// Statistics of `samples` (all zero when empty); the median is
+    /// [`gpgpu_core::stats::median`]'s.
     pub fn of(samples: &[Duration]) -> Self {
-        let mut s: Vec<f64> = samples.iter().map(|d| d.as_secs_f64()).collect();
-        s.sort_by(f64::total_cmp);
-        let n = s.len();
-        if n == 0 {
-            return Self {
-                median: 0.0,
-                min: 0.0,
-                max: 0.0,
-                n,
-            };
-        }
-        let median = if n % 2 == 1 {
-            s[n / 2]
-        } else {
-            0.5 * (s[n / 2 - 1] + s[n / 2])
-        };
+        let secs = |d: Option<&Duration>| d.map_or(0.0, Duration::as_secs_f64);
         Self {
-            median,
-            min: s[0],
-            max: s[n - 1],
-            n,
+            median: gpgpu_core::stats::median(samples).as_secs_f64(),
+            min: secs(samples.iter().min()),
+            max: secs(samples.iter().max()),
+            n: samples.len(),
         }
-    }
-    /// Median in microseconds.
-    pub fn median_us(&self) -> f64 {
-        self.median * 1e6
-    }
-    /// Median in milliseconds.
-    pub fn median_ms(&self) -> f64 {
-        self.median * 1e3
     }
 }
 

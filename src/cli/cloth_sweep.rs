@@ -102,16 +102,15 @@ fn simulate(
         if let Err(e) = solver.step_frames(n as u32, &mut metrics) {
             return Ok(Err(e));
         }
-        samples.push(start.elapsed().as_secs_f64() / n as f64);
+        samples.push(start.elapsed() / n as u32);
     }
-    samples.sort_by(f64::total_cmp);
     let device = solver.device();
     let cloth = match solver.sync() {
         Ok(c) => c,
         Err(e) => return Ok(Err(e)),
     };
     Ok(Ok(Outcome {
-        per_frame: samples.get(samples.len() / 2).copied().unwrap_or(0.0),
+        per_frame: gpgpu_core::stats::median(&samples).as_secs_f64(),
         max_strain: metrics.last().map_or(0.0, |m| m.max_strain()),
         positions: cloth.positions_world(),
         device,

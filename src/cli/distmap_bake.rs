@@ -146,13 +146,13 @@ fn repeat(
             clock = format!("CPU wall time ({} threads)", rayon::current_num_threads());
         }
     }
-    times.sort();
+    let (min, max) = (times.iter().min(), times.iter().max());
     println!(
         "{} repeats: median {:.4} ms, min {:.4} ms, max {:.4} ms of {clock}",
         times.len(),
-        ms(times[times.len() / 2]),
-        ms(times[0]),
-        ms(times[times.len() - 1])
+        ms(gpgpu_core::stats::median(&times)),
+        ms(min.copied().unwrap_or_default()),
+        ms(max.copied().unwrap_or_default())
     );
     Ok(())
 }

@@ -6,8 +6,8 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use clap::Args;
-use gpgpu::bench::stats::Stats;
 use gpgpu::fsutil;
+use gpgpu_core::stats::median;
 use gpgpu_core::{Gpu, warm_up};
 use kernels::edt::{Edt, ErrorReport, MAX_AXIS, Mask, Method, Options, Transform, cpu};
 use ndarray::{ArrayD, IxDyn};
@@ -186,6 +186,10 @@ fn summary(t: &Transform) -> String {
     }
 }
 
+fn ms(d: Duration) -> f64 {
+    d.as_secs_f64() * 1e3
+}
+
 /// Runs the CPU transform `reps` times and prints the median wall time.
 fn time_cpu(mask: &Mask, method: Method, opts: &Options, reps: usize) -> CliResult {
     let mut times = Vec::with_capacity(reps);
@@ -197,7 +201,7 @@ fn time_cpu(mask: &Mask, method: Method, opts: &Options, reps: usize) -> CliResu
     println!(
         "CPU wall time, median of {reps} ({} threads): {:.3} ms",
         rayon::current_num_threads(),
-        Stats::of(&times).median_ms()
+        ms(median(&times))
     );
     Ok(())
 }
@@ -246,10 +250,10 @@ fn time_gpu(edt: &Edt, mask: &Mask, method: Method, opts: &Options, reps: usize)
         "{} passes on {}, median of {reps} ({clock}): {:.3} ms",
         per_pass.len(),
         gpu.info().name,
-        Stats::of(&totals).median_ms()
+        ms(median(&totals))
     );
     for (name, v) in per_pass {
-        println!("  {:>9.3} ms  {name}", Stats::of(&v).median_ms());
+        println!("  {:>9.3} ms  {name}", ms(median(&v)));
     }
     Ok(())
 }

@@ -703,10 +703,14 @@ impl Renderer {
         times.sort();
         walls.sort();
         Ok(FrameTime {
-            median: times[times.len() / 2],
+            median: gpgpu_core::stats::median(&times),
             min: times[0],
             max: times[times.len() - 1],
-            wall: [walls[walls.len() / 2], walls[0], walls[walls.len() - 1]],
+            wall: [
+                gpgpu_core::stats::median(&walls),
+                walls[0],
+                walls[walls.len() - 1],
+            ],
             reps,
             source,
         })
