@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-pub use gpgpu_core::fsutil::{temp_name, write_atomic, write_atomic_with};
+pub use gpgpu_core::fsutil::{Overwrite, write_atomic, write_atomic_with};
 
 /// Refuses to replace an existing file unless `force`.
 pub fn check_overwrite(path: &Path, force: bool) -> Result<(), String> {

@@ -4,6 +4,7 @@
 
 use std::path::Path;
 
+use gpgpu_core::fsutil::{self, Overwrite};
 use plotters::prelude::*;
 
 /// One point of an error-against-time plot.
@@ -81,6 +82,7 @@ pub fn error_vs_time(
     title: &str,
     error_name: &str,
     points: &[Point],
+    overwrite: Overwrite,
 ) -> std::io::Result<()> {
     let (tlo, thi) = log_range(points.iter().map(|p| p.time));
     let (elo, ehi) = log_range(points.iter().map(|p| p.error));
@@ -161,7 +163,7 @@ pub fn error_vs_time(
             .map_err(err)?;
         root.present().map_err(err)?;
     }
-    crate::fsutil::write_atomic(path, svg.as_bytes())
+    fsutil::write_atomic(path, svg.as_bytes(), overwrite)
 }
 
 /// Time (y, log) against size (x, log), one line per series.
@@ -169,6 +171,7 @@ pub fn time_vs_size(
     path: &Path,
     title: &str,
     series: &[(String, Vec<(f64, f64)>)],
+    overwrite: Overwrite,
 ) -> std::io::Result<()> {
     let (xlo, xhi) = log_range(series.iter().flat_map(|s| s.1.iter().map(|p| p.0)));
     let (ylo, yhi) = log_range(series.iter().flat_map(|s| s.1.iter().map(|p| p.1 * 1e3)));
@@ -216,7 +219,7 @@ pub fn time_vs_size(
             .map_err(err)?;
         root.present().map_err(err)?;
     }
-    crate::fsutil::write_atomic(path, svg.as_bytes())
+    fsutil::write_atomic(path, svg.as_bytes(), overwrite)
 }
 
 #[cfg(test)]
@@ -254,11 +257,12 @@ mod tests {
                 })
             })
             .collect();
-        error_vs_time(&dir.join("e.svg"), "t", "err", &pts).unwrap();
+        error_vs_time(&dir.join("e.svg"), "t", "err", &pts, Overwrite::Replace).unwrap();
         time_vs_size(
             &dir.join("t.svg"),
             "t",
             &[("gpu".into(), vec![(10.0, 1e-3), (100.0, 2e-3)])],
+            Overwrite::Replace,
         )
         .unwrap();
         let s = std::fs::read_to_string(dir.join("e.svg")).unwrap();

@@ -17,6 +17,7 @@ use std::path::Path;
 use cloth::model::{GpuCollider, NONE, collider_kind};
 use cloth::{Cloth, Mesh};
 use glam::{DVec3, Vec3};
+use gpgpu_core::fsutil::Overwrite;
 use image::{ImageEncoder, Rgb, RgbImage};
 
 type Color = [f64; 3];
@@ -597,9 +598,9 @@ pub fn encode_png(img: &RgbImage) -> io::Result<Vec<u8>> {
     Ok(buf)
 }
 
-/// Write an image as PNG, atomically (see [`crate::fsutil::write_atomic`]).
-pub fn write_png(path: &Path, img: &RgbImage) -> io::Result<()> {
-    crate::fsutil::write_atomic(path, &encode_png(img)?)
+/// Write an image as PNG, whole ([`gpgpu_core::fsutil::write_atomic`]).
+pub fn write_png(path: &Path, img: &RgbImage, overwrite: Overwrite) -> io::Result<()> {
+    gpgpu_core::fsutil::write_atomic(path, &encode_png(img)?, overwrite)
 }
 
 #[cfg(test)]

@@ -169,7 +169,7 @@ fn a_map_of_another_size_than_the_height_map_is_refused() {
     let map = d.path("m.ktx2");
     let other = distmap::HeightMap::pattern(distmap::Pattern::Bumps, 16, 16).unwrap();
     let baked = distmap::bake_cpu(&other, &distmap::BakeOptions::default()).unwrap();
-    distmap::export::write_ktx2(&baked.map, &map).unwrap();
+    distmap::export::write_ktx2(&baked.map, &map, distmap::export::Overwrite::Replace).unwrap();
     fails_with(
         &gpgpu(&[
             "distmap",
@@ -188,7 +188,7 @@ fn a_map_of_another_size_than_the_height_map_is_refused() {
     let h = distmap::HeightMap::load(&hp).unwrap();
     let right = d.path("r.ktx2");
     let baked = distmap::bake_cpu(&h, &distmap::BakeOptions::default()).unwrap();
-    distmap::export::write_ktx2(&baked.map, &right).unwrap();
+    distmap::export::write_ktx2(&baked.map, &right, distmap::export::Overwrite::Replace).unwrap();
     ok(&gpgpu(&[
         "distmap",
         "render",

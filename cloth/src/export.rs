@@ -1,12 +1,16 @@
 //! Mesh frames (OBJ, binary PLY) and `stats.csv`.
 //!
-//! Every file is written under a temporary name in the same folder and renamed into place, so a
-//! crash or Ctrl-C never leaves a half-written file under the real name (the rename is atomic
-//! on one file system), through [`gpgpu_core::fsutil`] as every output of the workspace.
+//! Every file is written through [`gpgpu_core::fsutil`], as every output of the workspace: under
+//! a temporary name in the same folder, then published under the real name, so a crash or
+//! Ctrl-C never leaves a half-written file there; an existing file is replaced only with
+//! [`Overwrite::Replace`].
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
-use std::path::{Path, PathBuf};
+use std::path::Path;
+
+use gpgpu_core::fsutil::AtomicFile;
+pub use gpgpu_core::fsutil::Overwrite;
 
 use glam::DVec3;
 
@@ -136,8 +140,8 @@ impl Mesh {
     }
 
     /// Write as Wavefront OBJ (text; positions with 17 significant digits).
-    pub fn write_obj(&self, path: impl AsRef<Path>) -> Result<()> {
-        atomic_write(path.as_ref(), |f| {
+    pub fn write_obj(&self, path: impl AsRef<Path>, overwrite: Overwrite) -> Result<()> {
+        atomic_write(path.as_ref(), overwrite, |f| {
             writeln!(f, "# gpgpu cloth frame")?;
             for p in &self.positions {
                 writeln!(f, "v {:.17e} {:.17e} {:.17e}", p[0], p[1], p[2])?;
@@ -161,8 +165,8 @@ impl Mesh {
 
     /// Write as binary little-endian PLY: double x y z, float nx ny nz s t, int faces (and
     /// edges for ropes).
-    pub fn write_ply(&self, path: impl AsRef<Path>) -> Result<()> {
-        atomic_write(path.as_ref(), |f| {
+    pub fn write_ply(&self, path: impl AsRef<Path>, overwrite: Overwrite) -> Result<()> {
+        atomic_write(path.as_ref(), overwrite, |f| {
             writeln!(f, "ply")?;
             writeln!(f, "format binary_little_endian 1.0")?;
             writeln!(f, "comment gpgpu cloth frame")?;
@@ -206,68 +210,52 @@ impl Mesh {
         })
     }
 
-    pub fn write(&self, path: impl AsRef<Path>, format: MeshFormat) -> Result<()> {
+    pub fn write(
+        &self,
+        path: impl AsRef<Path>,
+        format: MeshFormat,
+        overwrite: Overwrite,
+    ) -> Result<()> {
         match format {
-            MeshFormat::Obj => self.write_obj(path),
-            MeshFormat::Ply => self.write_ply(path),
+            MeshFormat::Obj => self.write_obj(path, overwrite),
+            MeshFormat::Ply => self.write_ply(path, overwrite),
         }
     }
 }
 
 /// Writes `stats.csv` (or any name): a header, then one row per [`FrameMetrics`]. Rows go to a
-/// temporary file; [`StatsWriter::finish`] renames it into place. Dropped without `finish`, the
-/// temporary file is removed and the real name is left as it was.
+/// temporary file; [`StatsWriter::finish`] publishes it under the real name. Dropped without
+/// `finish`, the temporary file is removed and the real name is left as it was.
 pub struct StatsWriter {
-    path: PathBuf,
-    tmp: PathBuf,
-    out: Option<BufWriter<File>>,
+    file: AtomicFile,
 }
 
 impl StatsWriter {
-    pub fn create(path: impl AsRef<Path>) -> Result<StatsWriter> {
-        let path = path.as_ref().to_path_buf();
-        let tmp = gpgpu_core::fsutil::temp_name(&path);
-        let file = File::create(&tmp).map_err(|e| io_err(&tmp, e))?;
-        let mut out = BufWriter::new(file);
-        writeln!(out, "{}", FrameMetrics::CSV_HEADER).map_err(|e| io_err(&tmp, e))?;
-        Ok(StatsWriter {
-            path,
-            tmp,
-            out: Some(out),
-        })
+    pub fn create(path: impl AsRef<Path>, overwrite: Overwrite) -> Result<StatsWriter> {
+        let path = path.as_ref();
+        let mut file = AtomicFile::create(path, overwrite).map_err(|e| io_err(path, e))?;
+        writeln!(file.writer(), "{}", FrameMetrics::CSV_HEADER).map_err(|e| io_err(path, e))?;
+        Ok(StatsWriter { file })
     }
 
     pub fn push(&mut self, m: &FrameMetrics) -> Result<()> {
-        match &mut self.out {
-            Some(out) => writeln!(out, "{}", m.csv_row()).map_err(|e| io_err(&self.tmp, e)),
-            None => Ok(()),
-        }
+        writeln!(self.file.writer(), "{}", m.csv_row()).map_err(|e| io_err(self.file.path(), e))
     }
 
-    /// Flush and rename into place.
-    pub fn finish(mut self) -> Result<()> {
-        if let Some(out) = self.out.take() {
-            let file = out
-                .into_inner()
-                .map_err(|e| io_err(&self.tmp, e.into_error()))?;
-            file.sync_all().map_err(|e| io_err(&self.tmp, e))?;
-            std::fs::rename(&self.tmp, &self.path).map_err(|e| io_err(&self.path, e))?;
-        }
-        Ok(())
-    }
-}
-
-impl Drop for StatsWriter {
-    fn drop(&mut self) {
-        if self.out.take().is_some() {
-            let _ = std::fs::remove_file(&self.tmp);
-        }
+    /// Flush and publish under the real name.
+    pub fn finish(self) -> Result<()> {
+        let path = self.file.path().to_path_buf();
+        self.file.commit().map_err(|e| io_err(&path, e))
     }
 }
 
 /// Write a whole stats table at once (atomically).
-pub fn write_stats_csv(path: impl AsRef<Path>, rows: &[FrameMetrics]) -> Result<()> {
-    atomic_write(path.as_ref(), |f| {
+pub fn write_stats_csv(
+    path: impl AsRef<Path>,
+    rows: &[FrameMetrics],
+    overwrite: Overwrite,
+) -> Result<()> {
+    atomic_write(path.as_ref(), overwrite, |f| {
         writeln!(f, "{}", FrameMetrics::CSV_HEADER)?;
         for m in rows {
             writeln!(f, "{}", m.csv_row())?;
@@ -286,7 +274,8 @@ fn io_err(path: &Path, source: std::io::Error) -> Error {
 /// Writes through `body` atomically ([`gpgpu_core::fsutil::write_atomic_with`]).
 fn atomic_write(
     path: &Path,
+    overwrite: Overwrite,
     body: impl FnOnce(&mut BufWriter<File>) -> std::io::Result<()>,
 ) -> Result<()> {
-    gpgpu_core::fsutil::write_atomic_with(path, body).map_err(|e| io_err(path, e))
+    gpgpu_core::fsutil::write_atomic_with(path, overwrite, body).map_err(|e| io_err(path, e))
 }

@@ -10,7 +10,7 @@
 //!     let m = solver.step_frame()?;
 //!     println!("{} {:.3}", m.frame, m.max_strain());
 //! }
-//! cloth::Mesh::from_cloth(solver.cloth()).write_obj("last.obj")?;
+//! cloth::Mesh::from_cloth(solver.cloth()).write_obj("last.obj", cloth::Overwrite::Replace)?;
 //! # Ok::<(), cloth::Error>(())
 //! ```
 //!
@@ -87,7 +87,7 @@ pub mod solver;
 
 pub use cpu::CpuSolver;
 pub use error::{Error, Result};
-pub use export::{Mesh, MeshFormat, StatsWriter, write_stats_csv};
+pub use export::{Mesh, MeshFormat, Overwrite, StatsWriter, write_stats_csv};
 pub use gpu::{GpuSolver, Tuning};
 pub use metrics::{FrameMetrics, StrainStats};
 pub use model::Cloth;

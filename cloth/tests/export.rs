@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use cloth::model::{GpuCollider, SimParams};
 use cloth::scene::{Plane, Scene};
-use cloth::{CpuSolver, FrameMetrics, Mesh, MeshFormat, StatsWriter, write_stats_csv};
+use cloth::{CpuSolver, FrameMetrics, Mesh, MeshFormat, Overwrite, StatsWriter, write_stats_csv};
 
 fn tmp_dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("cloth-test-{name}-{}", std::process::id()));
@@ -49,7 +49,8 @@ fn obj_has_world_positions_normals_uvs_and_grid_triangles() {
 
     let dir = tmp_dir("obj");
     let path = dir.join("frame.obj");
-    mesh.write(&path, MeshFormat::Obj).unwrap();
+    mesh.write(&path, MeshFormat::Obj, Overwrite::Replace)
+        .unwrap();
     let text = std::fs::read_to_string(&path).unwrap();
     let count = |p: &str| text.lines().filter(|l| l.starts_with(p)).count();
     assert_eq!(
@@ -77,7 +78,7 @@ fn ply_is_binary_with_the_declared_sizes() {
     let mesh = Mesh::from_cloth(solver.cloth());
     let dir = tmp_dir("ply");
     let path = dir.join("frame.ply");
-    mesh.write_ply(&path).unwrap();
+    mesh.write_ply(&path, Overwrite::Replace).unwrap();
     let bytes = std::fs::read(&path).unwrap();
     let end = b"end_header\n";
     let at = bytes
@@ -125,8 +126,10 @@ fn ropes_export_as_lines() {
     assert!(mesh.triangles.is_empty());
     assert_eq!(mesh.lines, vec![[0, 1], [1, 2], [2, 3], [3, 4]]);
     let dir = tmp_dir("rope");
-    mesh.write_obj(dir.join("rope.obj")).unwrap();
-    mesh.write_ply(dir.join("rope.ply")).unwrap();
+    mesh.write_obj(dir.join("rope.obj"), Overwrite::Replace)
+        .unwrap();
+    mesh.write_ply(dir.join("rope.ply"), Overwrite::Replace)
+        .unwrap();
     let text = std::fs::read_to_string(dir.join("rope.obj")).unwrap();
     assert_eq!(text.lines().filter(|l| l.starts_with("l ")).count(), 4);
     let _ = std::fs::remove_dir_all(&dir);
@@ -139,7 +142,7 @@ fn stats_csv_has_a_header_and_a_row_per_frame_and_appears_only_when_finished() {
     let mut solver = CpuSolver::new(&scene).unwrap();
     let dir = tmp_dir("stats");
     let path = dir.join("stats.csv");
-    let mut w = StatsWriter::create(&path).unwrap();
+    let mut w = StatsWriter::create(&path, Overwrite::Replace).unwrap();
     let mut rows = Vec::new();
     for _ in 0..5 {
         let m = solver.step_frame().unwrap();
@@ -165,13 +168,13 @@ fn stats_csv_has_a_header_and_a_row_per_frame_and_appears_only_when_finished() {
     assert!(leftovers(&dir).is_empty());
 
     // Dropped without finish: the old file stays as it was, no temporary is left.
-    let mut w = StatsWriter::create(&path).unwrap();
+    let mut w = StatsWriter::create(&path, Overwrite::Replace).unwrap();
     w.push(&rows[0]).unwrap();
     drop(w);
     assert_eq!(std::fs::read_to_string(&path).unwrap(), text);
     assert!(leftovers(&dir).is_empty());
 
-    write_stats_csv(dir.join("all.csv"), &rows).unwrap();
+    write_stats_csv(dir.join("all.csv"), &rows, Overwrite::Replace).unwrap();
     assert_eq!(
         std::fs::read_to_string(dir.join("all.csv")).unwrap(),
         text,
@@ -186,7 +189,10 @@ fn failed_write_leaves_no_file() {
     let mesh = Mesh::from_cloth(CpuSolver::new(&Scene::minimal(2, 2)).unwrap().cloth());
     // A missing folder: the error names the path and nothing is created.
     let bad = dir.join("missing").join("x.obj");
-    let e = mesh.write_obj(&bad).unwrap_err().to_string();
+    let e = mesh
+        .write_obj(&bad, Overwrite::Replace)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("missing"), "{e}");
     assert!(!bad.exists());
     let _ = std::fs::remove_dir_all(&dir);

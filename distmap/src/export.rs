@@ -4,9 +4,13 @@
 //! `R16_UNORM`, `R16_SFLOAT` or `R32_SFLOAT`, with a basic data format descriptor and a
 //! `gpgpu.distmap` key/value entry that records the slice thickness, wrap and conservative
 //! flags, so a map read back has its geometry. Files without that entry read as cubic voxels.
+//!
+//! Every file is written through [`gpgpu_core::fsutil`]: whole or not at all, and over an
+//! existing file only with [`Overwrite::Replace`].
 
 use std::path::Path;
 
+pub use gpgpu_core::fsutil::Overwrite;
 use ndarray::Array3;
 use ndarray_npy::WriteNpyExt;
 
@@ -107,9 +111,9 @@ pub fn ktx2_bytes(map: &DistanceMap) -> Vec<u8> {
     out
 }
 
-/// Writes `map` as a KTX2 3D texture (see the module docs), atomically.
-pub fn write_ktx2(map: &DistanceMap, path: &Path) -> Result<()> {
-    write_atomic(path, &ktx2_bytes(map))
+/// Writes `map` as a KTX2 3D texture (see the module docs).
+pub fn write_ktx2(map: &DistanceMap, path: &Path, overwrite: Overwrite) -> Result<()> {
+    write_atomic(path, &ktx2_bytes(map), overwrite)
 }
 
 /// Reads a map written by [`write_ktx2`] (or any one-channel R8/R16/R16F/R32F KTX2 texture).
@@ -193,14 +197,14 @@ pub fn parse_ktx2(bytes: &[u8]) -> std::result::Result<DistanceMap, String> {
 }
 
 /// Writes the map's values (the decoded stored values) as a float32 NPY `[z][y][x]`.
-pub fn write_npy(map: &DistanceMap, path: &Path) -> Result<()> {
+pub fn write_npy(map: &DistanceMap, path: &Path, overwrite: Overwrite) -> Result<()> {
     let g = &map.geometry;
     let a = Array3::from_shape_vec((g.depth, g.height, g.width), map.values.clone())
         .map_err(|e| Error::invalid(e.to_string()))?;
     let mut bytes = Vec::new();
     a.write_npy(&mut bytes)
         .map_err(|e| Error::invalid(format!("cannot encode the NPY: {e}")))?;
-    write_atomic(path, &bytes)
+    write_atomic(path, &bytes, overwrite)
 }
 
 /// The largest side of a contact sheet; bigger maps are sampled down (nearest) to fit.
@@ -232,9 +236,10 @@ pub fn contact_sheet(map: &DistanceMap) -> (usize, usize, Vec<u8>) {
 }
 
 /// Writes [`contact_sheet`] as a grey PNG.
-pub fn write_contact_sheet(map: &DistanceMap, path: &Path) -> Result<()> {
+pub fn write_contact_sheet(map: &DistanceMap, path: &Path, overwrite: Overwrite) -> Result<()> {
     let (w, h, px) = contact_sheet(map);
-    write_png(path, w, h, image::ExtendedColorType::L8, &px)
+    let png = png_bytes(path, w, h, image::ExtendedColorType::L8, &px)?;
+    write_atomic(path, &png, overwrite)
 }
 
 /// Writes the height map's derived normal map (see [`crate::HeightMap::normals`]) as RGB8.
@@ -243,33 +248,30 @@ pub fn write_normal_map(
     relief: f32,
     wrap: bool,
     path: &Path,
+    overwrite: Overwrite,
 ) -> Result<()> {
     let px = height.normal_map_rgb8(relief, wrap);
-    write_png(
-        path,
-        height.width(),
-        height.height(),
-        image::ExtendedColorType::Rgb8,
-        &px,
-    )
+    let (w, h) = (height.width(), height.height());
+    let png = png_bytes(path, w, h, image::ExtendedColorType::Rgb8, &px)?;
+    write_atomic(path, &png, overwrite)
 }
 
-fn write_png(
+/// `px` encoded as a PNG; `path` only names the file in an error.
+fn png_bytes(
     path: &Path,
     w: usize,
     h: usize,
     color: image::ExtendedColorType,
     px: &[u8],
-) -> Result<()> {
+) -> Result<Vec<u8>> {
     use image::ImageEncoder;
     let mut bytes = Vec::new();
     image::codecs::png::PngEncoder::new(&mut bytes)
         .write_image(px, w as u32, h as u32, color)
         .map_err(|e| Error::format(path, format!("cannot encode the PNG: {e}")))?;
-    write_atomic(path, &bytes)
+    Ok(bytes)
 }
 
-/// Writes to a temporary name beside `path`, then renames, so a crash leaves no half file.
-fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    gpgpu_core::fsutil::write_atomic(path, bytes).map_err(|e| Error::io(path, e))
+fn write_atomic(path: &Path, bytes: &[u8], overwrite: Overwrite) -> Result<()> {
+    gpgpu_core::fsutil::write_atomic(path, bytes, overwrite).map_err(|e| Error::io(path, e))
 }

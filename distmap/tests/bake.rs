@@ -366,7 +366,7 @@ fn ktx2_round_trips_through_a_ktx2_reader() {
         )
         .unwrap();
         let path = dir.join(format!("map-{format}.ktx2"));
-        export::write_ktx2(&b.map, &path).unwrap();
+        export::write_ktx2(&b.map, &path, export::Overwrite::Replace).unwrap();
         let bytes = std::fs::read(&path).unwrap();
         // An independent reader: the ktx2 crate.
         let r = ktx2::Reader::new(&bytes[..]).unwrap();
@@ -413,7 +413,7 @@ fn npy_and_contact_sheet_exports() {
         },
     )
     .unwrap();
-    export::write_npy(&b.map, &dir.join("m.npy")).unwrap();
+    export::write_npy(&b.map, &dir.join("m.npy"), export::Overwrite::Replace).unwrap();
     let a =
         ndarray::Array3::<f32>::read_npy(std::fs::File::open(dir.join("m.npy")).unwrap()).unwrap();
     assert_eq!(a.dim(), (5, 10, 12));
@@ -422,10 +422,17 @@ fn npy_and_contact_sheet_exports() {
     // 5 slices in 3 columns and 2 rows, a pixel between slices.
     assert_eq!((w, hh), (3 * 13 + 1, 2 * 11 + 1));
     assert_eq!(px[w + 1], (b.map.get(0, 0, 0) * 255.0).round() as u8);
-    export::write_contact_sheet(&b.map, &dir.join("s.png")).unwrap();
+    export::write_contact_sheet(&b.map, &dir.join("s.png"), export::Overwrite::Replace).unwrap();
     let img = image::open(dir.join("s.png")).unwrap();
     assert_eq!((img.width() as usize, img.height() as usize), (w, hh));
-    export::write_normal_map(&h, 5.0, true, &dir.join("n.png")).unwrap();
+    export::write_normal_map(
+        &h,
+        5.0,
+        true,
+        &dir.join("n.png"),
+        export::Overwrite::Replace,
+    )
+    .unwrap();
     assert_eq!(image::open(dir.join("n.png")).unwrap().width(), 12);
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -4,6 +4,7 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
+use gpgpu_core::fsutil::{self, Overwrite};
 use serde::Serialize;
 
 use super::stats::Stats;
@@ -436,13 +437,14 @@ impl Report {
     }
 
     /// Writes bench.md, bench.csv and bench.json into `dir` (created if needed).
-    pub fn write(&self, dir: &Path) -> std::io::Result<()> {
+    pub fn write(&self, dir: &Path, overwrite: Overwrite) -> std::io::Result<()> {
         std::fs::create_dir_all(dir)?;
-        crate::fsutil::write_atomic(&dir.join("bench.md"), self.markdown().as_bytes())?;
-        crate::fsutil::write_atomic(&dir.join("bench.csv"), self.csv().as_bytes())?;
+        let write =
+            |name: &str, bytes: &[u8]| fsutil::write_atomic(&dir.join(name), bytes, overwrite);
+        write("bench.md", self.markdown().as_bytes())?;
+        write("bench.csv", self.csv().as_bytes())?;
         let json = serde_json::to_string_pretty(self).map_err(std::io::Error::other)?;
-        crate::fsutil::write_atomic(&dir.join("bench.json"), json.as_bytes())?;
-        Ok(())
+        write("bench.json", json.as_bytes())
     }
 }
 

@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 use gpgpu::bench::{self, Context, FAMILIES, Mode, Report, Row, Settings};
+use gpgpu_core::fsutil::Overwrite;
 use gpgpu_core::{Gpu, GpuOptions};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
@@ -153,8 +154,9 @@ pub fn run(a: BenchArgs) -> CliResult {
     }
     if let Some(dir) = &a.out {
         let failed = |e: Box<dyn std::error::Error>| format!("writing into {}: {e}", dir.display());
-        report.write(dir).map_err(|e| failed(e.into()))?;
-        write_plots(&report, dir, &fronts).map_err(failed)?;
+        let overwrite = Overwrite::forced(a.force);
+        report.write(dir, overwrite).map_err(|e| failed(e.into()))?;
+        write_plots(&report, dir, &fronts, overwrite).map_err(failed)?;
         println!("wrote {}", dir.display());
     }
     Ok(())
@@ -202,7 +204,7 @@ fn mark_pareto(rows: &mut [Row]) -> Groups {
 
 /// Per family: time against size (CPU twin and GPU, one line per series); per family and size
 /// with approximate methods: error against GPU time with the Pareto front.
-fn write_plots(report: &Report, dir: &Path, groups: &Groups) -> CliResult {
+fn write_plots(report: &Report, dir: &Path, groups: &Groups, overwrite: Overwrite) -> CliResult {
     let who = format!("{} ({})", report.context.adapter, report.context.backend);
     let mut families: Vec<&str> = report.rows.iter().map(|r| r.family.as_str()).collect();
     families.dedup();
@@ -226,6 +228,7 @@ fn write_plots(report: &Report, dir: &Path, groups: &Groups) -> CliResult {
                 &dir.join(format!("{fam}_time.svg")),
                 &format!("{fam}: time against size, {who}"),
                 &series,
+                overwrite,
             )?;
         }
     }
@@ -247,6 +250,7 @@ fn write_plots(report: &Report, dir: &Path, groups: &Groups) -> CliResult {
             &format!("{fam}, {size} elements: error against GPU time, {who}"),
             &rows[0].error_kind,
             &points,
+            overwrite,
         )?;
     }
     Ok(())

@@ -347,7 +347,12 @@ fn run_scene(a: RunArgs) -> CliResult {
     let backend = Backend::new(a.cpu)?;
     let mut solver = backend.solver(&scene)?;
     let device = solver.device();
-    fsutil::write_atomic(&out.join("scene.toml"), scene.to_toml()?.as_bytes())?;
+    let overwrite = fsutil::Overwrite::forced(a.force);
+    fsutil::write_atomic(
+        &out.join("scene.toml"),
+        scene.to_toml()?.as_bytes(),
+        overwrite,
+    )?;
     let interrupted = on_ctrl_c();
 
     let frames = a.frames;
@@ -364,7 +369,7 @@ fn run_scene(a: RunArgs) -> CliResult {
         images.tile(cloth0, &Mesh::from_cloth(cloth0), 0, 0.0);
     }
 
-    let mut stats = StatsWriter::create(out.join("stats.csv"))?;
+    let mut stats = StatsWriter::create(out.join("stats.csv"), overwrite)?;
     let mut totals = Totals::default();
     let mut meshes = 0u64;
     let mut last_mesh = None;
@@ -407,7 +412,7 @@ fn run_scene(a: RunArgs) -> CliResult {
             let cloth = solver.sync()?;
             let mesh = Mesh::from_cloth(cloth);
             if want_mesh {
-                mesh.write(out.join(mesh_name(f, format)), format)?;
+                mesh.write(out.join(mesh_name(f, format)), format, overwrite)?;
                 meshes += 1;
                 last_mesh = Some(f);
             }
@@ -445,7 +450,7 @@ stopped at frame {f} of {frames}; stats.csv and {meshes} mesh frames written so 
     };
     let mesh = Mesh::from_cloth(cloth);
     if last_mesh != Some(f) {
-        mesh.write(out.join(mesh_name(f, format)), format)?;
+        mesh.write(out.join(mesh_name(f, format)), format, overwrite)?;
         meshes += 1;
     }
     if !contact.contains(&f) {
@@ -462,10 +467,11 @@ stopped at frame {f} of {frames}; stats.csv and {meshes} mesh frames written so 
         IMAGE.1,
         SUPERSAMPLE,
     );
-    render::write_png(&out.join("last.png"), &last)?;
+    render::write_png(&out.join("last.png"), &last, overwrite)?;
     render::write_png(
         &out.join("contact_sheet.png"),
         &render::contact_sheet(&images.tiles, 3),
+        overwrite,
     )?;
     stats.finish()?;
 
@@ -552,7 +558,7 @@ stopped at frame {f} of {frames}; stats.csv and {meshes} mesh frames written so 
             out.display()
         ),
     );
-    fsutil::write_atomic(&out.join("summary.txt"), text.as_bytes())?;
+    fsutil::write_atomic(&out.join("summary.txt"), text.as_bytes(), overwrite)?;
     print!("{text}");
 
     match stop {

@@ -300,7 +300,8 @@ pub fn run(a: SweepArgs) -> CliResult {
             }
         }
     }
-    fsutil::write_atomic(&a.out.join("sweep.csv"), csv.as_bytes())?;
+    let overwrite = fsutil::Overwrite::forced(a.force);
+    fsutil::write_atomic(&a.out.join("sweep.csv"), csv.as_bytes(), overwrite)?;
 
     let (rs, ri) = a.reference;
     let dt = scenes.first().map_or(1.0 / 60.0, |(_, s)| s.solver.dt);
@@ -394,19 +395,21 @@ pub fn run(a: SweepArgs) -> CliResult {
             &format!("{title}: RMS error against {rs}x{ri} colored"),
             "RMS position error at the end (m)",
             &points(&|v| v.rms),
+            overwrite,
         )?;
         error_vs_time(
             &a.out.join(&strain_svg),
             &format!("{title}: maximum strain at the end"),
             "max strain",
             &points(&|v| v.strain as f64),
+            overwrite,
         )?;
         let _ = writeln!(
             md,
             "\nPlots (labels: substeps x iterations): [error]({err_svg}), [strain]({strain_svg}).\n"
         );
     }
-    fsutil::write_atomic(&a.out.join("sweep.md"), md.as_bytes())?;
+    fsutil::write_atomic(&a.out.join("sweep.md"), md.as_bytes(), overwrite)?;
     let total: usize = results.iter().map(|r| r.rows.len()).sum();
     let failed: usize = results
         .iter()

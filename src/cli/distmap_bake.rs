@@ -194,15 +194,17 @@ pub fn run(a: BakeArgs) -> CliResult {
     };
     let baked = bake(&opts, on_cpu)?;
 
-    export::write_ktx2(&baked.map, &a.out)?;
+    let overwrite = export::Overwrite::forced(a.force);
+    export::write_ktx2(&baked.map, &a.out, overwrite)?;
     if let Some(p) = &a.npy {
-        export::write_npy(&baked.map, p)?;
+        export::write_npy(&baked.map, p, overwrite)?;
     }
     if let Some(p) = &a.slices {
-        export::write_contact_sheet(&baked.map, p)?;
+        export::write_contact_sheet(&baked.map, p, overwrite)?;
     }
     if let Some(p) = &a.normal_map {
-        export::write_normal_map(&height, geometry.slab_depth(), a.bake.wrap, p)?;
+        let depth = geometry.slab_depth();
+        export::write_normal_map(&height, depth, a.bake.wrap, p, overwrite)?;
     }
 
     let g = geometry;

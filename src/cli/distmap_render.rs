@@ -341,7 +341,8 @@ pub fn run_render(a: RenderArgs) -> CliResult {
         (Some((_, f)), Method::Reference) => f.clone(),
         _ => r.render(&s)?,
     };
-    fsutil::write_atomic(&a.out, &frame.png()?)
+    let overwrite = fsutil::Overwrite::forced(a.force);
+    fsutil::write_atomic(&a.out, &frame.png()?, overwrite)
         .map_err(|e| format!("cannot write {}: {e}", a.out.display()))?;
     println!(
         "{} {}x{}, {}{}: wrote {}",
@@ -376,7 +377,7 @@ pub fn run_render(a: RenderArgs) -> CliResult {
             print_metrics(&compare(&frame, hits, rf));
         }
         if let Some(p) = &a.reference_out {
-            fsutil::write_atomic(p, &rf.png()?)
+            fsutil::write_atomic(p, &rf.png()?, overwrite)
                 .map_err(|e| format!("cannot write {}: {e}", p.display()))?;
             println!("wrote the reference render {}", p.display());
         }
@@ -496,9 +497,10 @@ pub fn run_sweep(a: SweepArgs) -> CliResult {
             ""
         }
     );
+    let overwrite = fsutil::Overwrite::forced(a.force);
     let write = |name: &str, bytes: &[u8]| -> CliResult {
         let p = a.out.join(name);
-        fsutil::write_atomic(&p, bytes)
+        fsutil::write_atomic(&p, bytes, overwrite)
             .map_err(|e| format!("cannot write {}: {e}", p.display()))?;
         Ok(())
     };
@@ -518,6 +520,7 @@ pub fn run_sweep(a: SweepArgs) -> CliResult {
             &format!("Displacement mapping at {v} degrees: error against GPU time"),
             "mean hit error (texels)",
             &points(&vr),
+            overwrite,
         )
         .map_err(|e| format!("cannot write {}: {e}", p.display()))?;
     }
@@ -549,6 +552,7 @@ pub fn run_sweep(a: SweepArgs) -> CliResult {
         "Displacement mapping: error against GPU time (mean over the views)",
         "mean hit error (texels)",
         &avg,
+        overwrite,
     )
     .map_err(|e| format!("cannot write {}: {e}", p.display()))?;
     println!(

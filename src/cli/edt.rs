@@ -166,8 +166,8 @@ fn npy_bytes<A: ndarray_npy::WritableElement>(a: &ArrayD<A>) -> CliResult<Vec<u8
     Ok(v)
 }
 
-fn write(path: &Path, bytes: &[u8]) -> CliResult {
-    fsutil::write_atomic(path, bytes)
+fn write(path: &Path, bytes: &[u8], force: bool) -> CliResult {
+    fsutil::write_atomic(path, bytes, fsutil::Overwrite::forced(force))
         .map_err(|e| format!("{}: cannot write: {e}", path.display()).into())
 }
 
@@ -288,9 +288,9 @@ pub fn run(a: EdtArgs) -> CliResult {
     };
     let elapsed = t0.elapsed();
 
-    write(&a.out, &npy_bytes(&t.dist_array()?)?)?;
+    write(&a.out, &npy_bytes(&t.dist_array()?)?, a.force)?;
     if let Some(f) = &a.features {
-        write(f, &npy_bytes(&t.feature_coords()?)?)?;
+        write(f, &npy_bytes(&t.feature_coords()?)?, a.force)?;
     }
     println!(
         "{} {:?} on {device}: {:.3} ms; {}",

@@ -1,10 +1,10 @@
 //! NPY input and output for the kernel subcommands: dtype dispatch, clear errors naming the file,
-//! and outputs written to a temporary name and moved into place (never over an existing file
-//! unless forced).
+//! and outputs written whole through [`gpgpu_core::fsutil`] (never over an existing file unless
+//! forced).
 
-use std::fs::File;
-use std::io::BufWriter;
 use std::path::{Path, PathBuf};
+
+use gpgpu_core::fsutil::{self, Overwrite};
 
 use ndarray::{ArrayD, ArrayView, Dimension};
 use ndarray_npy::{ReadNpyError, ReadNpyExt, WritableElement, WriteNpyExt};
@@ -159,42 +159,19 @@ fn parent(p: &Path) -> PathBuf {
     }
 }
 
-/// Writes `a` to `out` through a temporary file in the same directory, so that a reader never sees
-/// a half-written file; an existing `out` is replaced only when `force` is set.
+/// Writes `a` to `out` whole ([`gpgpu_core::fsutil`]): a reader never sees a half-written
+/// file, and an existing `out` is replaced only when `force` is set, even one that appears while
+/// the array is being written.
 pub fn write_atomic<A: WritableElement, D: Dimension>(
     out: &Path,
     a: ArrayView<'_, A, D>,
     force: bool,
 ) -> CliResult<()> {
     check_output(out, force)?;
-    let tmp = gpgpu::fsutil::temp_name(out);
-    let written = File::create(&tmp)
-        .map_err(|e| e.to_string())
-        .and_then(|f| a.write_npy(BufWriter::new(f)).map_err(|e| e.to_string()));
-    if let Err(e) = written {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(format!("{}: cannot write: {e}", out.display()).into());
-    }
-    let placed = if force {
-        std::fs::rename(&tmp, out)
-    } else {
-        // A hard link fails if `out` appeared meanwhile, where a rename would silently replace it.
-        match std::fs::hard_link(&tmp, out) {
-            Ok(()) => std::fs::remove_file(&tmp),
-            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
-                let _ = std::fs::remove_file(&tmp);
-                gpgpu::fsutil::check_overwrite(out, false)?;
-                return Err(format!("{}: appeared while writing", out.display()).into());
-            }
-            // Filesystems without hard links: fall back to a checked rename.
-            Err(_) if !out.exists() => std::fs::rename(&tmp, out),
-            Err(e) => Err(e),
-        }
-    };
-    placed.map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        format!("{}: cannot move the output into place: {e}", out.display()).into()
+    fsutil::write_atomic_with(out, Overwrite::forced(force), |w| {
+        a.write_npy(w).map_err(std::io::Error::other)
     })
+    .map_err(|e| format!("{}: cannot write: {e}", out.display()).into())
 }
 
 #[cfg(test)]
