@@ -16,12 +16,12 @@ use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_m
 use gpgpu::core::Gpu;
 use gpgpu::kernels::edt::{Edt, Grid, JfaVariant, Mask, Method, Options, cpu};
 
+/// The sizes `var` lists ([`gpgpu::sizes::parse_sizes`]), else `default`.
 fn env_sizes(var: &str, default: &[usize]) -> Vec<usize> {
-    std::env::var(var)
-        .ok()
-        .map(|s| s.split(',').filter_map(|v| v.trim().parse().ok()).collect())
-        .filter(|v: &Vec<usize>| !v.is_empty())
-        .unwrap_or_else(|| default.to_vec())
+    match std::env::var(var) {
+        Ok(s) => gpgpu::sizes::parse_sizes(&s).unwrap_or_else(|e| panic!("{var}: {e}")),
+        Err(_) => default.to_vec(),
+    }
 }
 
 fn sizes() -> Vec<usize> {

@@ -19,14 +19,10 @@ use gpgpu::kernels::reduce::{self, ReduceOp, Reducer, SumMode, upload_chunks};
 use gpgpu::kernels::scan::{self, ScanKind, Scanner};
 use gpgpu::kernels::stencil::{self, Boundary, Stencil, Weights};
 
+/// The sizes `var` lists ([`gpgpu::sizes::parse_sizes`]), if it is set.
 fn env_sizes(var: &str) -> Option<Vec<usize>> {
     let s = std::env::var(var).ok()?;
-    let v: Vec<usize> = s
-        .split(',')
-        .filter_map(|t| t.trim().parse().ok())
-        .filter(|&n| n > 0)
-        .collect();
-    (!v.is_empty()).then_some(v)
+    Some(gpgpu::sizes::parse_sizes(&s).unwrap_or_else(|e| panic!("{var}: {e}")))
 }
 
 fn full() -> bool {

@@ -6,6 +6,7 @@ pub mod bench;
 pub mod fsutil;
 pub mod plot;
 pub mod render;
+pub mod sizes;
 
 pub use cloth;
 pub use distmap;

@@ -83,31 +83,6 @@ pub fn family(name: &str) -> Result<&'static Family, String> {
     })
 }
 
-/// Parses one value of `--sizes`: a positive integer, or `2^K`.
-pub fn parse_size(s: &str) -> Result<usize, String> {
-    let t = s.trim();
-    if t.is_empty() {
-        return Err("an empty size (sizes are comma-separated positive integers)".into());
-    }
-    let n = if let Some(k) = t.strip_prefix("2^") {
-        let k: u32 = k
-            .parse()
-            .map_err(|_| format!("{s:?} is not a size: after 2^ comes an exponent"))?;
-        1usize
-            .checked_shl(k)
-            .filter(|_| k < usize::BITS - 1)
-            .ok_or_else(|| format!("{s:?} is too large"))?
-    } else {
-        t.parse::<usize>().map_err(|_| {
-            format!("{s:?} is not a size: sizes are positive integers like 1024 or 2^20")
-        })?
-    };
-    if n == 0 {
-        return Err(format!("{s:?}: a size must be at least 1"));
-    }
-    Ok(n)
-}
-
 /// Bytes of host memory one element of a size costs family `name` at its peak, and bytes of
 /// GPU memory. Rough lower bounds of what the cases
 /// hold at once (input, GPU result read back, CPU twin's result, oracle), to refuse a size
@@ -224,24 +199,6 @@ pub fn run(name: &str, gpu: &Gpu, s: &Settings, pb: &ProgressBar) -> BoxResult<V
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn sizes_parse_or_say_why_not() {
-        assert_eq!(parse_size("1024"), Ok(1024));
-        assert_eq!(parse_size(" 2^20 "), Ok(1 << 20));
-        for (bad, needle) in [
-            ("0", "at least 1"),
-            ("abc", "not a size"),
-            ("", "empty"),
-            ("-5", "not a size"),
-            ("2^x", "exponent"),
-            ("2^200", "too large"),
-            ("1.5", "not a size"),
-        ] {
-            let e = parse_size(bad).unwrap_err();
-            assert!(e.contains(needle), "{bad:?}: {e}");
-        }
-    }
 
     #[test]
     fn element_counts_follow_the_size_units() {

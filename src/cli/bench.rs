@@ -27,7 +27,7 @@ pub struct BenchArgs {
     only: Vec<String>,
     /// Comma-separated sizes replacing each family's defaults (integers or 2^K; what a size
     /// means per family is listed below).
-    #[arg(long, value_delimiter = ',', value_parser = bench::parse_size)]
+    #[arg(long, value_delimiter = ',', value_parser = gpgpu::sizes::parse_size)]
     sizes: Vec<usize>,
     /// Directory for bench.md, bench.csv, bench.json and the SVG plots.
     #[arg(long)]

@@ -14,6 +14,7 @@ use cloth::{
 };
 use gpgpu::fsutil;
 use gpgpu::render::{self, Camera, Shot};
+use gpgpu::sizes::Shape;
 use indicatif::{ProgressBar, ProgressStyle};
 
 use super::CliResult;
@@ -103,11 +104,8 @@ struct RunArgs {
 
 /// Parses WIDTHxHEIGHT within the grid limits.
 pub(crate) fn parse_size(s: &str) -> Result<(u32, u32), String> {
-    let err = || format!("{s:?} is not WIDTHxHEIGHT (e.g. 64x64)");
-    let (w, h): (u32, u32) = super::split_pair(s).ok_or_else(err)?;
-    if !(1..=MAX_SIDE).contains(&w) || !(1..=MAX_SIDE).contains(&h) {
-        return Err(format!("{s:?}: each side must be in 1..={MAX_SIDE}"));
-    }
+    let shape = Shape::new(["WIDTH", "HEIGHT"], "64x64").at_most(MAX_SIDE as usize);
+    let [w, h] = shape.parse(s)?.map(|v| v as u32);
     if w * h < 2 {
         return Err(format!(
             "{s:?}: a 1x1 grid has no constraints; one side must be at least 2"

@@ -11,6 +11,7 @@ use clap::Args;
 use cloth::{Scene, Solver, SolverMethod};
 use gpgpu::fsutil;
 use gpgpu::plot::{Point, error_vs_time, pareto_front};
+use gpgpu::sizes::Shape;
 
 use super::CliResult;
 use super::cloth::{
@@ -55,13 +56,8 @@ pub struct SweepArgs {
 }
 
 fn parse_reference(s: &str) -> Result<(u32, u32), String> {
-    let err = || format!("{s:?} is not SUBSTEPSxITERATIONS (e.g. 64x4)");
-    let (a, b): (u32, u32) = super::split_pair(s).ok_or_else(err)?;
-    if !(1..=1000).contains(&a) || !(1..=1000).contains(&b) {
-        return Err(format!(
-            "{s:?}: substeps and iterations must be in 1..=1000"
-        ));
-    }
+    let shape = Shape::new(["SUBSTEPS", "ITERATIONS"], "64x4").at_most(1000);
+    let [a, b] = shape.parse(s)?.map(|v| v as u32);
     Ok((a, b))
 }
 

@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use clap::Args;
 use distmap::{BakeError, BakeOptions, Baked, Baker, Device, HeightMap, bake_cpu, export};
 use gpgpu::fsutil;
+use gpgpu::sizes::Shape;
 use gpgpu_core::Gpu;
 use kernels::edt::Method;
 
@@ -57,16 +58,8 @@ pub struct BakeArgs {
 }
 
 fn parse_size(s: &str) -> Result<(usize, usize), String> {
-    let bad = || {
-        format!(
-            "--size takes WxH with both sides 1 to {}, not {s:?}",
-            distmap::MAX_SIDE
-        )
-    };
-    let (w, h): (usize, usize) = super::split_pair(s).ok_or_else(bad)?;
-    if w == 0 || h == 0 || w > distmap::MAX_SIDE || h > distmap::MAX_SIDE {
-        return Err(bad());
-    }
+    let shape = Shape::new(["WIDTH", "HEIGHT"], "256x256").at_most(distmap::MAX_SIDE);
+    let [w, h] = shape.parse(s)?;
     Ok((w, h))
 }
 

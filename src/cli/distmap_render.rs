@@ -15,6 +15,7 @@ use distmap::render::{
 use distmap::{BakeOptions, Baker, HeightMap, bake_cpu};
 use gpgpu::fsutil;
 use gpgpu::plot::{self, Point};
+use gpgpu::sizes::Shape;
 use gpgpu_core::{Gpu, TimingSource};
 
 use super::CliResult;
@@ -132,12 +133,9 @@ pub struct SweepArgs {
 }
 
 fn parse_size(s: &str) -> Result<(u32, u32), String> {
-    let max = distmap::render::MAX_IMAGE_SIDE;
-    let bad = || format!("--size takes WxH with both sides 1 to {max}, not {s:?}");
-    let (w, h): (u32, u32) = super::split_pair(s).ok_or_else(bad)?;
-    if !(1..=max).contains(&w) || !(1..=max).contains(&h) {
-        return Err(bad());
-    }
+    let max = distmap::render::MAX_IMAGE_SIDE as usize;
+    let shape = Shape::new(["WIDTH", "HEIGHT"], "1280x1024").at_most(max);
+    let [w, h] = shape.parse(s)?.map(|v| v as u32);
     Ok((w, h))
 }
 

@@ -13,13 +13,6 @@ pub mod reduce;
 pub mod scan;
 pub mod stencil;
 
-/// Splits `AxB` (either case of x) into its two parsed halves; `None` when it is not that shape.
-/// Callers keep their own bounds and messages.
-pub(crate) fn split_pair<T: std::str::FromStr>(s: &str) -> Option<(T, T)> {
-    let (a, b) = s.split_once(['x', 'X'])?;
-    Some((a.trim().parse().ok()?, b.trim().parse().ok()?))
-}
-
 /// Rounds of a fuzz test, scaled by `HARDENING_SCALE` (default 1) for long runs by hand.
 #[cfg(test)]
 pub(crate) fn fuzz_scale(n: usize) -> usize {

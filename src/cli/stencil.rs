@@ -5,6 +5,7 @@
 use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
+use gpgpu::sizes::Shape;
 use gpgpu_core::Gpu;
 use kernels::stencil::{Boundary, Stencil, Weights};
 use ndarray::{Array2, Ix2};
@@ -57,11 +58,7 @@ pub struct StencilArgs {
 }
 
 fn parse_size(s: &str) -> Result<(usize, usize), String> {
-    let err = || format!("{s:?} is not WIDTHxHEIGHT (e.g. 1024x768)");
-    let (w, h): (usize, usize) = super::split_pair(s).ok_or_else(err)?;
-    if w == 0 || h == 0 {
-        return Err(format!("{s:?}: both sides must be at least 1"));
-    }
+    let [w, h] = Shape::new(["WIDTH", "HEIGHT"], "1024x768").parse(s)?;
     Ok((w, h))
 }
 
