@@ -4,8 +4,8 @@
 
 pub mod bench;
 pub mod fsutil;
+pub mod cloth_raster;
 pub mod plot;
-pub mod render;
 pub mod sizes;
 
 pub use cloth;

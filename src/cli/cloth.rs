@@ -13,7 +13,7 @@ use cloth::{
     Cloth, CpuSolver, FrameMetrics, Mesh, MeshFormat, Scene, Solver, SolverMethod, StatsWriter,
 };
 use gpgpu::fsutil;
-use gpgpu::render::{self, Camera, Shot};
+use gpgpu::cloth_raster::{self as raster, Camera, Shot};
 use gpgpu::sizes::Shape;
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -271,7 +271,7 @@ fn shot_of<'a>(
 impl Images {
     fn tile(&mut self, cloth: &Cloth, mesh: &Mesh, frame: u64, time: f64) {
         let colliders = cloth.colliders_at(time, cloth.substep_len());
-        let img = render::render(
+        let img = raster::render(
             &shot_of(cloth, mesh, &colliders),
             &self.camera,
             TILE.0,
@@ -357,7 +357,7 @@ fn run_scene(a: RunArgs) -> CliResult {
     let dt = scene.solver.dt;
     let contact = evenly_spaced(frames, 6);
     let cloth0 = solver.sync()?;
-    let bounds = render::scene_bounds(cloth0, frames as f64 * dt);
+    let bounds = raster::scene_bounds(cloth0, frames as f64 * dt);
     let aspect = IMAGE.0 as f64 / IMAGE.1 as f64;
     let mut images = Images {
         camera: Camera::framing(bounds.0, bounds.1, aspect),
@@ -456,19 +456,19 @@ stopped at frame {f} of {frames}; stats.csv and {meshes} mesh frames written so 
     }
     let colliders = cloth.colliders_at(time, cloth.substep_len());
     // The contact sheet keeps one camera for all its frames; the last image frames its own state.
-    let (lo, hi) = render::state_bounds(cloth, time);
+    let (lo, hi) = raster::state_bounds(cloth, time);
     let camera = Camera::framing(lo, hi, aspect);
-    let last = render::render(
+    let last = raster::render(
         &shot_of(cloth, &mesh, &colliders),
         &camera,
         IMAGE.0,
         IMAGE.1,
         SUPERSAMPLE,
     );
-    render::write_png(&out.join("last.png"), &last, overwrite)?;
-    render::write_png(
+    raster::write_png(&out.join("last.png"), &last, overwrite)?;
+    raster::write_png(
         &out.join("contact_sheet.png"),
-        &render::contact_sheet(&images.tiles, 3),
+        &raster::contact_sheet(&images.tiles, 3),
         overwrite,
     )?;
     stats.finish()?;

@@ -1,5 +1,5 @@
-//! A small, deterministic CPU renderer for cloth frames: the runner's `last.png` and contact
-//! sheet, with no GPU and no window.
+//! The CPU rasteriser of cloth frames: small and deterministic, it draws `gpgpu cloth`'s
+//! `last.png` and contact sheet with no GPU and no window.
 //!
 //! Colliders (planes, spheres, capsules, boxes) are ray cast per pixel; the cloth's triangles
 //! are then rasterized over them with a z-buffer (perspective-correct depth and normals). Shading
