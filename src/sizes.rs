@@ -84,7 +84,7 @@ impl<const N: usize> Shape<N> {
         Shape { max, ..self }
     }
 
-    /// Parses `s`, naming the side at fault and its bound when one is out of range.
+    /// Parses `s`, naming the side at fault and its range when one is out of it.
     pub fn parse(&self, s: &str) -> Result<[usize; N], String> {
         let form = || {
             format!(
@@ -101,16 +101,15 @@ impl<const N: usize> Shape<N> {
         for ((o, part), name) in out.iter_mut().zip(parts).zip(self.names) {
             let v = match whole(part) {
                 Ok(v) => v,
-                Err(Bad::TooLarge) => {
-                    return Err(format!("{s:?}: {name} is too large (at most {})", self.max));
-                }
+                Err(Bad::TooLarge) => return Err(format!("{s:?}: {name} is too large")),
                 Err(_) => return Err(form()),
             };
-            if v < self.min {
-                return Err(format!("{s:?}: {name} must be at least {}", self.min));
-            }
-            if v > self.max {
-                return Err(format!("{s:?}: {name} must be at most {}", self.max));
+            if v < self.min || v > self.max {
+                return Err(if self.max == usize::MAX {
+                    format!("{s:?}: {name} must be at least {}", self.min)
+                } else {
+                    format!("{s:?}: {name} must be in {}..={}", self.min, self.max)
+                });
             }
             *o = v;
         }
@@ -156,10 +155,10 @@ mod tests {
             ("8xx4", &["WIDTHxHEIGHT"]),
             ("-5x4", &["-5x4", "WIDTHxHEIGHT"]),
             ("16by9", &["16by9", "WIDTHxHEIGHT"]),
-            ("0x4", &["0x4", "WIDTH", "at least 1"]),
-            ("4x0", &["HEIGHT", "at least 1"]),
-            ("4096x4", &["WIDTH", "at most 2048"]),
-            ("4x2^40", &["HEIGHT", "at most 2048"]),
+            ("0x4", &["0x4", "WIDTH", "1..=2048"]),
+            ("4x0", &["HEIGHT", "1..=2048"]),
+            ("4096x4", &["WIDTH", "1..=2048"]),
+            ("4x2^40", &["HEIGHT", "1..=2048"]),
             ("18446744073709551616x2", &["WIDTH", "too large"]),
         ] {
             let e = grid.parse(bad).unwrap_err();
@@ -174,9 +173,13 @@ mod tests {
                 .unwrap_err()
                 .contains("WIDTHxHEIGHTxDEPTH")
         );
-        assert_eq!(
-            Shape::new(["W", "H"], "1x1").parse("100000x100000"),
-            Ok([100_000, 100_000])
+        let unbounded = Shape::new(["W", "H"], "1x1");
+        assert_eq!(unbounded.parse("100000x100000"), Ok([100_000, 100_000]));
+        assert!(
+            unbounded
+                .parse("0x0")
+                .unwrap_err()
+                .contains("W must be at least 1")
         );
     }
 }
