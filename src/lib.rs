@@ -3,7 +3,6 @@
 //! pieces are re-exported here for tests, benches and examples.
 
 pub mod bench;
-pub mod fsutil;
 pub mod cloth_raster;
 pub mod plot;
 pub mod sizes;

@@ -176,7 +176,7 @@ mod argv_tests {
     fn random_argument_lists_parse_or_fail_without_panicking() {
         let mut r = StdRng::seed_from_u64(11);
         let (mut tried, mut parsed) = (0usize, 0usize);
-        for _ in 0..crate::cli::fuzz_scale(6000) {
+        for _ in 0..crate::cli::fuzz::scale(6000) {
             let mut argv: Vec<String> = vec!["gpgpu".into()];
             argv.extend(
                 SUBCOMMANDS[r.random_range(0..SUBCOMMANDS.len())]

@@ -9,7 +9,8 @@ use gpgpu_core::fsutil::Overwrite;
 use gpgpu_core::{Gpu, GpuOptions};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
-use super::CliResult;
+use crate::cli::error::CliResult;
+use crate::cli::files::check_overwrite;
 
 /// Arguments of `gpgpu bench`.
 #[derive(Args)]
@@ -79,11 +80,11 @@ fn check_out(dir: &Path, fams: &[&str], force: bool) -> CliResult {
         return Err(format!("--out {} is a file, not a directory", dir.display()).into());
     }
     for f in ["bench.md", "bench.csv", "bench.json"] {
-        gpgpu::fsutil::check_overwrite(&dir.join(f), force)?;
+        check_overwrite(&dir.join(f), force)?;
     }
     for fam in fams {
         if let Some(p) = existing_plots(dir, fam).first() {
-            gpgpu::fsutil::check_overwrite(p, force)?;
+            check_overwrite(p, force)?;
         }
     }
     // Made now, so a folder that cannot be made fails before the run, not after it.

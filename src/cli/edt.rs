@@ -6,14 +6,15 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use clap::Args;
-use gpgpu::fsutil;
+use gpgpu_core::fsutil::Overwrite;
 use gpgpu_core::stats::median;
 use gpgpu_core::{Gpu, warm_up};
 use kernels::edt::{Edt, ErrorReport, MAX_AXIS, Mask, Method, Options, Transform, cpu};
 use ndarray::{ArrayD, IxDyn};
 use ndarray_npy::{ReadNpyError, ReadNpyExt, WriteNpyExt};
 
-use super::CliResult;
+use crate::cli::error::CliResult;
+use crate::cli::{files, npy};
 
 /// Arguments of `gpgpu edt`.
 #[derive(Args)]
@@ -59,7 +60,7 @@ pub struct EdtArgs {
 }
 
 fn read_png(path: &Path) -> CliResult<Mask> {
-    let bytes = super::npy::read_file(path)?;
+    let bytes = files::read_file(path)?;
     let bad = |e: image::ImageError| format!("{}: not a readable PNG: {e}", path.display());
     // Check the size in the header before decoding: a few hundred bytes can claim a huge image.
     let mut reader =
@@ -91,7 +92,7 @@ fn read_png(path: &Path) -> CliResult<Mask> {
 }
 
 fn read_npy(path: &Path) -> CliResult<Mask> {
-    let bytes = super::npy::read_checked(path)?;
+    let bytes = npy::read_checked(path)?;
     let explain = |e: ReadNpyError| -> String {
         let p = path.display();
         match e {
@@ -167,7 +168,7 @@ fn npy_bytes<A: ndarray_npy::WritableElement>(a: &ArrayD<A>) -> CliResult<Vec<u8
 }
 
 fn write(path: &Path, bytes: &[u8], force: bool) -> CliResult {
-    fsutil::write_atomic(path, bytes, fsutil::Overwrite::forced(force))
+    gpgpu_core::fsutil::write_atomic(path, bytes, Overwrite::forced(force))
         .map_err(|e| format!("{}: cannot write: {e}", path.display()).into())
 }
 
@@ -260,12 +261,12 @@ fn time_gpu(edt: &Edt, mask: &Mask, method: Method, opts: &Options, reps: usize)
 
 /// Runs `gpgpu edt`.
 pub fn run(a: EdtArgs) -> CliResult {
-    super::npy::check_output(&a.out, a.force)?;
+    files::check_output(&a.out, a.force)?;
     if let Some(f) = &a.features {
         if f == &a.out {
             return Err("--out and --features name the same file".into());
         }
-        super::npy::check_output(f, a.force)?;
+        files::check_output(f, a.force)?;
     }
     let mask = read_mask(&a.mask)?;
     let opts = options(&a, mask.shape().len())?;
@@ -393,7 +394,7 @@ mod tests {
         let seeds = seeds();
         let mut r = StdRng::seed_from_u64(7);
         let (mut tried, mut ok) = (0usize, 0usize);
-        for round in 0..crate::cli::fuzz_scale(1500) {
+        for round in 0..crate::cli::fuzz::scale(1500) {
             let mut b = seeds[round % seeds.len()].clone();
             for _ in 0..r.random_range(1..4) {
                 if b.len() <= 9 {

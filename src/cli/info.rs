@@ -3,7 +3,7 @@
 use clap::Args;
 use gpgpu_core::{Gpu, GpuOptions};
 
-use super::CliResult;
+use crate::cli::error::CliResult;
 
 /// Arguments of `gpgpu info`.
 #[derive(Args)]

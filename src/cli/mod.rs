@@ -1,26 +1,20 @@
-//! One module per subcommand.
+//! The commands, one module each, laid out as the command tree (`gpgpu cloth sweep` is
+//! `cloth/sweep.rs`), beside the helpers they share. Dependencies point one way: `main.rs` picks a
+//! command, a command's `mod.rs` picks its subcommand, and commands use the shared helpers; no
+//! module uses items of the module that declares it.
 
 pub mod bench;
 pub mod cloth;
-pub mod cloth_sweep;
 pub mod distmap;
-pub mod distmap_bake;
-pub mod distmap_render;
 pub mod edt;
 pub mod info;
-pub mod npy;
 pub mod reduce;
 pub mod scan;
 pub mod stencil;
 
-/// Rounds of a fuzz test, scaled by `HARDENING_SCALE` (default 1) for long runs by hand.
+pub mod error;
+pub mod files;
 #[cfg(test)]
-pub(crate) fn fuzz_scale(n: usize) -> usize {
-    std::env::var("HARDENING_SCALE")
-        .ok()
-        .and_then(|s| s.parse::<usize>().ok())
-        .map_or(n, |k| n.saturating_mul(k.max(1)))
-}
-
-/// Errors the CLI reports: the library's, or its own about files and arguments.
-pub type CliResult<T = ()> = Result<T, Box<dyn std::error::Error>>;
+pub mod fuzz;
+pub mod npy;
+pub mod progress;

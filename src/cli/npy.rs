@@ -1,15 +1,15 @@
-//! NPY input and output for the kernel subcommands: dtype dispatch, clear errors naming the file,
+//! NPY arrays in and out, for the commands that read or write them (reduce, scan, stencil, edt): dtype dispatch, clear errors naming the file,
 //! and outputs written whole through [`gpgpu_core::fsutil`] (never over an existing file unless
 //! forced).
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use gpgpu_core::fsutil::{self, Overwrite};
-
 use ndarray::{ArrayD, ArrayView, Dimension};
 use ndarray_npy::{ReadNpyError, ReadNpyExt, WritableElement, WriteNpyExt};
 
-use super::CliResult;
+use crate::cli::error::CliResult;
+use crate::cli::files;
 
 /// An NPY array of one of the element types the kernels take.
 pub enum NpyArray {
@@ -53,25 +53,11 @@ fn read_as<T: ndarray_npy::ReadableElement>(bytes: &[u8]) -> Result<ArrayD<T>, R
     ArrayD::<T>::read_npy(bytes)
 }
 
-/// Reads a whole input file, with errors that name it (missing, a directory, unreadable).
-pub fn read_file(path: &Path) -> CliResult<Vec<u8>> {
-    if path.is_dir() {
-        return Err(format!("{}: is a directory, not a file", path.display()).into());
-    }
-    std::fs::read(path).map_err(|e| {
-        if e.kind() == std::io::ErrorKind::NotFound {
-            format!("{}: no such file", path.display()).into()
-        } else {
-            format!("{}: cannot read: {e}", path.display()).into()
-        }
-    })
-}
-
 pub use distmap::npy::check_claim;
 
 /// Reads a file and checks its NPY header ([`check_claim`]); errors name the file.
 pub fn read_checked(path: &Path) -> CliResult<Vec<u8>> {
-    let bytes = read_file(path)?;
+    let bytes = files::read_file(path)?;
     check_claim(&bytes).map_err(|e| format!("{}: {e}", path.display()))?;
     Ok(bytes)
 }
@@ -133,32 +119,6 @@ pub fn read_f32(path: &Path) -> CliResult<ArrayD<f32>> {
     }
 }
 
-/// Refuses an output path early (before any work): an existing file without `force`, or a missing
-/// directory.
-pub fn check_output(out: &Path, force: bool) -> CliResult<()> {
-    if out.is_dir() {
-        return Err(format!("{}: is a directory, not an output file", out.display()).into());
-    }
-    gpgpu::fsutil::check_overwrite(out, force)?;
-    let dir = parent(out);
-    if !dir.is_dir() {
-        return Err(format!(
-            "{}: directory {} does not exist",
-            out.display(),
-            dir.display()
-        )
-        .into());
-    }
-    Ok(())
-}
-
-fn parent(p: &Path) -> PathBuf {
-    match p.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    }
-}
-
 /// Writes `a` to `out` whole ([`gpgpu_core::fsutil`]): a reader never sees a half-written
 /// file, and an existing `out` is replaced only when `force` is set, even one that appears while
 /// the array is being written.
@@ -167,7 +127,7 @@ pub fn write_atomic<A: WritableElement, D: Dimension>(
     a: ArrayView<'_, A, D>,
     force: bool,
 ) -> CliResult<()> {
-    check_output(out, force)?;
+    files::check_output(out, force)?;
     fsutil::write_atomic_with(out, Overwrite::forced(force), |w| {
         a.write_npy(w).map_err(std::io::Error::other)
     })
@@ -270,7 +230,7 @@ mod tests {
         let seeds = seeds();
         let mut r = StdRng::seed_from_u64(0x5eed);
         let (mut tried, mut ok) = (0usize, 0usize);
-        for round in 0..crate::cli::fuzz_scale(3000) {
+        for round in 0..crate::cli::fuzz::scale(3000) {
             let mut b = seeds[round % seeds.len()].clone();
             for _ in 0..r.random_range(1..4) {
                 mutate(&mut r, &mut b);

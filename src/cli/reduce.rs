@@ -6,8 +6,8 @@ use clap::{Args, ValueEnum};
 use gpgpu_core::Gpu;
 use kernels::reduce::{ReduceOp, ReduceResult, Reducer, Scalar, SumMode};
 
-use super::CliResult;
-use super::npy::{self, NpyArray};
+use crate::cli::error::CliResult;
+use crate::cli::npy::{self, NpyArray};
 
 /// The reduction, as the command line spells it.
 #[derive(Debug, Clone, Copy, ValueEnum)]

@@ -8,8 +8,9 @@ use kernels::Element;
 use kernels::scan::{ScanKind, Scanner};
 use ndarray::{ArrayD, IxDyn};
 
-use super::CliResult;
-use super::npy::{self, NpyArray};
+use crate::cli::error::CliResult;
+use crate::cli::files;
+use crate::cli::npy::{self, NpyArray};
 
 /// Arguments of `gpgpu scan`.
 #[derive(Args)]
@@ -41,7 +42,7 @@ fn scan_array<T: Element + ndarray_npy::WritableElement>(
 
 /// Runs `gpgpu scan`.
 pub fn run(a: ScanArgs) -> CliResult {
-    npy::check_output(&a.out, a.force)?;
+    files::check_output(&a.out, a.force)?;
     let arr = npy::read_any(&a.input)?;
     let kind = if a.inclusive {
         ScanKind::Inclusive

@@ -10,8 +10,9 @@ use gpgpu_core::Gpu;
 use kernels::stencil::{Boundary, Stencil, Weights};
 use ndarray::{Array2, Ix2};
 
-use super::CliResult;
-use super::npy;
+use crate::cli::error::CliResult;
+use crate::cli::files;
+use crate::cli::npy;
 
 /// Where neighbours past the edge come from.
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -90,7 +91,7 @@ fn hot_disc(w: usize, h: usize) -> Array2<f32> {
 
 /// Runs `gpgpu stencil`.
 pub fn run(a: StencilArgs) -> CliResult {
-    npy::check_output(&a.out, a.force)?;
+    files::check_output(&a.out, a.force)?;
     let (w, h) = a.size;
     let boundary = match a.boundary {
         BoundaryArg::Clamp => Boundary::Clamp,

@@ -9,14 +9,15 @@ use std::time::Instant;
 
 use clap::Args;
 use cloth::{Scene, Solver, SolverMethod};
-use gpgpu::fsutil;
 use gpgpu::plot::{Point, error_vs_time, pareto_front};
 use gpgpu::sizes::Shape;
+use gpgpu_core::fsutil::{self, Overwrite};
 
-use super::CliResult;
-use super::cloth::{
-    Backend, MethodArg, Overrides, load_scene, parse_size, prepare_out_dir, progress,
-};
+use super::backend::Backend;
+use super::options::{MethodArg, Overrides, load_scene, parse_size};
+use crate::cli::error::CliResult;
+use crate::cli::files::prepare_out_dir;
+use crate::cli::progress;
 
 /// Arguments of `gpgpu cloth sweep`.
 #[derive(Args)]
@@ -200,7 +201,7 @@ pub fn run(a: SweepArgs) -> CliResult {
 
     let backend = Backend::new(a.cpu)?;
     let runs = scenes.len() * (1 + methods.len() * substeps.len() * iterations.len());
-    let pb = progress(runs as u64, "runs");
+    let pb = progress::bar(runs as u64, "runs");
     let mut device = String::new();
     let mut results = Vec::new();
     for (name, base) in &scenes {
@@ -296,7 +297,7 @@ pub fn run(a: SweepArgs) -> CliResult {
             }
         }
     }
-    let overwrite = fsutil::Overwrite::forced(a.force);
+    let overwrite = Overwrite::forced(a.force);
     fsutil::write_atomic(&a.out.join("sweep.csv"), csv.as_bytes(), overwrite)?;
 
     let (rs, ri) = a.reference;

@@ -1,57 +1,21 @@
-//! `gpgpu cloth`: run a cloth scene headless and write its mesh frames, `stats.csv`, a rendered
-//! last frame, a contact sheet and a summary. `gpgpu cloth sweep` is in [`super::cloth_sweep`].
+//! `gpgpu cloth` without a subcommand: run a cloth scene headless and write its mesh frames,
+//! `stats.csv`, a rendered last frame, a contact sheet and a summary.
 
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use clap::{Args, Subcommand, ValueEnum};
-use cloth::scene::MAX_SIDE;
-use cloth::{
-    Cloth, CpuSolver, FrameMetrics, Mesh, MeshFormat, Scene, Solver, SolverMethod, StatsWriter,
-};
-use gpgpu::fsutil;
+use clap::{Args, ValueEnum};
+use cloth::{Cloth, FrameMetrics, Mesh, MeshFormat, Scene, SolverMethod, StatsWriter};
 use gpgpu::cloth_raster::{self as raster, Camera, Shot};
-use gpgpu::sizes::Shape;
-use indicatif::{ProgressBar, ProgressStyle};
+use gpgpu_core::fsutil::{self, Overwrite};
 
-use super::CliResult;
-
-/// Arguments of `gpgpu cloth`: a run, or the `sweep` subcommand.
-#[derive(Args)]
-#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
-pub struct ClothArgs {
-    #[command(subcommand)]
-    sub: Option<ClothCmd>,
-    #[command(flatten)]
-    run: RunArgs,
-}
-
-#[derive(Subcommand)]
-enum ClothCmd {
-    /// Run time against error over substeps x iterations x solver, against a reference run.
-    Sweep(super::cloth_sweep::SweepArgs),
-}
-
-/// Constraint solver, as on the command line.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum MethodArg {
-    /// Jacobi-gather: one fused pass per iteration, averaged and over-relaxed.
-    Jacobi,
-    /// Graph-coloured Gauss-Seidel: 12 independent batches per iteration.
-    Colored,
-}
-
-impl From<MethodArg> for SolverMethod {
-    fn from(m: MethodArg) -> Self {
-        match m {
-            MethodArg::Jacobi => SolverMethod::Jacobi,
-            MethodArg::Colored => SolverMethod::Colored,
-        }
-    }
-}
+use super::backend::Backend;
+use super::options::{MethodArg, Overrides, parse_size};
+use crate::cli::error::CliResult;
+use crate::cli::files::prepare_out_dir;
+use crate::cli::progress;
 
 /// Mesh file format, as on the command line.
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -62,8 +26,9 @@ enum FormatArg {
     Ply,
 }
 
+/// Arguments of a run.
 #[derive(Args)]
-struct RunArgs {
+pub struct RunArgs {
     /// A scene file (TOML); the built-in `drape` when neither it nor --scene is given.
     #[arg(value_name = "SCENE.toml")]
     scene_file: Option<PathBuf>,
@@ -100,131 +65,6 @@ struct RunArgs {
     /// Output folder.
     #[arg(long, value_name = "DIR", required = true)]
     out: Option<PathBuf>,
-}
-
-/// Parses WIDTHxHEIGHT within the grid limits.
-pub(crate) fn parse_size(s: &str) -> Result<(u32, u32), String> {
-    let shape = Shape::new(["WIDTH", "HEIGHT"], "64x64").at_most(MAX_SIDE as usize);
-    let [w, h] = shape.parse(s)?.map(|v| v as u32);
-    if w * h < 2 {
-        return Err(format!(
-            "{s:?}: a 1x1 grid has no constraints; one side must be at least 2"
-        ));
-    }
-    Ok((w, h))
-}
-
-/// A scene file when `spec` names an existing file or ends in `.toml`, else a built-in name.
-pub(crate) fn load_scene(spec: &str) -> cloth::Result<Scene> {
-    let p = Path::new(spec);
-    if p.is_file() || spec.ends_with(".toml") {
-        Scene::from_file(p)
-    } else {
-        Scene::builtin(spec)
-    }
-}
-
-/// Command-line changes to a scene, validated together once applied.
-#[derive(Clone, Copy, Default)]
-pub(crate) struct Overrides {
-    pub size: Option<(u32, u32)>,
-    pub substeps: Option<u32>,
-    pub iterations: Option<u32>,
-    pub method: Option<SolverMethod>,
-}
-
-impl Overrides {
-    pub fn apply(&self, scene: &mut Scene) -> cloth::Result<()> {
-        if let Some((w, h)) = self.size {
-            scene.resize(w, h);
-        }
-        if let Some(s) = self.substeps {
-            scene.solver.substeps = s;
-        }
-        if let Some(i) = self.iterations {
-            scene.solver.iterations = i;
-        }
-        if let Some(m) = self.method {
-            scene.solver.method = m;
-        }
-        scene.validate()
-    }
-}
-
-/// Makes solvers: the GPU one by default, the CPU twin with `--cpu` or when no GPU opens.
-pub(crate) struct Backend {
-    /// Opened once: the sweep makes a solver per run.
-    gpu: Option<gpgpu_core::Gpu>,
-    /// Why the GPU was asked for and not used, for the summary.
-    pub fallback: Option<String>,
-}
-
-impl Backend {
-    pub fn new(cpu: bool) -> CliResult<Backend> {
-        if cpu {
-            return Ok(Backend {
-                gpu: None,
-                fallback: None,
-            });
-        }
-        // A bad GPGPU_ADAPTER or WGPU_BACKEND is the user's mistake and an error; a machine
-        // with no adapter at all still runs, on the CPU twin, and says so.
-        let opts = gpgpu_core::GpuOptions::from_env()?;
-        Ok(match gpgpu_core::Gpu::with_options(&opts) {
-            Ok(gpu) => Backend {
-                gpu: Some(gpu),
-                fallback: None,
-            },
-            Err(e) => {
-                eprintln!("note: no GPU could be opened, running the CPU twin: {e}");
-                Backend {
-                    gpu: None,
-                    fallback: Some("no GPU could be opened".into()),
-                }
-            }
-        })
-    }
-
-    /// The one place the runner and the sweep make a solver.
-    pub fn solver(&self, scene: &Scene) -> CliResult<Box<dyn Solver>> {
-        Ok(match &self.gpu {
-            Some(gpu) => Box::new(cloth::GpuSolver::new(gpu, scene)?),
-            None => Box::new(CpuSolver::new(scene)?),
-        })
-    }
-}
-
-/// Creates `dir`, refusing one that is not empty unless `force`.
-pub(crate) fn prepare_out_dir(dir: &Path, force: bool) -> CliResult {
-    if dir.exists() && !dir.is_dir() {
-        return Err(format!("{} exists and is not a folder", dir.display()).into());
-    }
-    if dir.is_dir() {
-        let mut entries = std::fs::read_dir(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-        if entries.next().is_some() {
-            fsutil::check_overwrite(dir, force).map_err(|_| {
-                format!(
-                    "{} is not empty; pass --force to write into it",
-                    dir.display()
-                )
-            })?;
-        }
-    }
-    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
-    Ok(())
-}
-
-/// A progress bar on a terminal, a hidden one otherwise (logs and pipes get the summary only).
-pub(crate) fn progress(len: u64, what: &str) -> ProgressBar {
-    if !std::io::stdout().is_terminal() {
-        return ProgressBar::hidden();
-    }
-    let pb = ProgressBar::new(len);
-    let template = format!("{{bar:40}} {{pos}}/{{len}} {what}, {{elapsed}} (eta {{eta}}) {{msg}}");
-    if let Ok(style) = ProgressStyle::with_template(&template) {
-        pb.set_style(style);
-    }
-    pb
 }
 
 /// Frames 0..=frames at `count` even spacings (the contact sheet's), without repeats.
@@ -310,15 +150,8 @@ enum Stop {
 /// second of simulated time even when meshes are written rarely.
 const MAX_BATCH: u64 = 60;
 
-/// Runs `gpgpu cloth` (or its sweep).
-pub fn run(a: ClothArgs) -> CliResult {
-    match a.sub {
-        Some(ClothCmd::Sweep(s)) => super::cloth_sweep::run(s),
-        None => run_scene(a.run),
-    }
-}
-
-fn run_scene(a: RunArgs) -> CliResult {
+/// Runs `gpgpu cloth`.
+pub fn run(a: RunArgs) -> CliResult {
     let started = Instant::now();
     let out = a.out.clone().ok_or("--out DIR is required")?;
     let mut scene = match (&a.scene_file, &a.scene) {
@@ -345,7 +178,7 @@ fn run_scene(a: RunArgs) -> CliResult {
     let backend = Backend::new(a.cpu)?;
     let mut solver = backend.solver(&scene)?;
     let device = solver.device();
-    let overwrite = fsutil::Overwrite::forced(a.force);
+    let overwrite = Overwrite::forced(a.force);
     fsutil::write_atomic(
         &out.join("scene.toml"),
         scene.to_toml()?.as_bytes(),
@@ -374,7 +207,7 @@ fn run_scene(a: RunArgs) -> CliResult {
     let mut stepping = Duration::ZERO;
     let mut batch = Vec::new();
     let mut stop = None;
-    let pb = progress(frames, "frames");
+    let pb = progress::bar(frames, "frames");
     while solver.frame() < frames {
         if interrupted.load(Ordering::SeqCst) {
             stop = Some(Stop::Interrupted);
@@ -605,15 +438,6 @@ fn on_ctrl_c() -> Arc<AtomicBool> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn sizes_parse_within_limits() {
-        assert_eq!(parse_size("64x32"), Ok((64, 32)));
-        assert_eq!(parse_size("1X8"), Ok((1, 8)));
-        for bad in ["64", "0x4", "1x1", "4096x4", "ax4", "4x"] {
-            assert!(parse_size(bad).is_err(), "{bad}");
-        }
-    }
 
     #[test]
     fn contact_frames_are_evenly_spaced_and_include_both_ends() {

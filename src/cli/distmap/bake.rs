@@ -5,13 +5,13 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 use distmap::{BakeError, BakeOptions, Baked, Baker, Device, HeightMap, bake_cpu, export};
-use gpgpu::fsutil;
 use gpgpu::sizes::Shape;
 use gpgpu_core::Gpu;
 use kernels::edt::Method;
 
-use super::CliResult;
-use super::distmap::MapArgs;
+use super::map_args::MapArgs;
+use crate::cli::error::CliResult;
+use crate::cli::files::check_overwrite;
 
 /// Arguments of `gpgpu distmap bake`.
 #[derive(Args)]
@@ -90,7 +90,7 @@ fn check_outputs(a: &BakeArgs) -> CliResult {
                 return Err(format!("{}: no such directory", dir.display()).into());
             }
         }
-        fsutil::check_overwrite(p, a.force)?;
+        check_overwrite(p, a.force)?;
         seen.push(p);
     }
     Ok(())

@@ -1,0 +1,48 @@
+//! Which solver a cloth command runs: the GPU one, or the CPU twin.
+
+use cloth::{CpuSolver, Scene, Solver};
+
+use crate::cli::error::CliResult;
+
+/// Makes solvers: the GPU one by default, the CPU twin with `--cpu` or when no GPU opens.
+pub struct Backend {
+    /// Opened once: the sweep makes a solver per run.
+    gpu: Option<gpgpu_core::Gpu>,
+    /// Why the GPU was asked for and not used, for the summary.
+    pub fallback: Option<String>,
+}
+
+impl Backend {
+    pub fn new(cpu: bool) -> CliResult<Backend> {
+        if cpu {
+            return Ok(Backend {
+                gpu: None,
+                fallback: None,
+            });
+        }
+        // A bad GPGPU_ADAPTER or WGPU_BACKEND is the user's mistake and an error; a machine
+        // with no adapter at all still runs, on the CPU twin, and says so.
+        let opts = gpgpu_core::GpuOptions::from_env()?;
+        Ok(match gpgpu_core::Gpu::with_options(&opts) {
+            Ok(gpu) => Backend {
+                gpu: Some(gpu),
+                fallback: None,
+            },
+            Err(e) => {
+                eprintln!("note: no GPU could be opened, running the CPU twin: {e}");
+                Backend {
+                    gpu: None,
+                    fallback: Some("no GPU could be opened".into()),
+                }
+            }
+        })
+    }
+
+    /// The one place the runner and the sweep make a solver.
+    pub fn solver(&self, scene: &Scene) -> CliResult<Box<dyn Solver>> {
+        Ok(match &self.gpu {
+            Some(gpu) => Box::new(cloth::GpuSolver::new(gpu, scene)?),
+            None => Box::new(CpuSolver::new(scene)?),
+        })
+    }
+}

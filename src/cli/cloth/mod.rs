@@ -1,0 +1,34 @@
+//! `gpgpu cloth`: a run of one scene ([`run`]), or `gpgpu cloth sweep` ([`sweep`]).
+
+use clap::{Args, Subcommand};
+
+use crate::cli::error::CliResult;
+
+mod backend;
+mod options;
+pub mod run;
+pub mod sweep;
+
+/// Arguments of `gpgpu cloth`: a run, or the `sweep` subcommand.
+#[derive(Args)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+pub struct ClothArgs {
+    #[command(subcommand)]
+    sub: Option<ClothCmd>,
+    #[command(flatten)]
+    run: run::RunArgs,
+}
+
+#[derive(Subcommand)]
+enum ClothCmd {
+    /// Run time against error over substeps x iterations x solver, against a reference run.
+    Sweep(sweep::SweepArgs),
+}
+
+/// Runs `gpgpu cloth` (or its sweep).
+pub fn run(a: ClothArgs) -> CliResult {
+    match a.sub {
+        Some(ClothCmd::Sweep(s)) => sweep::run(s),
+        None => run::run(a.run),
+    }
+}
