@@ -79,6 +79,7 @@
 pub mod cpu;
 pub mod error;
 pub mod export;
+pub mod geometry;
 pub mod gpu;
 pub mod metrics;
 pub mod model;

@@ -13,7 +13,7 @@
 
 use rayon::prelude::*;
 
-use crate::cpu::kernels::{collider_sdf, neighbour, v3};
+use crate::geometry::{collider_sdf, neighbour, v3};
 use crate::model::{Cloth, DIRS, GpuCollider, dir_type};
 
 /// Strain of one constraint type.
