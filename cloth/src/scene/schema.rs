@@ -1,0 +1,439 @@
+//! The scene format: every table and key a scene file may hold, with its default.
+
+use serde::{Deserialize, Serialize};
+
+/// Largest grid side (particles). 2048^2 = 4M particles is the size the GPU solver targets.
+pub const MAX_SIDE: u32 = 2048;
+
+/// A full scene description. See the module docs for conventions.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    #[serde(default)]
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    pub cloth: ClothSpec,
+    #[serde(default)]
+    pub solver: SolverSpec,
+    #[serde(default)]
+    pub physics: PhysicsSpec,
+    #[serde(default)]
+    pub constraints: ConstraintSpec,
+    #[serde(default)]
+    pub pins: Vec<PinSpec>,
+    #[serde(default)]
+    pub wind: Option<WindSpec>,
+    #[serde(default)]
+    pub colliders: Vec<ColliderSpec>,
+    #[serde(default)]
+    pub collision: CollisionSpec,
+    /// Absent: no tearing (and no break pass at all).
+    #[serde(default)]
+    pub tearing: Option<TearingSpec>,
+    /// Absent: the solver never sleeps.
+    #[serde(default)]
+    pub sleep: Option<SleepSpec>,
+}
+
+/// Which plane the rest grid lies in.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Plane {
+    /// Grid `x` along world `+x`, grid `y` along world `+z` (a sheet lying flat).
+    #[default]
+    Horizontal,
+    /// Grid `x` along world `+x`, grid `y` along world `-y` (a hanging sheet, row 0 on top).
+    Vertical,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ClothSpec {
+    /// Particles along grid x, `1..=2048`. A side of 1 makes a rope.
+    pub width: u32,
+    /// Particles along grid y, `1..=2048`.
+    pub height: u32,
+    /// Rest distance between neighbouring particles, metres. 0 is allowed (all constraints have
+    /// zero rest length) and must not produce NaN.
+    #[serde(default = "default_spacing")]
+    pub spacing: f32,
+    /// Total mass of the cloth in kg, shared equally by the particles (before `particle_mass`).
+    #[serde(default = "default_mass")]
+    pub mass: f32,
+    #[serde(default)]
+    pub plane: Plane,
+    /// World position of the cloth's centre at rest (f64: see the module docs).
+    #[serde(default)]
+    pub origin: [f64; 3],
+    /// Per-particle mass multipliers, for heavy hems, weights, mass-ratio tests.
+    #[serde(default)]
+    pub particle_mass: Vec<MassSpec>,
+}
+
+/// Multiply the mass of some particles.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MassSpec {
+    /// Grid coordinates `[x, y]` of the particles.
+    pub at: Vec<[u32; 2]>,
+    /// Multiplier on the base particle mass, `(0, 1e6]`.
+    pub scale: f32,
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SolverMethod {
+    /// Jacobi-gather: one fused pass per iteration, averaged and over-relaxed.
+    #[default]
+    Jacobi,
+    /// Graph-coloured Gauss-Seidel: 12 independent batches per iteration.
+    Colored,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SolverSpec {
+    /// Frame time step in seconds (1/frame rate), `[1e-4, 0.1]`.
+    pub dt: f64,
+    /// Substeps per frame, `1..=1000`.
+    pub substeps: u32,
+    /// Constraint iterations per substep, `1..=1000`.
+    pub iterations: u32,
+    pub method: SolverMethod,
+    /// Jacobi over-relaxation factor, `(0, 2)`; ignored by `colored`. See `cpu.rs` for why 1.5.
+    pub omega: f32,
+}
+
+impl Default for SolverSpec {
+    fn default() -> Self {
+        SolverSpec {
+            dt: 1.0 / 60.0,
+            substeps: 8,
+            iterations: 1,
+            method: SolverMethod::Jacobi,
+            omega: 1.5,
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PhysicsSpec {
+    /// m/s^2, world frame.
+    pub gravity: [f32; 3],
+    /// Velocity damping rate in 1/s, `[0, 1000]`. Per substep of length h the Verlet factor is
+    /// `1 - exp(-damping * h)`, so the damping does not change with the substep count.
+    pub damping: f32,
+}
+
+impl Default for PhysicsSpec {
+    fn default() -> Self {
+        PhysicsSpec {
+            gravity: [0.0, -9.81, 0.0],
+            damping: 0.1,
+        }
+    }
+}
+
+/// Settings of one constraint type.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TypeSpec {
+    /// PBD stiffness per iteration, `[0, 1]`. Used when `compliance` is absent.
+    #[serde(default = "one")]
+    pub stiffness: f32,
+    /// XPBD compliance (inverse stiffness, m/N), `[0, 1e3]`. When present it replaces
+    /// `stiffness`, and the material no longer depends on dt and the iteration count.
+    #[serde(default)]
+    pub compliance: Option<f32>,
+}
+
+impl TypeSpec {
+    fn with_stiffness(stiffness: f32) -> Self {
+        TypeSpec {
+            stiffness,
+            compliance: None,
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ConstraintSpec {
+    /// Offsets (+-1, 0), (0, +-1).
+    pub structural: TypeSpec,
+    /// Offsets (+-1, +-1).
+    pub shear: TypeSpec,
+    /// Offsets (+-2, 0), (0, +-2).
+    pub bending: TypeSpec,
+    /// Largest strain `(|d| - r) / r` a constraint may reach, `(0, 10]`; absent: no limit.
+    pub stretch_limit: Option<f32>,
+    /// Keep each free particle within its rest distance of its nearest permanently pinned
+    /// particle (one-sided).
+    pub tethers: bool,
+    /// Extra length allowed to tethers, as a fraction of the rest distance, `[0, 10]`.
+    pub tether_slack: f32,
+}
+
+impl Default for ConstraintSpec {
+    fn default() -> Self {
+        ConstraintSpec {
+            structural: TypeSpec::with_stiffness(1.0),
+            shear: TypeSpec::with_stiffness(1.0),
+            bending: TypeSpec::with_stiffness(0.5),
+            stretch_limit: None,
+            tethers: false,
+            tether_slack: 0.0,
+        }
+    }
+}
+
+/// Which particles a pin entry holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PinSelect {
+    /// (0, 0) and (W-1, 0).
+    TopCorners,
+    /// All four corners.
+    Corners,
+    /// Row y = 0.
+    TopRow,
+    /// Row y = H-1.
+    BottomRow,
+    /// Column x = 0.
+    LeftColumn,
+    /// Column x = W-1.
+    RightColumn,
+    /// The `particles` list.
+    List,
+}
+
+/// A group of pinned particles sharing one path and release time. Later entries override
+/// earlier ones for a particle named twice.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PinSpec {
+    pub select: PinSelect,
+    /// `[x, y]` grid coordinates, only with `select = "list"`.
+    #[serde(default)]
+    pub particles: Vec<[u32; 2]>,
+    /// Part of the row or column to hold, as fractions `[from, to]` of its length (inclusive,
+    /// `0 <= from <= to <= 1`), so a selection survives a change of grid size. Rows and columns
+    /// only; absent: all of it.
+    #[serde(default)]
+    pub span: Option<[f32; 2]>,
+    /// Time at which the pins let go; absent: never.
+    #[serde(default)]
+    pub release_time: Option<f64>,
+    /// Offset from the rest position over time; empty: the pins stay put.
+    #[serde(default)]
+    pub path: Vec<Keyframe>,
+}
+
+/// A point on a path: at time `t` the object is displaced by `offset` from its rest placement.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Keyframe {
+    pub t: f64,
+    pub offset: [f64; 3],
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WindSpec {
+    /// Mean wind velocity, m/s.
+    pub velocity: [f32; 3],
+    /// Drag coefficient (with half the air density folded in), kg/m^3, `[0, 100]`.
+    #[serde(default = "default_drag")]
+    pub drag: f32,
+    /// Lift coefficient (same units), `[0, 100]`.
+    #[serde(default = "default_lift")]
+    pub lift: f32,
+    #[serde(default)]
+    pub turbulence: Option<TurbulenceSpec>,
+}
+
+/// Deterministic gusts: a travelling sine per axis, phases and directions drawn from `seed`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TurbulenceSpec {
+    /// Gust amplitude, m/s, `[0, 100]`.
+    pub amplitude: f32,
+    /// Gust frequency, Hz, `(0, 100]`.
+    pub frequency: f32,
+    /// Spatial wavelength of the gusts along the cloth, metres, `(0, 1e4]`.
+    #[serde(default = "default_wavelength")]
+    pub wavelength: f32,
+    #[serde(default)]
+    pub seed: u64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ShapeKind {
+    /// `center`, `radius`.
+    Sphere,
+    /// Segment `a`-`b`, `radius`.
+    Capsule,
+    /// `point` on the plane and `normal` (pointing out of the solid half-space).
+    Plane,
+    /// Axis-aligned box: `center`, `half_extents`.
+    Box,
+    /// Oriented box: `center`, `half_extents`, rotation `axis` and `angle` (degrees).
+    OrientedBox,
+}
+
+/// A collider. Which keys are used depends on `shape`; a key the shape does not use is an error.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ColliderSpec {
+    pub shape: ShapeKind,
+    #[serde(default)]
+    pub center: Option<[f64; 3]>,
+    #[serde(default)]
+    pub radius: Option<f32>,
+    #[serde(default)]
+    pub a: Option<[f64; 3]>,
+    #[serde(default)]
+    pub b: Option<[f64; 3]>,
+    #[serde(default)]
+    pub point: Option<[f64; 3]>,
+    #[serde(default)]
+    pub normal: Option<[f32; 3]>,
+    #[serde(default)]
+    pub half_extents: Option<[f32; 3]>,
+    #[serde(default)]
+    pub axis: Option<[f32; 3]>,
+    #[serde(default)]
+    pub angle: Option<f32>,
+    /// Coulomb friction coefficient, `[0, 10]`.
+    #[serde(default = "default_friction")]
+    pub friction: f32,
+    /// Offset over time; empty: static.
+    #[serde(default)]
+    pub path: Vec<Keyframe>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CollisionSpec {
+    /// Particles are pushed out to this distance from collider surfaces, metres, `[0, 1]`.
+    pub thickness: f32,
+}
+
+impl Default for CollisionSpec {
+    fn default() -> Self {
+        CollisionSpec { thickness: 0.005 }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TearingSpec {
+    /// A structural or shear constraint whose strain exceeds this breaks, `(0, 100]`.
+    pub threshold: f32,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SleepSpec {
+    /// Largest particle speed (m/s) that counts as at rest, `(0, 1e3]`.
+    pub speed: f32,
+    /// Consecutive frames at rest before stepping stops, `1..=1000000`.
+    pub frames: u32,
+}
+
+fn default_spacing() -> f32 {
+    0.05
+}
+fn default_mass() -> f32 {
+    0.5
+}
+fn one() -> f32 {
+    1.0
+}
+fn default_drag() -> f32 {
+    0.6
+}
+fn default_lift() -> f32 {
+    0.3
+}
+fn default_wavelength() -> f32 {
+    2.0
+}
+fn default_friction() -> f32 {
+    0.3
+}
+
+impl Scene {
+    /// A scene with only a grid, everything else at its default.
+    pub fn minimal(width: u32, height: u32) -> Scene {
+        Scene {
+            name: String::new(),
+            description: String::new(),
+            cloth: ClothSpec {
+                width,
+                height,
+                spacing: default_spacing(),
+                mass: default_mass(),
+                plane: Plane::default(),
+                origin: [0.0; 3],
+                particle_mass: Vec::new(),
+            },
+            solver: SolverSpec::default(),
+            physics: PhysicsSpec::default(),
+            constraints: ConstraintSpec::default(),
+            pins: Vec::new(),
+            wind: None,
+            colliders: Vec::new(),
+            collision: CollisionSpec::default(),
+            tearing: None,
+            sleep: None,
+        }
+    }
+
+    /// Change the grid size, keeping the cloth's physical width (its height when `width` is 1)
+    /// and total mass, so a scene can be run at several resolutions.
+    pub fn resize(&mut self, width: u32, height: u32) {
+        let (old, new) = if self.cloth.width > 1 && width > 1 {
+            (self.cloth.width, width)
+        } else {
+            (self.cloth.height, height)
+        };
+        if old > 1 && new > 1 {
+            self.cloth.spacing *= (old - 1) as f32 / (new - 1) as f32;
+        }
+        self.cloth.width = width;
+        self.cloth.height = height;
+    }
+}
+
+/// Piecewise-linear path evaluation: the offset at time `t`, held constant outside the keys.
+pub(crate) fn path_offset(path: &[Keyframe], t: f64) -> [f64; 3] {
+    let Some(first) = path.first() else {
+        return [0.0; 3];
+    };
+    if t <= first.t {
+        return first.offset;
+    }
+    for w in path.windows(2) {
+        let (a, b) = (&w[0], &w[1]);
+        if t <= b.t {
+            let span = b.t - a.t;
+            let s = if span > 0.0 { (t - a.t) / span } else { 1.0 };
+            return [
+                a.offset[0] + (b.offset[0] - a.offset[0]) * s,
+                a.offset[1] + (b.offset[1] - a.offset[1]) * s,
+                a.offset[2] + (b.offset[2] - a.offset[2]) * s,
+            ];
+        }
+    }
+    path.last().map_or([0.0; 3], |k| k.offset)
+}
+
+/// Whether the path's offset changes anywhere in `(t0, t1]` (a wake-up reason).
+pub(crate) fn path_moves(path: &[Keyframe], t0: f64, t1: f64) -> bool {
+    path.windows(2)
+        .any(|w| w[0].offset != w[1].offset && w[1].t > t0 && w[0].t < t1)
+}

@@ -1,0 +1,182 @@
+//! The scene format, its checks and its error messages.
+
+use super::*;
+use crate::error::Error;
+
+fn scene_err(src: &str) -> (Option<usize>, String, String) {
+    match Scene::from_toml_str(src) {
+        Ok(_) => panic!("expected an error for:\n{src}"),
+        Err(Error::Scene {
+            line, key, message, ..
+        }) => (line, key, message),
+        Err(e) => panic!("wrong error kind: {e}"),
+    }
+}
+
+const GRID: &str = "[cloth]\nwidth = 8\nheight = 6\n";
+
+#[test]
+fn every_builtin_parses_validates_and_round_trips() {
+    let names = Scene::builtin_names();
+    assert_eq!(names, ["drape", "hang", "curtain", "flag", "tear"]);
+    for name in names {
+        let s = Scene::builtin(name).unwrap();
+        assert_eq!(s.name, name);
+        s.validate().unwrap();
+        let again = Scene::from_toml_str(&s.to_toml().unwrap()).unwrap();
+        assert_eq!(again, s, "{name} does not round-trip through TOML");
+    }
+    assert_eq!(Scene::default_scene().name, "drape");
+}
+
+#[test]
+fn builtins_use_the_features_they_advertise() {
+    let drape = Scene::builtin("drape").unwrap();
+    assert!(drape.pins.is_empty() && drape.colliders.len() == 2);
+    let hang = Scene::builtin("hang").unwrap();
+    assert_eq!(hang.pins[0].select, PinSelect::TopCorners);
+    let curtain = Scene::builtin("curtain").unwrap();
+    assert!(curtain.wind.is_some() && curtain.pins[0].select == PinSelect::TopRow);
+    let flag = Scene::builtin("flag").unwrap();
+    assert!(flag.wind.as_ref().unwrap().turbulence.is_some());
+    let tear = Scene::builtin("tear").unwrap();
+    assert!(tear.tearing.is_some() && tear.pins.iter().any(|p| p.path.len() >= 2));
+}
+
+#[test]
+fn unknown_builtin_lists_the_known_names() {
+    let e = Scene::builtin("drap").unwrap_err().to_string();
+    assert!(e.contains("`drap`"), "{e}");
+    for n in Scene::builtin_names() {
+        assert!(e.contains(n), "{e}");
+    }
+}
+
+#[test]
+fn unknown_key_names_key_and_line() {
+    let (line, key, msg) = scene_err(&format!("{GRID}colour = 3\n"));
+    assert_eq!(line, Some(4));
+    assert_eq!(key, "cloth.colour");
+    assert!(msg.contains("unknown field `colour`"), "{msg}");
+    // Inside an array of tables, the element is named too.
+    let src = format!(
+        "{GRID}[[colliders]]\nshape = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\n\
+         [[colliders]]\nshape = \"plane\"\npoint = [0, 0, 0]\nnormal = [0, 1, 0]\nfrobnicate = 2\n"
+    );
+    let (line, key, _) = scene_err(&src);
+    assert_eq!((line, key.as_str()), (Some(12), "colliders[1].frobnicate"));
+    let (line, key, _) = scene_err("[clothes]\nwidth = 8\n");
+    assert_eq!((line, key.as_str()), (Some(1), "clothes"));
+}
+
+#[test]
+fn wrong_type_names_key_and_line() {
+    let (line, key, msg) = scene_err("[cloth]\nwidth = 8\nheight = \"tall\"\n");
+    assert_eq!(line, Some(3));
+    assert_eq!(key, "cloth.height");
+    assert!(msg.contains("invalid type"), "{msg}");
+    let (line, key, msg) = scene_err(&format!("{GRID}[wind]\nvelocity = [1, 2]\n"));
+    assert_eq!((line, key.as_str()), (Some(5), "wind.velocity"));
+    assert!(msg.contains("length 3"), "{msg}");
+    let (line, key, msg) = scene_err(&format!("{GRID}[solver]\nmethod = \"multigrid\"\n"));
+    assert_eq!((line, key.as_str()), (Some(5), "solver.method"));
+    assert!(msg.contains("jacobi") && msg.contains("colored"), "{msg}");
+}
+
+#[test]
+fn out_of_range_names_key_line_and_range() {
+    let (line, key, msg) = scene_err(&format!("{GRID}\n[solver]\ndt = 0.5\n"));
+    assert_eq!((line, key.as_str()), (Some(6), "solver.dt"));
+    assert!(msg.contains("0.5") && msg.contains("0.0001..=0.1"), "{msg}");
+
+    let (line, key, msg) = scene_err("[cloth]\nwidth = 8\nheight = 4096\n");
+    assert_eq!((line, key.as_str()), (Some(3), "cloth.height"));
+    assert!(msg.contains("1..=2048"), "{msg}");
+
+    let (line, key, msg) = scene_err(&format!(
+        "{GRID}[constraints]\nstructural = {{ stiffness = 1.5 }}\n"
+    ));
+    assert_eq!(
+        (line, key.as_str()),
+        (Some(5), "constraints.structural.stiffness")
+    );
+    assert!(msg.contains("0..=1"), "{msg}");
+
+    let src = format!("{GRID}[[colliders]]\nshape = \"sphere\"\ncenter = [0, 0, 0]\nradius = -1\n");
+    let (line, key, msg) = scene_err(&src);
+    assert_eq!((line, key.as_str()), (Some(7), "colliders[0].radius"));
+    assert!(msg.contains("(0, 1000000]"), "{msg}");
+
+    let src = format!("{GRID}[[pins]]\nselect = \"list\"\nparticles = [[0, 0], [9, 1]]\n");
+    let (line, key, msg) = scene_err(&src);
+    assert_eq!((line, key.as_str()), (Some(6), "pins[0].particles[1]"));
+    assert!(msg.contains("8 x 6"), "{msg}");
+
+    let (line, key, _) = scene_err("[cloth]\nwidth = 1\nheight = 1\n");
+    assert_eq!((line, key.as_str()), (Some(2), "cloth.width"));
+}
+
+#[test]
+fn collider_keys_must_fit_the_shape() {
+    let src = format!("{GRID}[[colliders]]\nshape = \"sphere\"\ncenter = [0, 0, 0]\n");
+    let (line, key, msg) = scene_err(&src);
+    assert_eq!((line, key.as_str()), (Some(5), "colliders[0].shape"));
+    assert!(msg.contains("needs `radius`"), "{msg}");
+    let src = format!(
+        "{GRID}[[colliders]]\nshape = \"plane\"\npoint = [0, 0, 0]\nnormal = [0, 1, 0]\nradius = 2\n"
+    );
+    let (line, key, msg) = scene_err(&src);
+    assert_eq!((line, key.as_str()), (Some(8), "colliders[0].radius"));
+    assert!(msg.contains("not used"), "{msg}");
+    let src =
+        format!("{GRID}[[colliders]]\nshape = \"plane\"\npoint = [0, 0, 0]\nnormal = [0, 0, 0]\n");
+    let (_, key, _) = scene_err(&src);
+    assert_eq!(key, "colliders[0].normal");
+}
+
+#[test]
+fn validate_names_keys_of_edited_scenes() {
+    let mut s = Scene::minimal(8, 8);
+    s.validate().unwrap();
+    s.solver.substeps = 0;
+    let e = s.validate().unwrap_err().to_string();
+    assert!(
+        e.contains("solver.substeps") && e.contains("1..=1000"),
+        "{e}"
+    );
+}
+
+#[test]
+fn syntax_errors_have_a_line() {
+    match Scene::from_toml_str("[cloth]\nwidth = 8\nheight = 8\n[solver\n") {
+        Err(Error::Scene { line, .. }) => assert_eq!(line, Some(4)),
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn paths_interpolate_and_hold() {
+    let k = |t: f64, y: f64| Keyframe {
+        t,
+        offset: [0.0, y, 0.0],
+    };
+    let path = [k(1.0, 0.0), k(3.0, -2.0), k(3.0, 5.0)];
+    assert_eq!(path_offset(&path, 0.0)[1], 0.0);
+    assert_eq!(path_offset(&path, 2.0)[1], -1.0);
+    assert_eq!(path_offset(&path, 2.5)[1], -1.5);
+    assert_eq!(path_offset(&path, 10.0)[1], 5.0);
+    assert_eq!(path_offset(&[], 1.0), [0.0; 3]);
+    assert!(path_moves(&path, 1.5, 1.6));
+    assert!(!path_moves(&path, 3.5, 4.0));
+    assert!(!path_moves(&path, 0.0, 0.9));
+}
+
+#[test]
+fn resize_keeps_the_width_in_metres() {
+    let mut s = Scene::builtin("drape").unwrap();
+    let before = s.cloth.spacing * (s.cloth.width - 1) as f32;
+    s.resize(16, 16);
+    s.validate().unwrap();
+    let after = s.cloth.spacing * 15.0;
+    assert!((before - after).abs() < 1e-5);
+}
