@@ -36,9 +36,10 @@ pub enum Error {
         cause: String,
     },
 
-    /// The GPU solver failed (no adapter, a limit, a validation or device error).
+    /// The GPU solver failed (no adapter, a limit, a validation or device error): the stream
+    /// layer's error, kept whole so that callers can match on it.
     #[error("GPU: {0}")]
-    Gpu(String),
+    Gpu(#[from] gpgpu_core::Error),
 
     /// An argument given to the solver at run time (not through a scene) is invalid.
     #[error("invalid argument: {0}")]

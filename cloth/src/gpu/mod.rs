@@ -71,12 +71,12 @@ impl Default for Tuning {
 impl Tuning {
     /// The defaults, overridden by `GPGPU_CLOTH_TUNING` where it is set.
     pub fn from_env() -> Result<Self> {
-        gpgpu_core::tuning::from_env().map_err(gerr)
+        gpgpu_core::tuning::from_env().map_err(Error::from)
     }
 
     /// The defaults, overridden by a comma list of `tile_w=N` and `tile_h=N` (1 to 64 each).
     pub fn parse(spec: &str) -> Result<Self> {
-        gpgpu_core::tuning::parse(spec).map_err(gerr)
+        gpgpu_core::tuning::parse(spec).map_err(Error::from)
     }
 
     /// Checks the tile against the adapter's workgroup limits.
@@ -357,10 +357,6 @@ pub struct GpuSolver {
 
 use gpgpu_core::wgpu;
 
-fn gerr(e: gpgpu_core::Error) -> Error {
-    Error::Gpu(e.to_string())
-}
-
 fn align_up(v: u64, a: u64) -> u64 {
     v.div_ceil(a) * a
 }
@@ -378,7 +374,7 @@ impl GpuSolver {
 
     /// Uploads a built cloth, with the given knobs.
     pub fn with_tuning(gpu: &Gpu, cloth: Cloth, tuning: Tuning) -> Result<GpuSolver> {
-        Self::build(gpu, cloth, tuning).map_err(gerr)
+        Self::build(gpu, cloth, tuning).map_err(Error::from)
     }
 
     fn build(gpu: &Gpu, cloth: Cloth, tuning: Tuning) -> gpgpu_core::Result<GpuSolver> {
@@ -827,7 +823,7 @@ impl GpuSolver {
                 self.prepared, self.recorded
             )));
         }
-        self.record(rec, self.recorded, frames).map_err(gerr)?;
+        self.record(rec, self.recorded, frames)?;
         self.recorded += frames;
         self.synced = false;
         Ok(())
@@ -843,7 +839,7 @@ impl GpuSolver {
             )));
         }
         let first = self.frame;
-        self.prepare_at(first, frames).map_err(gerr)
+        self.prepare_at(first, frames).map_err(Error::from)
     }
 
     fn prepare_at(&mut self, first: u64, frames: u32) -> gpgpu_core::Result<()> {
@@ -870,13 +866,13 @@ impl GpuSolver {
     }
 
     fn batch(&mut self, frames: u32, out: &mut Vec<FrameMetrics>) -> Result<()> {
-        self.prepare_at(self.frame, frames).map_err(gerr)?;
+        self.prepare_at(self.frame, frames)?;
         let mut rec = self.gpu.recorder();
-        self.record(&mut rec, 0, frames).map_err(gerr)?;
-        rec.run().map_err(gerr)?;
+        self.record(&mut rec, 0, frames)?;
+        rec.run()?;
         self.synced = false;
-        let ring = self.b.ring.read_blocking().map_err(gerr)?;
-        let state = self.b.state.read_blocking().map_err(gerr)?;
+        let ring = self.b.ring.read_blocking()?;
+        let state = self.b.state.read_blocking()?;
         let dt = self.cloth.scene().solver.dt;
         for k in 0..frames as usize {
             let s = &ring[k * SLOT..(k + 1) * SLOT];
@@ -884,7 +880,7 @@ impl GpuSolver {
             let stepped = s[14] > 0.5;
             let nan = s[12] as u64;
             if stepped && nan > 0 {
-                self.restore().map_err(gerr)?;
+                self.restore()?;
                 return Err(Error::NonFinite {
                     frame,
                     time: frame as f64 * dt,
@@ -982,9 +978,9 @@ impl Solver for GpuSolver {
 
     fn sync(&mut self) -> Result<&Cloth> {
         if !self.synced {
-            self.cloth.pos = self.b.pos[0].read_blocking().map_err(gerr)?;
-            self.cloth.prev = self.b.pos[1].read_blocking().map_err(gerr)?;
-            self.cloth.alive = self.b.alive.read_blocking().map_err(gerr)?;
+            self.cloth.pos = self.b.pos[0].read_blocking()?;
+            self.cloth.prev = self.b.pos[1].read_blocking()?;
+            self.cloth.alive = self.b.alive.read_blocking()?;
             self.synced = true;
         }
         Ok(&self.cloth)
