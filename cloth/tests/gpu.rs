@@ -43,7 +43,7 @@ fn frames_for(s: &Scene, steps: u32) -> u32 {
 
 // Tolerance over the first 100 substeps: f32 rounding differs (fused multiply-adds, sin, sqrt
 // and the order of sums on the GPU), about 1e-7 m per step; contact and wind amplify it later,
-// which is chaos, not a bug (see `divergence_is_rounding_then_chaos`).
+// which is chaos, not a bug (`divergence_is_rounding_then_chaos` checks both).
 const TOL_100_STEPS: f64 = 1e-4;
 
 fn check(name: &str, s: &Scene) {
@@ -284,15 +284,29 @@ fn a_non_finite_frame_is_an_error_and_the_last_good_state_is_kept() {
     );
 }
 
+/// The twins part by rounding first, then by chaos: after one frame every built-in scene's
+/// GPU and CPU positions agree within the rounding tolerance of the checks above; after 100
+/// frames the draped sheet (folding on contact) and the flag (in gusts) have moved more than a
+/// hundred times further apart, past that tolerance, which is why the checks compare the first
+/// 100 substeps only. (A scene that comes to rest, like `hang`, pulls the difference back.)
+/// Adapters whose results equal the twin's bit for bit have nothing to amplify.
 #[test]
-#[ignore]
 fn divergence_is_rounding_then_chaos() {
     for name in Scene::builtin_names() {
         let s = small(name, 13, 11);
-        let line: Vec<String> = [1, 2, 5, 10, 20, 50, 100]
-            .iter()
-            .map(|&f| format!("{f}:{:.1e}", compare(&s, f).max_diff))
-            .collect();
-        eprintln!("{name}: {}", line.join(" "));
+        let early = compare(&s, 1).max_diff;
+        eprintln!("{name}: max |gpu - cpu| after 1 frame {early:.1e} m");
+        assert!(
+            early < TOL_100_STEPS,
+            "{name}: {early} m apart after one frame, more than rounding"
+        );
+        if matches!(name, "drape" | "flag") {
+            let late = compare(&s, 100).max_diff;
+            eprintln!("{name}: after 100 frames {late:.1e} m");
+            assert!(
+                late == 0.0 || (late > 100.0 * early && late > TOL_100_STEPS),
+                "{name}: {early:.1e} m after 1 frame, {late:.1e} m after 100: no chaos"
+            );
+        }
     }
 }
