@@ -1,5 +1,8 @@
 //! Baking: GPU against the CPU twin, the voxel and value conventions, rounding, the
-//! conservative guarantee, tiling, KTX2 round trips, the demo's own height maps.
+//! conservative guarantee, tiling, KTX2 round trips, maps at the demo's size and settings, and
+//! the demo's own height maps.
+
+mod common;
 
 use std::path::Path;
 
@@ -578,49 +581,84 @@ fn png_heights_read_the_first_channel_at_full_precision() {
     );
 }
 
+/// The demo's settings: 16 slices, a solid floor of z <= 1; GPU against CPU, and the demo's own
+/// Danielsson sweep close to the exact bake.
+fn bake_like_the_demo(baker: &Baker, name: &str, h: &HeightMap) {
+    let opts = BakeOptions {
+        floor: 2,
+        ..Default::default()
+    };
+    let c = bake_cpu(h, &opts).unwrap();
+    let q = baker.bake(h, &opts).unwrap();
+    assert_same(&c, &q, exact_sqrt(baker.gpu()), name);
+    let ms = |d: std::time::Duration| d.as_secs_f64() * 1e3;
+    eprintln!(
+        "{name} {}x{}x16: GPU {:.2} ms of GPU time ({:.1} ms wall), CPU {:.1} ms",
+        h.width(),
+        h.height(),
+        q.gpu_time.map(ms).unwrap_or(f64::NAN),
+        ms(q.wall),
+        ms(c.wall)
+    );
+    let d = bake_cpu(
+        h,
+        &BakeOptions {
+            method: Method::Danielsson,
+            ..opts.clone()
+        },
+    )
+    .unwrap();
+    let r = BakeError::both(&d, &c).unwrap();
+    assert!(r[0].wrong_share < 0.05, "{name}: {:?}", r[0]);
+}
+
+/// `h` as its PNG would hold it, `bits` per sample: heights quantised to 8 or 16 bits, like the
+/// demo's maps, whose levels make many ties between equally near seeds.
+fn quantised(h: &HeightMap, bits: u32) -> HeightMap {
+    use image::{DynamicImage, ImageBuffer, Luma};
+    let (w, hh) = (h.width() as u32, h.height() as u32);
+    let level = |x: u32, y: u32, max: f32| (h.get(x as usize, y as usize) * max).round();
+    let img = if bits == 8 {
+        DynamicImage::ImageLuma8(ImageBuffer::from_fn(w, hh, |x, y| {
+            Luma([level(x, y, 255.0) as u8])
+        }))
+    } else {
+        DynamicImage::ImageLuma16(ImageBuffer::from_fn(w, hh, |x, y| {
+            Luma([level(x, y, 65535.0) as u16])
+        }))
+    };
+    let mut png = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+        .unwrap();
+    HeightMap::from_png(&png).unwrap()
+}
+
+#[test]
+fn demo_sized_quantised_maps_bake_the_same_on_gpu_and_cpu() {
+    let baker = Baker::new(gpu()).unwrap();
+    for (name, pattern, bits) in [
+        ("cobbles 16-bit", Pattern::Cobbles, 16),
+        ("text 8-bit", Pattern::Text, 8),
+        ("steps 8-bit", Pattern::Steps, 8),
+    ] {
+        let h = quantised(&HeightMap::pattern(pattern, 256, 256).unwrap(), bits);
+        bake_like_the_demo(&baker, name, &h);
+    }
+}
+
 #[test]
 fn demo_height_maps_bake_the_same_on_gpu_and_cpu() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/dispmap-demo");
-    if !dir.is_dir() {
-        eprintln!("skipped: {} is absent", dir.display());
+    const MAPS: [&str; 4] = ["stone", "text", "fan", "nveye"];
+    let files = MAPS.map(|m| format!("{m}-height.png"));
+    let files: Vec<&str> = files.iter().map(String::as_str).collect();
+    let Some(dir) = common::demo_data("demo_height_maps_bake_the_same_on_gpu_and_cpu", &files)
+    else {
         return;
-    }
-    let g = gpu();
-    let baker = Baker::new(g).unwrap();
-    for name in ["stone", "text", "fan", "nveye"] {
-        let path = dir.join(format!("{name}-height.png"));
-        if !path.exists() {
-            continue;
-        }
-        let h = HeightMap::load(&path).unwrap();
-        // The demo's settings: 16 slices, a solid floor of z <= 1.
-        let opts = BakeOptions {
-            floor: 2,
-            ..Default::default()
-        };
-        let c = bake_cpu(&h, &opts).unwrap();
-        let q = baker.bake(&h, &opts).unwrap();
-        assert_same(&c, &q, exact_sqrt(g), name);
-        let ms = |d: std::time::Duration| d.as_secs_f64() * 1e3;
-        eprintln!(
-            "{name} {}x{}x16: GPU {:.2} ms of GPU time ({:.1} ms wall), CPU {:.1} ms",
-            h.width(),
-            h.height(),
-            q.gpu_time.map(ms).unwrap_or(f64::NAN),
-            ms(q.wall),
-            ms(c.wall)
-        );
-        // The demo's Danielsson sweep is close but not exact.
-        let d = bake_cpu(
-            &h,
-            &BakeOptions {
-                method: Method::Danielsson,
-                ..opts.clone()
-            },
-        )
-        .unwrap();
-        let r = BakeError::both(&d, &c).unwrap();
-        assert!(r[0].wrong_share < 0.05, "{name}: {:?}", r[0]);
+    };
+    let baker = Baker::new(gpu()).unwrap();
+    for (name, file) in MAPS.iter().zip(&files) {
+        let h = HeightMap::load(&dir.join(file)).unwrap();
+        bake_like_the_demo(&baker, name, &h);
     }
 }
 

@@ -2,7 +2,7 @@
 //! its CPU twin, the conservative guarantee, error against iterations, sphere tracing against
 //! linear search at grazing angles, the stone demo against the reference, and bad inputs.
 
-use std::path::PathBuf;
+mod common;
 
 use distmap::render::{
     Camera, Frame, Method, Metrics, ReferenceHits, Relief, Renderer, Scene, Settings, compare,
@@ -506,20 +506,16 @@ fn shadows_darken_the_far_side_of_the_relief() {
     assert!(m.psnr > 20.0, "{m:?}");
 }
 
-fn demo(name: &str) -> Option<PathBuf> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../shared/data/dispmap-demo")
-        .join(name);
-    p.exists().then_some(p)
-}
-
 #[test]
 fn stone_demo_at_the_chapter_defaults_matches_the_reference() {
-    let Some(hp) = demo("stone-height.png") else {
-        eprintln!("SKIPPED: the demo data is absent");
+    let files = ["stone-height.png", "stone-color.png", "stone-normal.png"];
+    let Some(dir) = common::demo_data(
+        "stone_demo_at_the_chapter_defaults_matches_the_reference",
+        &files,
+    ) else {
         return;
     };
-    let height = HeightMap::load(&hp).unwrap();
+    let height = HeightMap::load(&dir.join(files[0])).unwrap();
     let opts = BakeOptions {
         wrap: true,
         ..Default::default()
@@ -529,13 +525,10 @@ fn stone_demo_at_the_chapter_defaults_matches_the_reference() {
         .bake(&height, &opts)
         .unwrap()
         .map;
-    let mut scene = Scene::new(height, map).unwrap();
-    if let Some(c) = demo("stone-color.png") {
-        scene = scene.with_color(distmap::render::load_image(&c).unwrap());
-    }
-    if let Some(n) = demo("stone-normal.png") {
-        scene = scene.with_normal(distmap::render::load_image(&n).unwrap());
-    }
+    let scene = Scene::new(height, map)
+        .unwrap()
+        .with_color(distmap::render::load_image(&dir.join(files[1])).unwrap())
+        .with_normal(distmap::render::load_image(&dir.join(files[2])).unwrap());
     let mut r = Renderer::new(gpu(), &scene).unwrap();
     // The chapter's defaults: 256x256x16, 16 iterations, the plain map; PSNR over the quad.
     for view in [0.0, 45.0, 80.0] {
