@@ -88,6 +88,8 @@ fn rows2<A: Send, B: Send>(
 /// step is already the exact XPBD one (over-relaxing it would make a soft material stiffer).
 /// `lambda` moves by the same over-relaxed amount as the positions, so it stays the impulse
 /// actually applied and the converged state is XPBD's, whatever `omega`.
+// Each input of the constraint formula is an argument, as in the WGSL `correction` it mirrors:
+// a struct would only rename them.
 #[allow(clippy::too_many_arguments)]
 #[inline]
 pub fn correction(
@@ -261,6 +263,7 @@ pub fn aero(a: Vec3, b: Vec3, c: Vec3, vel: Vec3, wind: Vec3, drag: f32, lift: f
 /// the pin path. `x' = x + (x - x_prev)(1 - damping) + a h^2`, then `x_prev = x`.
 /// A pinned particle moves to `rest + offset` with `w = 0`; a released one gets `rest.w` back.
 /// `cell_force` is empty when the scene has no wind.
+// One slice per buffer the GPU pass binds, so the twin and the shader take the same inputs.
 #[allow(clippy::too_many_arguments)]
 pub fn integrate(
     p: &SimParams,

@@ -349,7 +349,6 @@ fn neighbour(c: i64, n: u32, wrap: bool) -> Option<u32> {
 /// neighbours' seeds at offsets of `k`, in tap order (z, then y, then x offsets, each from `-k`
 /// to `k`). A first-in-order tie needs one compare a candidate where a smallest-code tie needs
 /// three, and the GPU passes are bound by their candidates' instructions.
-#[allow(clippy::too_many_arguments)]
 fn jfa_element(
     geo: &Geo,
     mask: &[u8],
