@@ -52,7 +52,7 @@
 //!   When the spacings are far apart (one axis's squared term more than `2^24` times another's,
 //!   e.g. spacings 1e6 and 76), many seeds' squared distances round to the same `f32`, and the GPU
 //!   and the CPU twin may then keep different seeds among those within a few ulps of each other;
-//!   the distances still agree to an ulp. (Found by `tests/hardening_props.rs`; equal spacings
+//!   the distances still agree to an ulp. (Found by `tests/special_values.rs`; equal spacings
 //!   are unaffected.)
 //!
 //! # Layout

@@ -6,7 +6,7 @@
 //! outputs as they were. Then the same paths with spaces and non-ASCII names must work.
 //!
 //! `GPGPU_HARDENING_BIN=/path/to/gpgpu` runs the table against another build (how the failures
-//! of the build before the hardening were counted).
+//! of an earlier build were counted).
 
 mod common;
 
@@ -78,7 +78,7 @@ struct Fixtures {
 
 impl Fixtures {
     fn new(name: &str) -> Self {
-        let d = TempDir::new(&format!("hardening {name} ü"));
+        let d = TempDir::new(&format!("bad input {name} ü"));
         // A folder with a space and non-ASCII letters in its name holds every fixture.
         let f = Fixtures { d };
         write_npy(f.at("good.npy"), &Array1::from(vec![1.5f32, -2.0, 4.25])).unwrap();

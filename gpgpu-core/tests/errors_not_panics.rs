@@ -1,6 +1,6 @@
-//! Hardening of the stream layer: requests past the adapter's limits, offsets that overflow,
-//! allocation until a bound or the first error, a destroyed device, and the `#include` expander
-//! fuzzed with generated and mutated sources.
+//! The stream layer's failures are errors, never panics: requests past the adapter's limits,
+//! offsets that overflow, allocation until a bound or the first error, a destroyed device, and
+//! the `#include` expander fuzzed with generated and mutated sources.
 
 use std::collections::HashMap;
 
@@ -62,7 +62,7 @@ fn textures_and_dispatches_past_the_limits_are_refused() {
     assert!(e.to_string().contains("max_texture_dimension_3d"), "{e}");
     assert!(Texture::new_2d(g, 0, 4, TexFormat::R32Float).is_err());
 
-    let k = g.kernel("hardening_copy.wgsl", COPY, "main").unwrap();
+    let k = g.kernel("copy.wgsl", COPY, "main").unwrap();
     let buf = Buffer::<u32>::zeroed(g, 64).unwrap();
     let bind = k.bind(&[buf.binding()]).unwrap();
     let mut rec = g.recorder();
@@ -99,7 +99,7 @@ fn offsets_that_overflow_are_errors_not_panics() {
     assert!(rec.copy_range(&a, usize::MAX, &b, 0, 2).is_err());
     assert!(rec.copy_range(&a, 0, &b, usize::MAX - 1, 4).is_err());
     assert!(rec.copy_range(&a, 0, &b, 0, usize::MAX).is_err());
-    let k = g.kernel("hardening_copy.wgsl", COPY, "main").unwrap();
+    let k = g.kernel("copy.wgsl", COPY, "main").unwrap();
     let bind = k.bind(&[a.binding()]).unwrap();
     assert!(rec.dispatch_indirect(&k, &[&bind], &a, usize::MAX).is_err());
     assert!(rec.dispatch_indirect(&k, &[&bind], &a, 14).is_err());
