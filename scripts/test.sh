@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The project's tests: the whole suite on the adapter the layer picks (lavapipe on a machine with
-# no GPU), then the GPU paths again on the OpenGL fallback (llvmpipe), so it keeps working.
+# no GPU), then the GPU paths again on the OpenGL fallback (llvmpipe), so it keeps working, then
+# the API docs, with a broken intra-doc link an error.
 #
 # The GL pass runs one test at a time (wgpu's GL backend times out on a context shared by
 # threads) and skips the distance-transform tests, which take minutes on llvmpipe's GL and
@@ -44,3 +45,7 @@ gl tests/core.rs .
 gl kernels/src/lib.rs kernels --skip edt
 gl cloth/tests/gpu.rs cloth
 gl distmap/tests/render.rs distmap
+
+# The docs of every crate of the workspace; a link to an item that does not exist fails.
+echo "+ cargo doc --workspace --no-deps (broken intra-doc links denied)"
+RUSTDOCFLAGS="${RUSTDOCFLAGS:-} -D rustdoc::broken_intra_doc_links" cargo doc --workspace --no-deps
