@@ -1,6 +1,6 @@
 //! Distance transforms: the exact CPU twin (one thread, as SciPy runs, and all threads) against
-//! the exact GPU transform and 1+jfa, on 2D masks of 0.1% seeds (the masks
-//! `../shared/tools/anchors.py` gives SciPy and CuPy) at three sizes.
+//! the exact GPU transform and 1+jfa, on random 2D masks of 0.1% seeds (the kind of mask the
+//! peers, SciPy and CuPy, are timed on for BENCHMARKS.md) at three sizes.
 //!
 //! A second set of groups, `jfa NxN`, times every jump-flooding schedule (`jfa`, `jfa+1`,
 //! `jfa+2`, `1+jfa`) on the GPU and its CPU twin (`cpu::jfa`, pass for pass as the GPU runs it,

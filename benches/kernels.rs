@@ -7,7 +7,7 @@
 //! time.
 //!
 //! Default sizes suit a software GPU (`cargo bench --bench kernels -- --quick`). On a real GPU:
-//! `GPGPU_BENCH_FULL=1` uses the sizes (2^20, 2^24 and 2^28 elements; 1024^2, 4096^2 and
+//! `GPGPU_BENCH_FULL=1` uses large sizes (2^20, 2^24 and 2^28 elements; 1024^2, 4096^2 and
 //! 8192^2 stencil grids), or `GPGPU_BENCH_SIZES=a,b,c` and `GPGPU_BENCH_GRIDS=a,b,c` pick others.
 
 use std::time::{Duration, Instant};

@@ -1,7 +1,8 @@
 //! The displacement renderer: the built-in 256 x 256 x 16 map (tiling, R8) at 45 degrees,
 //! sphere tracing's CPU twins (`render::sphere_cpu`, and `refine_cpu` after it for
 //! `sphere-bisect`; all threads) against the GPU tracers, at
-//! 16 iterations. Frames are 320 x 256 (`GPGPU_BENCH_FULL=1`: also 1280 x 1024, the issue's).
+//! 16 iterations. Frames are 320 x 256 (`GPGPU_BENCH_FULL=1`: also 1280 x 1024, the renderer's
+//! default size).
 //!
 //! GPU cases report GPU time per frame (timestamps where the adapter has them; each frame its
 //! own submit, as `Renderer::time_frame` measures it).

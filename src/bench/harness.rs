@@ -15,7 +15,7 @@ pub enum Mode {
     Quick,
     /// Default sizes.
     Normal,
-    /// The issues' sizes, for a real GPU.
+    /// Large sizes and more repetitions, for a real GPU.
     Full,
 }
 

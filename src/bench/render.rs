@@ -4,8 +4,8 @@
 //! (tiling, R8), viewed at 45 degrees; one view per run, so the error-against-time plot of a
 //! size compares methods on equal terms (`gpgpu distmap sweep` covers every view).
 //!
-//! Sizes: the image width; the height is four fifths of it (1280 -> 1280 x 1024, the issue's
-//! frame).
+//! Sizes: the image width; the height is four fifths of it (1280 -> 1280 x 1024, the renderer's
+//! default frame).
 
 use distmap::render::{
     Camera, Method, Relief, Renderer, Scene, Settings, compare, refine_cpu, sphere_cpu,

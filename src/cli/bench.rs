@@ -19,7 +19,7 @@ pub struct BenchArgs {
     /// Small sizes and few repetitions (all families in under two minutes on a software GPU).
     #[arg(long, conflicts_with = "full")]
     quick: bool,
-    /// The issues' sizes and more repetitions (for a real GPU).
+    /// Large sizes and more repetitions (for a real GPU).
     #[arg(long)]
     full: bool,
     /// Comma-separated families to run (default: all): core, reduce, scan, stencil, edt, jfa,

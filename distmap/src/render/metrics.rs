@@ -25,7 +25,8 @@ pub struct Metrics {
     /// the surface), texel widths.
     pub max_beyond: f64,
     /// The most a hit lies below the reference hit's depth (`z_ref - z`, positive: deeper),
-    /// texel widths: the "hit depth never deeper than the reference".
+    /// texel widths. A conservative map keeps it at or under zero: no hit ends deeper than the
+    /// true surface.
     pub max_deeper: f64,
     /// Mean texture samples a pixel took (the iterations it paid for).
     pub mean_samples: f64,

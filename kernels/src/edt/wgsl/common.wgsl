@@ -97,7 +97,7 @@ fn dist2(x: u32, y: u32, z: u32, fx: u32, fy: u32, fz: u32) -> u32 {
     if (!FLOAT && WRAP == 0u) {
         // Wrapping differences square to the same value as their magnitudes (mod 2^32). The
         // seed's coordinate first: it is a shift of the code, which a compiler can fold into
-        // the subtraction (jfa4.wgsl's passes took 7% less time so, BENCHMARKS.md run 32).
+        // the subtraction, one instruction fewer in the passes' innermost work.
         let ex = fx - x;
         let ey = fy - y;
         let ez = fz - z;

@@ -4,8 +4,8 @@
 // The including source defines FROM_MASK (the first pass reads seeds from the mask) and RX, RY,
 // RZ besides FLOAT, WRAP, BY and BZ. A neighbour holding the seed
 // already kept costs one compare: in the later passes most of them do. Taps outside the grid are
-// skipped, loads included: a branch-free variant that loaded every tap measured slower on an H100
-// (run 10 in BENCHMARKS.md), most of all in 3D, where large steps leave most taps outside.
+// skipped, loads included: a branch-free variant that loaded every tap measured slower, most of
+// all in 3D, where large steps leave most taps outside.
 
 @group(0) @binding(5) var<storage, read> in_feat: array<u32>;
 

@@ -13,11 +13,11 @@
 // in it beats (see Edt::jfa_kernel for the bounds), so that a candidate takes no test for
 // "no seed". The run's last pass writes NONE for it.
 //
-// On an H100 a pass of 4096^2 is bound by the instructions it issues: with every tap read from
-// L1 it still takes 0.080 of its 0.084 ms, where a plain copy of its input takes 0.056 ms
-// (BENCHMARKS.md, runs 28 and 31). Loading every tap up front (rows outside the grid taken from
-// the element's own, so no branch parts the loads) and two quads an invocation were both slower
-// there (run 27).
+// A large pass is bound by the instructions it issues, not by memory: with every tap read from
+// L1 it takes little less than with taps from memory, and well more than a plain copy of its
+// input (BENCHMARKS.md has the H100 figures). So the code below saves instructions; loading
+// every tap up front (rows outside the grid taken from the element's own, so no branch parts
+// the loads) and two quads an invocation, which save branches or loads instead, were slower.
 
 @group(0) @binding(5) var<storage, read> in_feat4: array<vec4<u32>>;
 // Vector views of bindings 3 and 4 (the same buffers): a quad's results in one store each.
@@ -53,7 +53,7 @@ fn consider4(b: Best4, c: Cands, tap_v: u32, x: u32, y: u32, z: u32) -> Best4 {
     } else {
         if (!FLOAT && WRAP == 0u) {
             // dist2's integer metric on the four candidates at once, the seed's coordinate
-            // first (see dist2): 1.077 -> 1.025 ms for 1+jfa 4096^2 on an H100 (run 32).
+            // first (see dist2), which saves an instruction a candidate.
             let ex = (c.f >> vec4<u32>(BY + BZ)) - vec4<u32>(x, x + 1u, x + 2u, x + 3u);
             let ey = ((c.f >> vec4<u32>(BZ)) & vec4<u32>((1u << BY) - 1u)) - vec4<u32>(y);
             let ez = (c.f & vec4<u32>((1u << BZ) - 1u)) - vec4<u32>(z);
@@ -147,8 +147,8 @@ fn row_candidates(b: Best4, row: u32, qx: u32, t: XTaps, ny: u32, nz: u32, oy: i
         // Aligned taps: a quad's left or right tap is in the grid for all four elements or for
         // none. One outside loads the quad itself, whose candidates then come again right before
         // or after themselves, with the same value or (first pass) a larger one, which changes
-        // no first-of-the-nearest. Branching around them instead kept the loads from being in
-        // flight together and was slower on an H200 (run 29).
+        // no first-of-the-nearest. Branching around them instead would keep the loads from
+        // being in flight together, which measured slower.
         l = quad(row, t.lq, ny, nz);
         r = quad(row, t.rq, ny, nz);
     } else {
