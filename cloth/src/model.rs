@@ -30,14 +30,8 @@ pub const OFFSETS: [[i32; 2]; DIRS] = [
     [0, -2],  // 11
 ];
 
-/// Constraint type indices (into `SimParams::stiffness` etc.).
-pub const STRUCTURAL: usize = 0;
-pub const SHEAR: usize = 1;
-pub const BENDING: usize = 2;
-/// Names of the types, in index order.
-pub const TYPE_NAMES: [&str; 3] = ["structural", "shear", "bending"];
-
-/// Type of direction `d`: bits 0-3 structural, 4-7 shear, 8-11 bending.
+/// Type of direction `d`, the index into `SimParams::stiffness` and the other per-type arrays:
+/// 0 structural (bits 0-3), 1 shear (4-7), 2 bending (8-11).
 #[inline]
 pub const fn dir_type(d: usize) -> usize {
     d / 4
@@ -492,11 +486,6 @@ impl Cloth {
     /// All positions in world space.
     pub fn positions_world(&self) -> Vec<[f64; 3]> {
         (0..self.len()).map(|i| self.world(i)).collect()
-    }
-
-    /// Positions as an ndarray view of shape (N, 4) (rows as in `pos`), for twins and tests.
-    pub fn positions_array(&self) -> ndarray::ArrayView2<'_, f32> {
-        ndarray::ArrayView2::from(self.pos.as_slice())
     }
 
     /// Number of constraints currently alive per type (each counted once).

@@ -86,10 +86,6 @@ impl ErrorReport {
         Ok(r)
     }
 
-    /// Whether any element is overestimated.
-    pub fn any_over(&self) -> bool {
-        self.overestimated > 0
-    }
     /// Whether any element is underestimated.
     pub fn any_under(&self) -> bool {
         self.underestimated > 0
