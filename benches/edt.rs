@@ -1,6 +1,6 @@
 //! Distance transforms: the exact CPU twin (one thread, as SciPy runs, and all threads) against
-//! the exact GPU transform and 1+jfa, on 2D masks of 0.1% seeds (the masks
-//! `../shared/tools/anchors.py` gives SciPy and CuPy) at three sizes.
+//! the exact GPU transform and 1+jfa, on random 2D masks of 0.1% seeds (the kind of mask the
+//! peers, SciPy and CuPy, are timed on for BENCHMARKS.md) at three sizes.
 //!
 //! A second set of groups, `jfa NxN`, times every jump-flooding schedule (`jfa`, `jfa+1`,
 //! `jfa+2`, `1+jfa`) on the GPU and its CPU twin (`cpu::jfa`, pass for pass as the GPU runs it,
@@ -16,12 +16,12 @@ use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_m
 use gpgpu::core::Gpu;
 use gpgpu::kernels::edt::{Edt, Grid, JfaVariant, Mask, Method, Options, cpu};
 
+/// The sizes `var` lists ([`gpgpu::sizes::parse_sizes`]), else `default`.
 fn env_sizes(var: &str, default: &[usize]) -> Vec<usize> {
-    std::env::var(var)
-        .ok()
-        .map(|s| s.split(',').filter_map(|v| v.trim().parse().ok()).collect())
-        .filter(|v: &Vec<usize>| !v.is_empty())
-        .unwrap_or_else(|| default.to_vec())
+    match std::env::var(var) {
+        Ok(s) => gpgpu::sizes::parse_sizes(&s).unwrap_or_else(|e| panic!("{var}: {e}")),
+        Err(_) => default.to_vec(),
+    }
 }
 
 fn sizes() -> Vec<usize> {

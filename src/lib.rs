@@ -3,9 +3,9 @@
 //! pieces are re-exported here for tests, benches and examples.
 
 pub mod bench;
-pub mod fsutil;
+pub mod cloth_raster;
 pub mod plot;
-pub mod render;
+pub mod sizes;
 
 pub use cloth;
 pub use distmap;

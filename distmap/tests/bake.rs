@@ -1,5 +1,8 @@
 //! Baking: GPU against the CPU twin, the voxel and value conventions, rounding, the
-//! conservative guarantee, tiling, KTX2 round trips, the demo's own height maps.
+//! conservative guarantee, tiling, KTX2 round trips, maps at the demo's size and settings, and
+//! the demo's own height maps.
+
+mod common;
 
 use std::path::Path;
 
@@ -8,12 +11,9 @@ use distmap::{
     voxel,
 };
 use gpgpu_core::Gpu;
+use gpgpu_core::testing::gpu;
 use kernels::edt::{JfaVariant, Method};
 use rand::{Rng, SeedableRng, rngs::StdRng};
-
-fn gpu() -> Gpu {
-    Gpu::new().expect("a GPU adapter (lavapipe on CI)")
-}
 
 /// Software adapters compute square roots correctly rounded, as the CPU does; hardware ones
 /// may be an ulp off, which the rounding margins absorb but which can move a value by one
@@ -73,8 +73,8 @@ fn assert_same(c: &distmap::Baked, q: &distmap::Baked, exact: bool, what: &str) 
 #[test]
 fn gpu_exact_bake_equals_cpu_exact_bake() {
     let g = gpu();
-    let baker = Baker::new(&g).unwrap();
-    let exact = exact_sqrt(&g);
+    let baker = Baker::new(g).unwrap();
+    let exact = exact_sqrt(g);
     for (name, h) in inputs() {
         for (depth, bump, wrap, floor) in
             [(7, 1.0, false, 0), (16, 0.25, true, 2), (5, 2.5, false, 1)]
@@ -105,7 +105,7 @@ fn gpu_exact_bake_equals_cpu_exact_bake() {
 #[test]
 fn gpu_jump_flooding_bakes_equal_cpu_ones() {
     let g = gpu();
-    let baker = Baker::new(&g).unwrap();
+    let baker = Baker::new(g).unwrap();
     let h = HeightMap::pattern(Pattern::Cobbles, 45, 38).unwrap();
     for v in [
         JfaVariant::Jfa,
@@ -121,7 +121,7 @@ fn gpu_jump_flooding_bakes_equal_cpu_ones() {
         };
         let c = bake_cpu(&h, &opts).unwrap();
         let q = baker.bake(&h, &opts).unwrap();
-        assert_same(&c, &q, exact_sqrt(&g), &format!("{v:?}"));
+        assert_same(&c, &q, exact_sqrt(g), &format!("{v:?}"));
     }
     let err = baker
         .bake(
@@ -139,7 +139,7 @@ fn gpu_jump_flooding_bakes_equal_cpu_ones() {
 #[test]
 fn gpu_bakes_are_bit_identical_run_to_run() {
     let g = gpu();
-    let baker = Baker::new(&g).unwrap();
+    let baker = Baker::new(g).unwrap();
     let h = HeightMap::pattern(Pattern::Text, 64, 48).unwrap();
     for format in MapFormat::ALL {
         let opts = BakeOptions {
@@ -369,7 +369,7 @@ fn ktx2_round_trips_through_a_ktx2_reader() {
         )
         .unwrap();
         let path = dir.join(format!("map-{format}.ktx2"));
-        export::write_ktx2(&b.map, &path).unwrap();
+        export::write_ktx2(&b.map, &path, export::Overwrite::Replace).unwrap();
         let bytes = std::fs::read(&path).unwrap();
         // An independent reader: the ktx2 crate.
         let r = ktx2::Reader::new(&bytes[..]).unwrap();
@@ -416,7 +416,7 @@ fn npy_and_contact_sheet_exports() {
         },
     )
     .unwrap();
-    export::write_npy(&b.map, &dir.join("m.npy")).unwrap();
+    export::write_npy(&b.map, &dir.join("m.npy"), export::Overwrite::Replace).unwrap();
     let a =
         ndarray::Array3::<f32>::read_npy(std::fs::File::open(dir.join("m.npy")).unwrap()).unwrap();
     assert_eq!(a.dim(), (5, 10, 12));
@@ -425,10 +425,17 @@ fn npy_and_contact_sheet_exports() {
     // 5 slices in 3 columns and 2 rows, a pixel between slices.
     assert_eq!((w, hh), (3 * 13 + 1, 2 * 11 + 1));
     assert_eq!(px[w + 1], (b.map.get(0, 0, 0) * 255.0).round() as u8);
-    export::write_contact_sheet(&b.map, &dir.join("s.png")).unwrap();
+    export::write_contact_sheet(&b.map, &dir.join("s.png"), export::Overwrite::Replace).unwrap();
     let img = image::open(dir.join("s.png")).unwrap();
     assert_eq!((img.width() as usize, img.height() as usize), (w, hh));
-    export::write_normal_map(&h, 5.0, true, &dir.join("n.png")).unwrap();
+    export::write_normal_map(
+        &h,
+        5.0,
+        true,
+        &dir.join("n.png"),
+        export::Overwrite::Replace,
+    )
+    .unwrap();
     assert_eq!(image::open(dir.join("n.png")).unwrap().width(), 12);
     std::fs::remove_dir_all(&dir).unwrap();
 }
@@ -574,49 +581,84 @@ fn png_heights_read_the_first_channel_at_full_precision() {
     );
 }
 
+/// The demo's settings: 16 slices, a solid floor of z <= 1; GPU against CPU, and the demo's own
+/// Danielsson sweep close to the exact bake.
+fn bake_like_the_demo(baker: &Baker, name: &str, h: &HeightMap) {
+    let opts = BakeOptions {
+        floor: 2,
+        ..Default::default()
+    };
+    let c = bake_cpu(h, &opts).unwrap();
+    let q = baker.bake(h, &opts).unwrap();
+    assert_same(&c, &q, exact_sqrt(baker.gpu()), name);
+    let ms = |d: std::time::Duration| d.as_secs_f64() * 1e3;
+    eprintln!(
+        "{name} {}x{}x16: GPU {:.2} ms of GPU time ({:.1} ms wall), CPU {:.1} ms",
+        h.width(),
+        h.height(),
+        q.gpu_time.map(ms).unwrap_or(f64::NAN),
+        ms(q.wall),
+        ms(c.wall)
+    );
+    let d = bake_cpu(
+        h,
+        &BakeOptions {
+            method: Method::Danielsson,
+            ..opts.clone()
+        },
+    )
+    .unwrap();
+    let r = BakeError::both(&d, &c).unwrap();
+    assert!(r[0].wrong_share < 0.05, "{name}: {:?}", r[0]);
+}
+
+/// `h` as its PNG would hold it, `bits` per sample: heights quantised to 8 or 16 bits, like the
+/// demo's maps, whose levels make many ties between equally near seeds.
+fn quantised(h: &HeightMap, bits: u32) -> HeightMap {
+    use image::{DynamicImage, ImageBuffer, Luma};
+    let (w, hh) = (h.width() as u32, h.height() as u32);
+    let level = |x: u32, y: u32, max: f32| (h.get(x as usize, y as usize) * max).round();
+    let img = if bits == 8 {
+        DynamicImage::ImageLuma8(ImageBuffer::from_fn(w, hh, |x, y| {
+            Luma([level(x, y, 255.0) as u8])
+        }))
+    } else {
+        DynamicImage::ImageLuma16(ImageBuffer::from_fn(w, hh, |x, y| {
+            Luma([level(x, y, 65535.0) as u16])
+        }))
+    };
+    let mut png = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+        .unwrap();
+    HeightMap::from_png(&png).unwrap()
+}
+
+#[test]
+fn demo_sized_quantised_maps_bake_the_same_on_gpu_and_cpu() {
+    let baker = Baker::new(gpu()).unwrap();
+    for (name, pattern, bits) in [
+        ("cobbles 16-bit", Pattern::Cobbles, 16),
+        ("text 8-bit", Pattern::Text, 8),
+        ("steps 8-bit", Pattern::Steps, 8),
+    ] {
+        let h = quantised(&HeightMap::pattern(pattern, 256, 256).unwrap(), bits);
+        bake_like_the_demo(&baker, name, &h);
+    }
+}
+
 #[test]
 fn demo_height_maps_bake_the_same_on_gpu_and_cpu() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/dispmap-demo");
-    if !dir.is_dir() {
-        eprintln!("skipped: {} is absent", dir.display());
+    const MAPS: [&str; 4] = ["stone", "text", "fan", "nveye"];
+    let files = MAPS.map(|m| format!("{m}-height.png"));
+    let files: Vec<&str> = files.iter().map(String::as_str).collect();
+    let Some(dir) = common::demo_data("demo_height_maps_bake_the_same_on_gpu_and_cpu", &files)
+    else {
         return;
-    }
-    let g = gpu();
-    let baker = Baker::new(&g).unwrap();
-    for name in ["stone", "text", "fan", "nveye"] {
-        let path = dir.join(format!("{name}-height.png"));
-        if !path.exists() {
-            continue;
-        }
-        let h = HeightMap::load(&path).unwrap();
-        // The demo's settings: 16 slices, a solid floor of z <= 1.
-        let opts = BakeOptions {
-            floor: 2,
-            ..Default::default()
-        };
-        let c = bake_cpu(&h, &opts).unwrap();
-        let q = baker.bake(&h, &opts).unwrap();
-        assert_same(&c, &q, exact_sqrt(&g), name);
-        let ms = |d: std::time::Duration| d.as_secs_f64() * 1e3;
-        eprintln!(
-            "{name} {}x{}x16: GPU {:.2} ms of GPU time ({:.1} ms wall), CPU {:.1} ms",
-            h.width(),
-            h.height(),
-            q.gpu_time.map(ms).unwrap_or(f64::NAN),
-            ms(q.wall),
-            ms(c.wall)
-        );
-        // The demo's Danielsson sweep is close but not exact.
-        let d = bake_cpu(
-            &h,
-            &BakeOptions {
-                method: Method::Danielsson,
-                ..opts.clone()
-            },
-        )
-        .unwrap();
-        let r = BakeError::both(&d, &c).unwrap();
-        assert!(r[0].wrong_share < 0.05, "{name}: {:?}", r[0]);
+    };
+    let baker = Baker::new(gpu()).unwrap();
+    for (name, file) in MAPS.iter().zip(&files) {
+        let h = HeightMap::load(&dir.join(file)).unwrap();
+        bake_like_the_demo(&baker, name, &h);
     }
 }
 

@@ -31,6 +31,9 @@ mod recorder;
 mod reflect;
 pub mod shader;
 mod spec;
+pub mod stats;
+#[cfg(feature = "testing")]
+pub mod testing;
 mod texture;
 pub mod tuning;
 mod types;

@@ -7,8 +7,7 @@ use gpgpu_core::{
     SamplerDesc, Value,
 };
 
-mod common;
-use common::gpu;
+use gpgpu_core::testing::gpu;
 
 const HIST: &str = r#"
 struct Params { n: u32, shift: u32 }

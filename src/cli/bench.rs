@@ -5,10 +5,12 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 use gpgpu::bench::{self, Context, FAMILIES, Mode, Report, Row, Settings};
+use gpgpu_core::fsutil::Overwrite;
 use gpgpu_core::{Gpu, GpuOptions};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
-use super::CliResult;
+use crate::cli::error::CliResult;
+use crate::cli::files::check_overwrite;
 
 /// Arguments of `gpgpu bench`.
 #[derive(Args)]
@@ -17,7 +19,7 @@ pub struct BenchArgs {
     /// Small sizes and few repetitions (all families in under two minutes on a software GPU).
     #[arg(long, conflicts_with = "full")]
     quick: bool,
-    /// The issues' sizes and more repetitions (for a real GPU).
+    /// Large sizes and more repetitions (for a real GPU).
     #[arg(long)]
     full: bool,
     /// Comma-separated families to run (default: all): core, reduce, scan, stencil, edt, jfa,
@@ -26,7 +28,7 @@ pub struct BenchArgs {
     only: Vec<String>,
     /// Comma-separated sizes replacing each family's defaults (integers or 2^K; what a size
     /// means per family is listed below).
-    #[arg(long, value_delimiter = ',', value_parser = bench::parse_size)]
+    #[arg(long, value_delimiter = ',', value_parser = gpgpu::sizes::parse_size)]
     sizes: Vec<usize>,
     /// Directory for bench.md, bench.csv, bench.json and the SVG plots.
     #[arg(long)]
@@ -78,11 +80,11 @@ fn check_out(dir: &Path, fams: &[&str], force: bool) -> CliResult {
         return Err(format!("--out {} is a file, not a directory", dir.display()).into());
     }
     for f in ["bench.md", "bench.csv", "bench.json"] {
-        gpgpu::fsutil::check_overwrite(&dir.join(f), force)?;
+        check_overwrite(&dir.join(f), force)?;
     }
     for fam in fams {
         if let Some(p) = existing_plots(dir, fam).first() {
-            gpgpu::fsutil::check_overwrite(p, force)?;
+            check_overwrite(p, force)?;
         }
     }
     // Made now, so a folder that cannot be made fails before the run, not after it.
@@ -153,8 +155,9 @@ pub fn run(a: BenchArgs) -> CliResult {
     }
     if let Some(dir) = &a.out {
         let failed = |e: Box<dyn std::error::Error>| format!("writing into {}: {e}", dir.display());
-        report.write(dir).map_err(|e| failed(e.into()))?;
-        write_plots(&report, dir, &fronts).map_err(failed)?;
+        let overwrite = Overwrite::forced(a.force);
+        report.write(dir, overwrite).map_err(|e| failed(e.into()))?;
+        write_plots(&report, dir, &fronts, overwrite).map_err(failed)?;
         println!("wrote {}", dir.display());
     }
     Ok(())
@@ -202,7 +205,7 @@ fn mark_pareto(rows: &mut [Row]) -> Groups {
 
 /// Per family: time against size (CPU twin and GPU, one line per series); per family and size
 /// with approximate methods: error against GPU time with the Pareto front.
-fn write_plots(report: &Report, dir: &Path, groups: &Groups) -> CliResult {
+fn write_plots(report: &Report, dir: &Path, groups: &Groups, overwrite: Overwrite) -> CliResult {
     let who = format!("{} ({})", report.context.adapter, report.context.backend);
     let mut families: Vec<&str> = report.rows.iter().map(|r| r.family.as_str()).collect();
     families.dedup();
@@ -226,6 +229,7 @@ fn write_plots(report: &Report, dir: &Path, groups: &Groups) -> CliResult {
                 &dir.join(format!("{fam}_time.svg")),
                 &format!("{fam}: time against size, {who}"),
                 &series,
+                overwrite,
             )?;
         }
     }
@@ -247,6 +251,7 @@ fn write_plots(report: &Report, dir: &Path, groups: &Groups) -> CliResult {
             &format!("{fam}, {size} elements: error against GPU time, {who}"),
             &rows[0].error_kind,
             &points,
+            overwrite,
         )?;
     }
     Ok(())

@@ -6,14 +6,15 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use clap::Args;
-use gpgpu::bench::stats::Stats;
-use gpgpu::fsutil;
+use gpgpu_core::fsutil::Overwrite;
+use gpgpu_core::stats::median;
 use gpgpu_core::{Gpu, warm_up};
 use kernels::edt::{Edt, ErrorReport, MAX_AXIS, Mask, Method, Options, Transform, cpu};
 use ndarray::{ArrayD, IxDyn};
 use ndarray_npy::{ReadNpyError, ReadNpyExt, WriteNpyExt};
 
-use super::CliResult;
+use crate::cli::error::CliResult;
+use crate::cli::{files, npy};
 
 /// Arguments of `gpgpu edt`.
 #[derive(Args)]
@@ -59,7 +60,7 @@ pub struct EdtArgs {
 }
 
 fn read_png(path: &Path) -> CliResult<Mask> {
-    let bytes = super::npy::read_file(path)?;
+    let bytes = files::read_file(path)?;
     let bad = |e: image::ImageError| format!("{}: not a readable PNG: {e}", path.display());
     // Check the size in the header before decoding: a few hundred bytes can claim a huge image.
     let mut reader =
@@ -91,7 +92,7 @@ fn read_png(path: &Path) -> CliResult<Mask> {
 }
 
 fn read_npy(path: &Path) -> CliResult<Mask> {
-    let bytes = super::npy::read_checked(path)?;
+    let bytes = npy::read_checked(path)?;
     let explain = |e: ReadNpyError| -> String {
         let p = path.display();
         match e {
@@ -166,8 +167,8 @@ fn npy_bytes<A: ndarray_npy::WritableElement>(a: &ArrayD<A>) -> CliResult<Vec<u8
     Ok(v)
 }
 
-fn write(path: &Path, bytes: &[u8]) -> CliResult {
-    fsutil::write_atomic(path, bytes)
+fn write(path: &Path, bytes: &[u8], force: bool) -> CliResult {
+    gpgpu_core::fsutil::write_atomic(path, bytes, Overwrite::forced(force))
         .map_err(|e| format!("{}: cannot write: {e}", path.display()).into())
 }
 
@@ -186,6 +187,10 @@ fn summary(t: &Transform) -> String {
     }
 }
 
+fn ms(d: Duration) -> f64 {
+    d.as_secs_f64() * 1e3
+}
+
 /// Runs the CPU transform `reps` times and prints the median wall time.
 fn time_cpu(mask: &Mask, method: Method, opts: &Options, reps: usize) -> CliResult {
     let mut times = Vec::with_capacity(reps);
@@ -197,7 +202,7 @@ fn time_cpu(mask: &Mask, method: Method, opts: &Options, reps: usize) -> CliResu
     println!(
         "CPU wall time, median of {reps} ({} threads): {:.3} ms",
         rayon::current_num_threads(),
-        Stats::of(&times).median_ms()
+        ms(median(&times))
     );
     Ok(())
 }
@@ -246,22 +251,22 @@ fn time_gpu(edt: &Edt, mask: &Mask, method: Method, opts: &Options, reps: usize)
         "{} passes on {}, median of {reps} ({clock}): {:.3} ms",
         per_pass.len(),
         gpu.info().name,
-        Stats::of(&totals).median_ms()
+        ms(median(&totals))
     );
     for (name, v) in per_pass {
-        println!("  {:>9.3} ms  {name}", Stats::of(&v).median_ms());
+        println!("  {:>9.3} ms  {name}", ms(median(&v)));
     }
     Ok(())
 }
 
 /// Runs `gpgpu edt`.
 pub fn run(a: EdtArgs) -> CliResult {
-    super::npy::check_output(&a.out, a.force)?;
+    files::check_output(&a.out, a.force)?;
     if let Some(f) = &a.features {
         if f == &a.out {
             return Err("--out and --features name the same file".into());
         }
-        super::npy::check_output(f, a.force)?;
+        files::check_output(f, a.force)?;
     }
     let mask = read_mask(&a.mask)?;
     let opts = options(&a, mask.shape().len())?;
@@ -284,9 +289,9 @@ pub fn run(a: EdtArgs) -> CliResult {
     };
     let elapsed = t0.elapsed();
 
-    write(&a.out, &npy_bytes(&t.dist_array()?)?)?;
+    write(&a.out, &npy_bytes(&t.dist_array()?)?, a.force)?;
     if let Some(f) = &a.features {
-        write(f, &npy_bytes(&t.feature_coords()?)?)?;
+        write(f, &npy_bytes(&t.feature_coords()?)?, a.force)?;
     }
     println!(
         "{} {:?} on {device}: {:.3} ms; {}",
@@ -389,7 +394,7 @@ mod tests {
         let seeds = seeds();
         let mut r = StdRng::seed_from_u64(7);
         let (mut tried, mut ok) = (0usize, 0usize);
-        for round in 0..crate::cli::fuzz_scale(1500) {
+        for round in 0..crate::cli::fuzz::scale(1500) {
             let mut b = seeds[round % seeds.len()].clone();
             for _ in 0..r.random_range(1..4) {
                 if b.len() <= 9 {

@@ -1,15 +1,15 @@
-//! NPY input and output for the kernel subcommands: dtype dispatch, clear errors naming the file,
-//! and outputs written to a temporary name and moved into place (never over an existing file
-//! unless forced).
+//! NPY arrays in and out, for the commands that read or write them (reduce, scan, stencil, edt): dtype dispatch, clear errors naming the file,
+//! and outputs written whole through [`gpgpu_core::fsutil`] (never over an existing file unless
+//! forced).
 
-use std::fs::File;
-use std::io::BufWriter;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
+use gpgpu_core::fsutil::{self, Overwrite};
 use ndarray::{ArrayD, ArrayView, Dimension};
 use ndarray_npy::{ReadNpyError, ReadNpyExt, WritableElement, WriteNpyExt};
 
-use super::CliResult;
+use crate::cli::error::CliResult;
+use crate::cli::files;
 
 /// An NPY array of one of the element types the kernels take.
 pub enum NpyArray {
@@ -53,25 +53,11 @@ fn read_as<T: ndarray_npy::ReadableElement>(bytes: &[u8]) -> Result<ArrayD<T>, R
     ArrayD::<T>::read_npy(bytes)
 }
 
-/// Reads a whole input file, with errors that name it (missing, a directory, unreadable).
-pub fn read_file(path: &Path) -> CliResult<Vec<u8>> {
-    if path.is_dir() {
-        return Err(format!("{}: is a directory, not a file", path.display()).into());
-    }
-    std::fs::read(path).map_err(|e| {
-        if e.kind() == std::io::ErrorKind::NotFound {
-            format!("{}: no such file", path.display()).into()
-        } else {
-            format!("{}: cannot read: {e}", path.display()).into()
-        }
-    })
-}
-
 pub use distmap::npy::check_claim;
 
 /// Reads a file and checks its NPY header ([`check_claim`]); errors name the file.
 pub fn read_checked(path: &Path) -> CliResult<Vec<u8>> {
-    let bytes = read_file(path)?;
+    let bytes = files::read_file(path)?;
     check_claim(&bytes).map_err(|e| format!("{}: {e}", path.display()))?;
     Ok(bytes)
 }
@@ -133,68 +119,19 @@ pub fn read_f32(path: &Path) -> CliResult<ArrayD<f32>> {
     }
 }
 
-/// Refuses an output path early (before any work): an existing file without `force`, or a missing
-/// directory.
-pub fn check_output(out: &Path, force: bool) -> CliResult<()> {
-    if out.is_dir() {
-        return Err(format!("{}: is a directory, not an output file", out.display()).into());
-    }
-    gpgpu::fsutil::check_overwrite(out, force)?;
-    let dir = parent(out);
-    if !dir.is_dir() {
-        return Err(format!(
-            "{}: directory {} does not exist",
-            out.display(),
-            dir.display()
-        )
-        .into());
-    }
-    Ok(())
-}
-
-fn parent(p: &Path) -> PathBuf {
-    match p.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    }
-}
-
-/// Writes `a` to `out` through a temporary file in the same directory, so that a reader never sees
-/// a half-written file; an existing `out` is replaced only when `force` is set.
+/// Writes `a` to `out` whole ([`gpgpu_core::fsutil`]): a reader never sees a half-written
+/// file, and an existing `out` is replaced only when `force` is set, even one that appears while
+/// the array is being written.
 pub fn write_atomic<A: WritableElement, D: Dimension>(
     out: &Path,
     a: ArrayView<'_, A, D>,
     force: bool,
 ) -> CliResult<()> {
-    check_output(out, force)?;
-    let tmp = gpgpu::fsutil::temp_name(out);
-    let written = File::create(&tmp)
-        .map_err(|e| e.to_string())
-        .and_then(|f| a.write_npy(BufWriter::new(f)).map_err(|e| e.to_string()));
-    if let Err(e) = written {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(format!("{}: cannot write: {e}", out.display()).into());
-    }
-    let placed = if force {
-        std::fs::rename(&tmp, out)
-    } else {
-        // A hard link fails if `out` appeared meanwhile, where a rename would silently replace it.
-        match std::fs::hard_link(&tmp, out) {
-            Ok(()) => std::fs::remove_file(&tmp),
-            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
-                let _ = std::fs::remove_file(&tmp);
-                gpgpu::fsutil::check_overwrite(out, false)?;
-                return Err(format!("{}: appeared while writing", out.display()).into());
-            }
-            // Filesystems without hard links: fall back to a checked rename.
-            Err(_) if !out.exists() => std::fs::rename(&tmp, out),
-            Err(e) => Err(e),
-        }
-    };
-    placed.map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        format!("{}: cannot move the output into place: {e}", out.display()).into()
+    files::check_output(out, force)?;
+    fsutil::write_atomic_with(out, Overwrite::forced(force), |w| {
+        a.write_npy(w).map_err(std::io::Error::other)
     })
+    .map_err(|e| format!("{}: cannot write: {e}", out.display()).into())
 }
 
 #[cfg(test)]
@@ -293,7 +230,7 @@ mod tests {
         let seeds = seeds();
         let mut r = StdRng::seed_from_u64(0x5eed);
         let (mut tried, mut ok) = (0usize, 0usize);
-        for round in 0..crate::cli::fuzz_scale(3000) {
+        for round in 0..crate::cli::fuzz::scale(3000) {
             let mut b = seeds[round % seeds.len()].clone();
             for _ in 0..r.random_range(1..4) {
                 mutate(&mut r, &mut b);

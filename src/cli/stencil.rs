@@ -5,12 +5,14 @@
 use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
+use gpgpu::sizes::Shape;
 use gpgpu_core::Gpu;
 use kernels::stencil::{Boundary, Stencil, Weights};
 use ndarray::{Array2, Ix2};
 
-use super::CliResult;
-use super::npy;
+use crate::cli::error::CliResult;
+use crate::cli::files;
+use crate::cli::npy;
 
 /// Where neighbours past the edge come from.
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -57,11 +59,7 @@ pub struct StencilArgs {
 }
 
 fn parse_size(s: &str) -> Result<(usize, usize), String> {
-    let err = || format!("{s:?} is not WIDTHxHEIGHT (e.g. 1024x768)");
-    let (w, h): (usize, usize) = super::split_pair(s).ok_or_else(err)?;
-    if w == 0 || h == 0 {
-        return Err(format!("{s:?}: both sides must be at least 1"));
-    }
+    let [w, h] = Shape::new(["WIDTH", "HEIGHT"], "1024x768").parse(s)?;
     Ok((w, h))
 }
 
@@ -93,7 +91,7 @@ fn hot_disc(w: usize, h: usize) -> Array2<f32> {
 
 /// Runs `gpgpu stencil`.
 pub fn run(a: StencilArgs) -> CliResult {
-    npy::check_output(&a.out, a.force)?;
+    files::check_output(&a.out, a.force)?;
     let (w, h) = a.size;
     let boundary = match a.boundary {
         BoundaryArg::Clamp => Boundary::Clamp,

@@ -1,23 +1,21 @@
 //! Shared test helpers: one Gpu per test binary (opening a device is the slow part).
 
+// Every test binary that declares `mod common` compiles all of it and uses only some helpers.
 #![allow(dead_code)]
 
 pub mod cli;
 
-use std::sync::OnceLock;
+use std::io::Write;
 
-use gpgpu::core::Gpu;
+pub use gpgpu_core::testing::gpu;
 
-/// The Gpu the rules pick (lavapipe in CI; llvmpipe with WGPU_BACKEND=gl).
-pub fn gpu() -> &'static Gpu {
-    static GPU: OnceLock<Gpu> = OnceLock::new();
-    GPU.get_or_init(|| match Gpu::new() {
-        Ok(g) => g,
-        Err(e) => panic!("tests need a GPU adapter: {e}"),
-    })
-}
-
-/// Prints why a test skips part of itself (the GL backend lacks some features).
+/// Prints why a test skips part of itself (the GL backend lacks some features), to stderr
+/// itself: the harness captures eprintln! and shows it only for failures, and a skip must be
+/// seen.
 pub fn skip(what: &str) {
-    eprintln!("SKIPPED on {}: {what}", gpu().info().backend);
+    let _ = writeln!(
+        std::io::stderr(),
+        "SKIPPED on {}: {what}",
+        gpu().info().backend
+    );
 }

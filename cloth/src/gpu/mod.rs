@@ -78,9 +78,6 @@ pub struct GpuSolver {
     last: FrameMetrics,
 }
 
-fn gerr(e: gpgpu_core::Error) -> Error {
-    Error::Gpu(e.to_string())
-}
 
 impl GpuSolver {
     /// Validates the scene, builds the cloth and uploads it (knobs from `GPGPU_CLOTH_TUNING`).
@@ -95,7 +92,7 @@ impl GpuSolver {
 
     /// Uploads a built cloth, with the given knobs.
     pub fn with_tuning(gpu: &Gpu, cloth: Cloth, tuning: Tuning) -> Result<GpuSolver> {
-        Self::build(gpu, cloth, tuning).map_err(gerr)
+        Self::build(gpu, cloth, tuning).map_err(Error::from)
     }
 
     fn build(gpu: &Gpu, cloth: Cloth, tuning: Tuning) -> gpgpu_core::Result<GpuSolver> {
@@ -239,7 +236,7 @@ impl GpuSolver {
                 self.prepared, self.recorded
             )));
         }
-        self.record(rec, self.recorded, frames).map_err(gerr)?;
+        self.record(rec, self.recorded, frames)?;
         self.recorded += frames;
         self.synced = false;
         Ok(())
@@ -255,7 +252,7 @@ impl GpuSolver {
             )));
         }
         let first = self.frame;
-        self.prepare_at(first, frames).map_err(gerr)
+        self.prepare_at(first, frames).map_err(Error::from)
     }
 
     fn prepare_at(&mut self, first: u64, frames: u32) -> gpgpu_core::Result<()> {
@@ -282,13 +279,13 @@ impl GpuSolver {
     }
 
     fn batch(&mut self, frames: u32, out: &mut Vec<FrameMetrics>) -> Result<()> {
-        self.prepare_at(self.frame, frames).map_err(gerr)?;
+        self.prepare_at(self.frame, frames)?;
         let mut rec = self.gpu.recorder();
-        self.record(&mut rec, 0, frames).map_err(gerr)?;
-        rec.run().map_err(gerr)?;
+        self.record(&mut rec, 0, frames)?;
+        rec.run()?;
         self.synced = false;
-        let ring = self.b.frame.ring.read_blocking().map_err(gerr)?;
-        let state = self.b.frame.state.read_blocking().map_err(gerr)?;
+        let ring = self.b.frame.ring.read_blocking()?;
+        let state = self.b.frame.state.read_blocking()?;
         let dt = self.cloth.scene().solver.dt;
         for k in 0..frames as usize {
             let s = &ring[k * SLOT..(k + 1) * SLOT];
@@ -296,7 +293,7 @@ impl GpuSolver {
             let stepped = s[14] > 0.5;
             let nan = s[12] as u64;
             if stepped && nan > 0 {
-                self.restore().map_err(gerr)?;
+                self.restore()?;
                 return Err(Error::NonFinite {
                     frame,
                     time: frame as f64 * dt,
@@ -396,9 +393,9 @@ impl Solver for GpuSolver {
     fn sync(&mut self) -> Result<&Cloth> {
         if !self.synced {
             let s = &self.b.state;
-            self.cloth.pos = s.pos[0].read_blocking().map_err(gerr)?;
-            self.cloth.prev = s.pos[1].read_blocking().map_err(gerr)?;
-            self.cloth.alive = s.alive.read_blocking().map_err(gerr)?;
+            self.cloth.pos = s.pos[0].read_blocking()?;
+            self.cloth.prev = s.pos[1].read_blocking()?;
+            self.cloth.alive = s.alive.read_blocking()?;
             self.synced = true;
         }
         Ok(&self.cloth)

@@ -2,8 +2,7 @@
 
 use gpgpu_core::Gpu;
 
-use super::gerr;
-use crate::error::Result;
+use crate::error::{Error, Result};
 
 /// Knobs of the GPU solver. `GPGPU_CLOTH_TUNING` (see [`Tuning::parse`]) sets them without a
 /// rebuild, for sweeps on real hardware.
@@ -28,12 +27,12 @@ impl Default for Tuning {
 impl Tuning {
     /// The defaults, overridden by `GPGPU_CLOTH_TUNING` where it is set.
     pub fn from_env() -> Result<Self> {
-        gpgpu_core::tuning::from_env().map_err(gerr)
+        gpgpu_core::tuning::from_env().map_err(Error::from)
     }
 
     /// The defaults, overridden by a comma list of `tile_w=N` and `tile_h=N` (1 to 64 each).
     pub fn parse(spec: &str) -> Result<Self> {
-        gpgpu_core::tuning::parse(spec).map_err(gerr)
+        gpgpu_core::tuning::parse(spec).map_err(Error::from)
     }
 
     /// Checks the tile against the adapter's workgroup limits.

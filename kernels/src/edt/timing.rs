@@ -32,16 +32,14 @@ pub fn time_passes(
     let n = plan.steps().len();
     let mut out = Vec::with_capacity(n);
     for (i, s) in plan.steps().iter().enumerate() {
-        let mut d: Vec<Duration> = t
+        let d: Vec<Duration> = t
             .scopes
             .iter()
             .skip(i)
             .step_by(n)
             .map(|s| s.duration)
             .collect();
-        d.sort();
-        let median = d.get(d.len() / 2).copied().unwrap_or_default();
-        out.push((s.name.clone(), median));
+        out.push((s.name.clone(), gpgpu_core::stats::median(&d)));
     }
     Ok(out)
 }

@@ -9,13 +9,15 @@ use std::time::Instant;
 
 use clap::Args;
 use cloth::{Scene, Solver, SolverMethod};
-use gpgpu::fsutil;
 use gpgpu::plot::{Point, error_vs_time, pareto_front};
+use gpgpu::sizes::Shape;
+use gpgpu_core::fsutil::{self, Overwrite};
 
-use super::CliResult;
-use super::cloth::{
-    Backend, MethodArg, Overrides, load_scene, parse_size, prepare_out_dir, progress,
-};
+use super::backend::Backend;
+use super::options::{MethodArg, Overrides, load_scene, parse_size};
+use crate::cli::error::CliResult;
+use crate::cli::files::prepare_out_dir;
+use crate::cli::progress;
 
 /// Arguments of `gpgpu cloth sweep`.
 #[derive(Args)]
@@ -55,13 +57,8 @@ pub struct SweepArgs {
 }
 
 fn parse_reference(s: &str) -> Result<(u32, u32), String> {
-    let err = || format!("{s:?} is not SUBSTEPSxITERATIONS (e.g. 64x4)");
-    let (a, b): (u32, u32) = super::split_pair(s).ok_or_else(err)?;
-    if !(1..=1000).contains(&a) || !(1..=1000).contains(&b) {
-        return Err(format!(
-            "{s:?}: substeps and iterations must be in 1..=1000"
-        ));
-    }
+    let shape = Shape::new(["SUBSTEPS", "ITERATIONS"], "64x4").at_most(1000);
+    let [a, b] = shape.parse(s)?.map(|v| v as u32);
     Ok((a, b))
 }
 
@@ -102,16 +99,15 @@ fn simulate(
         if let Err(e) = solver.step_frames(n as u32, &mut metrics) {
             return Ok(Err(e));
         }
-        samples.push(start.elapsed().as_secs_f64() / n as f64);
+        samples.push(start.elapsed() / n as u32);
     }
-    samples.sort_by(f64::total_cmp);
     let device = solver.device();
     let cloth = match solver.sync() {
         Ok(c) => c,
         Err(e) => return Ok(Err(e)),
     };
     Ok(Ok(Outcome {
-        per_frame: samples.get(samples.len() / 2).copied().unwrap_or(0.0),
+        per_frame: gpgpu_core::stats::median(&samples).as_secs_f64(),
         max_strain: metrics.last().map_or(0.0, |m| m.max_strain()),
         positions: cloth.positions_world(),
         device,
@@ -205,7 +201,7 @@ pub fn run(a: SweepArgs) -> CliResult {
 
     let backend = Backend::new(a.cpu)?;
     let runs = scenes.len() * (1 + methods.len() * substeps.len() * iterations.len());
-    let pb = progress(runs as u64, "runs");
+    let pb = progress::bar(runs as u64, "runs");
     let mut device = String::new();
     let mut results = Vec::new();
     for (name, base) in &scenes {
@@ -301,7 +297,8 @@ pub fn run(a: SweepArgs) -> CliResult {
             }
         }
     }
-    fsutil::write_atomic(&a.out.join("sweep.csv"), csv.as_bytes())?;
+    let overwrite = Overwrite::forced(a.force);
+    fsutil::write_atomic(&a.out.join("sweep.csv"), csv.as_bytes(), overwrite)?;
 
     let (rs, ri) = a.reference;
     let dt = scenes.first().map_or(1.0 / 60.0, |(_, s)| s.solver.dt);
@@ -395,19 +392,21 @@ pub fn run(a: SweepArgs) -> CliResult {
             &format!("{title}: RMS error against {rs}x{ri} colored"),
             "RMS position error at the end (m)",
             &points(&|v| v.rms),
+            overwrite,
         )?;
         error_vs_time(
             &a.out.join(&strain_svg),
             &format!("{title}: maximum strain at the end"),
             "max strain",
             &points(&|v| v.strain as f64),
+            overwrite,
         )?;
         let _ = writeln!(
             md,
             "\nPlots (labels: substeps x iterations): [error]({err_svg}), [strain]({strain_svg}).\n"
         );
     }
-    fsutil::write_atomic(&a.out.join("sweep.md"), md.as_bytes())?;
+    fsutil::write_atomic(&a.out.join("sweep.md"), md.as_bytes(), overwrite)?;
     let total: usize = results.iter().map(|r| r.rows.len()).sum();
     let failed: usize = results
         .iter()

@@ -5,12 +5,13 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 use distmap::{BakeError, BakeOptions, Baked, Baker, Device, HeightMap, bake_cpu, export};
-use gpgpu::fsutil;
+use gpgpu::sizes::Shape;
 use gpgpu_core::Gpu;
 use kernels::edt::Method;
 
-use super::CliResult;
-use super::distmap::MapArgs;
+use super::map_args::MapArgs;
+use crate::cli::error::CliResult;
+use crate::cli::files::check_overwrite;
 
 /// Arguments of `gpgpu distmap bake`.
 #[derive(Args)]
@@ -57,16 +58,8 @@ pub struct BakeArgs {
 }
 
 fn parse_size(s: &str) -> Result<(usize, usize), String> {
-    let bad = || {
-        format!(
-            "--size takes WxH with both sides 1 to {}, not {s:?}",
-            distmap::MAX_SIDE
-        )
-    };
-    let (w, h): (usize, usize) = super::split_pair(s).ok_or_else(bad)?;
-    if w == 0 || h == 0 || w > distmap::MAX_SIDE || h > distmap::MAX_SIDE {
-        return Err(bad());
-    }
+    let shape = Shape::new(["WIDTH", "HEIGHT"], "256x256").at_most(distmap::MAX_SIDE);
+    let [w, h] = shape.parse(s)?;
     Ok((w, h))
 }
 
@@ -97,7 +90,7 @@ fn check_outputs(a: &BakeArgs) -> CliResult {
                 return Err(format!("{}: no such directory", dir.display()).into());
             }
         }
-        fsutil::check_overwrite(p, a.force)?;
+        check_overwrite(p, a.force)?;
         seen.push(p);
     }
     Ok(())
@@ -146,13 +139,13 @@ fn repeat(
             clock = format!("CPU wall time ({} threads)", rayon::current_num_threads());
         }
     }
-    times.sort();
+    let (min, max) = (times.iter().min(), times.iter().max());
     println!(
         "{} repeats: median {:.4} ms, min {:.4} ms, max {:.4} ms of {clock}",
         times.len(),
-        ms(times[times.len() / 2]),
-        ms(times[0]),
-        ms(times[times.len() - 1])
+        ms(gpgpu_core::stats::median(&times)),
+        ms(min.copied().unwrap_or_default()),
+        ms(max.copied().unwrap_or_default())
     );
     Ok(())
 }
@@ -194,15 +187,17 @@ pub fn run(a: BakeArgs) -> CliResult {
     };
     let baked = bake(&opts, on_cpu)?;
 
-    export::write_ktx2(&baked.map, &a.out)?;
+    let overwrite = export::Overwrite::forced(a.force);
+    export::write_ktx2(&baked.map, &a.out, overwrite)?;
     if let Some(p) = &a.npy {
-        export::write_npy(&baked.map, p)?;
+        export::write_npy(&baked.map, p, overwrite)?;
     }
     if let Some(p) = &a.slices {
-        export::write_contact_sheet(&baked.map, p)?;
+        export::write_contact_sheet(&baked.map, p, overwrite)?;
     }
     if let Some(p) = &a.normal_map {
-        export::write_normal_map(&height, geometry.slab_depth(), a.bake.wrap, p)?;
+        let depth = geometry.slab_depth();
+        export::write_normal_map(&height, depth, a.bake.wrap, p, overwrite)?;
     }
 
     let g = geometry;

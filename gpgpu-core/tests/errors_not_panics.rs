@@ -1,15 +1,14 @@
-//! Hardening of the stream layer: requests past the adapter's limits, offsets that overflow,
-//! allocation until a bound or the first error, a destroyed device, and the `#include` expander
-//! fuzzed with generated and mutated sources.
+//! The stream layer's failures are errors, never panics: requests past the adapter's limits,
+//! offsets that overflow, allocation until a bound or the first error, a destroyed device, and
+//! the `#include` expander fuzzed with generated and mutated sources.
 
 use std::collections::HashMap;
 
 use gpgpu_core::shader::{Expanded, Registry};
-use gpgpu_core::{Buffer, Error, Gpu, KernelSpec, TexFormat, Texture};
+use gpgpu_core::{Buffer, Error, KernelSpec, TexFormat, Texture};
 use proptest::prelude::*;
 
-mod common;
-use common::gpu;
+use gpgpu_core::testing::gpu;
 
 fn expand_includes(
     file: &str,
@@ -173,7 +172,8 @@ fn allocating_until_a_bound_or_the_first_error_is_clean() {
 /// next call, never as a panic.
 #[test]
 fn a_destroyed_device_is_reported_by_the_next_call() {
-    let g = Gpu::new().unwrap();
+    // A Gpu of its own: this test destroys its device.
+    let g = gpgpu_core::testing::new_gpu();
     let b = Buffer::from_slice(&g, &[1u32, 2, 3, 4]).unwrap();
     g.device().destroy();
     let _ = g.device().poll(gpgpu_core::wgpu::PollType::Poll);

@@ -1,5 +1,5 @@
-//! A small, deterministic CPU renderer for cloth frames: the runner's `last.png` and contact
-//! sheet, with no GPU and no window.
+//! The CPU rasteriser of cloth frames: small and deterministic, it draws `gpgpu cloth`'s
+//! `last.png` and contact sheet with no GPU and no window.
 //!
 //! Colliders (planes, spheres, capsules, boxes) are ray cast per pixel; the cloth's triangles
 //! are then rasterized over them with a z-buffer (perspective-correct depth and normals). Shading
@@ -17,6 +17,7 @@ use std::path::Path;
 use cloth::model::{GpuCollider, NONE, collider_kind};
 use cloth::{Cloth, Mesh};
 use glam::{DVec3, Vec3};
+use gpgpu_core::fsutil::Overwrite;
 use image::{ImageEncoder, Rgb, RgbImage};
 
 type Color = [f64; 3];
@@ -346,7 +347,7 @@ fn march(c: &GpuCollider, view: &View, dir: DVec3) -> Option<(f64, Color)> {
     let eps = radius.max(1e-6) * 1e-4;
     for _ in 0..128 {
         let p = (view.eye + dir * t).as_vec3();
-        let (sd, n) = cloth::cpu::kernels::collider_sdf(c, p);
+        let (sd, n) = cloth::geometry::collider_sdf(c, p);
         let sd = sd as f64;
         if sd < eps {
             let n = n.as_dvec3();
@@ -597,9 +598,9 @@ pub fn encode_png(img: &RgbImage) -> io::Result<Vec<u8>> {
     Ok(buf)
 }
 
-/// Write an image as PNG, atomically (see [`crate::fsutil::write_atomic`]).
-pub fn write_png(path: &Path, img: &RgbImage) -> io::Result<()> {
-    crate::fsutil::write_atomic(path, &encode_png(img)?)
+/// Write an image as PNG, whole ([`gpgpu_core::fsutil::write_atomic`]).
+pub fn write_png(path: &Path, img: &RgbImage, overwrite: Overwrite) -> io::Result<()> {
+    gpgpu_core::fsutil::write_atomic(path, &encode_png(img)?, overwrite)
 }
 
 #[cfg(test)]
