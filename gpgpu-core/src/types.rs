@@ -1,7 +1,7 @@
 //! Host types a shader reads: what a `Buffer<T>`'s elements and a uniform's Rust struct look like
 //! in memory, so that binding them to a WGSL variable can be checked against the shader.
 //!
-//! Scalars, arrays and [`host_struct!`] structs describe themselves through [`GpuType`]. A kernel
+//! Scalars, arrays and [`host_struct!`](crate::host_struct) structs describe themselves through [`GpuType`]. A kernel
 //! compares the description with the type the shader declares (element kind, size, every field's
 //! offset) when it is created from a [`crate::KernelSpec`] that names the type, and again when a
 //! buffer is bound.
@@ -40,7 +40,7 @@ pub enum HostType {
         /// The element count.
         len: usize,
     },
-    /// A `#[repr(C)]` struct without padding ([`host_struct!`]).
+    /// A `#[repr(C)]` struct without padding ([`host_struct!`](crate::host_struct)).
     Struct {
         /// The Rust name.
         name: &'static str,
@@ -104,7 +104,7 @@ impl HostType {
 }
 
 /// A plain-data type whose layout the layer can check against a shader's: 32-bit scalars,
-/// arrays of them, and structs declared with [`host_struct!`].
+/// arrays of them, and structs declared with [`host_struct!`](crate::host_struct).
 ///
 /// # Safety
 ///

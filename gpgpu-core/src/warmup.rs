@@ -14,13 +14,13 @@ const SETTLE: Duration = Duration::from_millis(300);
 
 /// Warm-up until the GPU's clock has come up. An H100 or H200 left idle (by a CPU twin, say)
 /// drops its clock from 1980 to 345 MHz within a second, and under load takes from 0.2 to more
-/// than 1 s to raise it again (nvidia-smi every 200 ms, BENCHMARKS.md run 20): a fixed 200 ms
-/// warm-up left whole benchmark rows timed at a low clock, 2 to 5 times slow.
+/// than 1 s to raise it again (BENCHMARKS.md has the clock logs): a fixed 200 ms warm-up left
+/// whole benchmark rows timed at a low clock, 2 to 5 times slow.
 ///
 /// `batch(k)` runs about `k` runs in one submit and returns how many it ran and their GPU time
 /// (wall time where the adapter has no timestamps); batches grow until a submit keeps the GPU
 /// busy for a few milliseconds. The warm-up ends once [`WARMUP_TIME`] has passed and the time a
-/// run takes has not fallen by 3% for [`SETTLE`], or at [`WARMUP_MAX`]; on a software adapter,
+/// run takes has not fallen by 3% for 300 ms, or at [`WARMUP_MAX`]; on a software adapter,
 /// whose clock does not ramp (and whose times jitter by more than 3%), at [`WARMUP_TIME`].
 pub fn warm_up<E>(
     gpu: &Gpu,

@@ -8,20 +8,23 @@ use std::path::PathBuf;
 /// workspace root here. `DISPMAP_DEMO_DIR` points elsewhere.
 const DEFAULT_DIR: &str = "../shared/data/dispmap-demo";
 
-/// The folder holding the demo's `files`. A test that needs them fails, naming the folder and
-/// the missing file, unless `DISPMAP_DEMO_DIR=absent` says the data is missing on purpose: then
-/// this prints that the test is skipped and why, and returns `None`.
+/// The folder holding the demo's `files`. The maps live outside the repository, so a test that
+/// needs them is skipped, visibly (a line on stderr saying which test and which file), where
+/// the default folder or a file in it is missing; it fails where `DISPMAP_DEMO_DIR` names a
+/// folder that lacks them (the data was asked for), and is skipped on purpose with
+/// `DISPMAP_DEMO_DIR=absent`.
 pub fn demo_data(test: &str, files: &[&str]) -> Option<PathBuf> {
+    // Written to stderr itself, not through eprintln!, which the test harness captures and
+    // shows only for failures: a skip must be seen.
+    let skip = |why: String| {
+        let _ = writeln!(std::io::stderr(), "SKIPPED {test}: {why}");
+        None
+    };
     let var = std::env::var("DISPMAP_DEMO_DIR").ok();
     if var.as_deref() == Some("absent") {
-        // Written to stderr itself, not through eprintln!, which the test harness captures and
-        // shows only for failures: a skip must be seen.
-        let _ = writeln!(
-            std::io::stderr(),
-            "SKIPPED {test}: DISPMAP_DEMO_DIR=absent says the demo's maps are not here"
-        );
-        return None;
+        return skip("DISPMAP_DEMO_DIR=absent says the demo's maps are not here".into());
     }
+    let asked = var.is_some();
     let dir = match var {
         Some(d) => PathBuf::from(d),
         None => PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -30,13 +33,19 @@ pub fn demo_data(test: &str, files: &[&str]) -> Option<PathBuf> {
     };
     for f in files {
         let p = dir.join(f);
-        assert!(
-            p.is_file(),
-            "{test} needs the displacement-mapping demo's maps and {} is missing: point \
-             DISPMAP_DEMO_DIR at the folder that holds them, or set DISPMAP_DEMO_DIR=absent to \
-             skip this test on purpose",
-            p.display()
-        );
+        if !p.is_file() {
+            assert!(
+                !asked,
+                "{test} needs the displacement-mapping demo's maps and {} is missing from the \
+                 folder DISPMAP_DEMO_DIR names",
+                p.display()
+            );
+            return skip(format!(
+                "the displacement-mapping demo's {} is not there (the maps live outside the \
+                 repository; point DISPMAP_DEMO_DIR at them to run this test)",
+                p.display()
+            ));
+        }
     }
     Some(dir)
 }

@@ -162,8 +162,8 @@ pub struct Tuning {
     pub workgroup_bytes: u32,
     /// A line whose values and stacks would take more workgroup memory than this keeps them in
     /// global memory instead: one such line to a workgroup leaves too few workgroups resident.
-    /// On an H100 that took the x pass of 4096^2 from 2.63 to 1.41 ms and of 2048^2 from 0.45 to
-    /// 0.37 ms (BENCHMARKS.md, run 20); a line of 2048 takes 15 KiB, one of 512 about 4 KiB.
+    /// On an H100 that made the x pass of 4096^2 almost twice as fast (BENCHMARKS.md); a line of
+    /// 2048 takes 15 KiB, one of 512 about 4 KiB.
     pub global_bytes: u32,
     /// Keep envelope values and stacks in global memory even where workgroup memory would do.
     pub force_global: bool,
@@ -177,33 +177,31 @@ pub struct Tuning {
     /// rows a pass reads span more than this many bytes, so that each of them is fetched from
     /// memory about once, not three times (large steps otherwise revisit a row only after the L2
     /// cache has let it go). The default, 12 MiB, is about a quarter of an H100's L2: at 4096^2
-    /// the order took the passes of steps 2048, 1024 and 512 from 0.086, 0.096 and 0.087 to
-    /// 0.071, 0.078 and 0.086 ms, and that of 256 from 0.084 to 0.086 (BENCHMARKS.md, run 27).
+    /// the order speeds up the passes of steps 2048 and 1024 and leaves smaller steps in the
+    /// natural order, where it no longer pays.
     pub jfa_rows_span: u32,
     /// Jump flooding's workgroup, in quads along x and rows (`jfa_wgx=N`, `jfa_wgy=N`: powers
     /// of two, at most 256 invocations in all). One given alone makes the other fill 256
-    /// invocations; neither: 256x1 in 2D and 16x16 in 3D, the fastest shapes an H100 timed
-    /// (BENCHMARKS.md, run 31).
+    /// invocations; neither: 256x1 in 2D and 16x16 in 3D, the fastest shapes timed on an H100.
     pub jfa_workgroup: [Option<u32>; 2],
     /// Jump flooding's quads run a pass in the natural row order backwards (last workgroup
     /// first) where the pass before ran forwards in that order, so that it starts on the rows
-    /// the pass before wrote last, which the L2 cache still holds (`jfa_back=0|1`): 1+jfa
-    /// 4096^2 1.015 -> 1.004 ms pass by pass on an H100 (BENCHMARKS.md, run 34).
+    /// the pass before wrote last, which the L2 cache still holds (`jfa_back=0|1`).
     pub jfa_back: bool,
     /// The exact transform's envelope passes over a volume first try each element's sites up
     /// to this many positions away, and build envelopes only in workgroups where that does not
     /// settle every element; 0: envelopes always.
     pub brute: u32,
-    /// The same for 2D grids. 0 by default: on an H100 the brute force took 512x512x64 from 3.90
-    /// to 1.85 ms but 2048^2 from 0.578 to 0.630 ms (BENCHMARKS.md, run 17).
+    /// The same for 2D grids. 0 by default: on an H100 the brute force halved the time of
+    /// 512x512x64 but slowed 2048^2 (BENCHMARKS.md has the figures).
     pub brute_2d: u32,
 }
 
 impl Default for Tuning {
     fn default() -> Self {
-        // From H100 sweeps (BENCHMARKS.md, run 3): band 16 with 16 KiB workgroups was the
-        // fastest or within 10% of it on every speed case (band 32 / 32 KiB, the old default,
-        // was up to 2x slower on 2048^2 and 512x512x64).
+        // From H100 sweeps: band 16 with 16 KiB workgroups was the fastest or within 10% of it
+        // on every benchmarked grid (band 32 / 32 KiB was up to 2x slower on 2048^2 and
+        // 512x512x64).
         Self {
             band: 16,
             scan_band: 32,

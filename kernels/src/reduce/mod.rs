@@ -15,7 +15,7 @@
 //!   the extreme.
 //! - An empty input is an error: most of these ops have no value there.
 //!
-//! Special values (f32), checked against the twin on random inputs by `tests/hardening_props.rs`:
+//! Special values (f32), checked against the twin on random inputs by `tests/special_values.rs`:
 //!
 //! - min, max, argmin, argmax are bit-exact: NaN payloads and the sign of zero come back as they
 //!   went in. A NaN with the sign bit clear is larger than `+inf` and one with it set smaller than
@@ -35,7 +35,7 @@
 //! therefore pass the intermediate values TwoSum and Dekker's TwoProduct depend on through an xor
 //! with a zero the compiler cannot see (a uniform), which no algebraic rewrite can see through;
 //! the tests check the compensation on the adapter they run on (they fail without it).
-//! - A [`Buffer`] never exceeds one storage binding; longer inputs come as several buffers
+//! - A [`Buffer`](gpgpu_core::Buffer) never exceeds one storage binding; longer inputs come as several buffers
 //!   ([`Reducer::reduce_chunks`]) or as a slice that [`Reducer::reduce_slice`] uploads in
 //!   binding-sized chunks. Indices are 32-bit, so an input holds at most `u32::MAX` elements.
 //!
@@ -246,10 +246,9 @@ pub struct Tuning {
 }
 
 impl Default for Tuning {
-    /// 4 loads, at most 8192 workgroups: on an H200 (BENCHMARKS.md, run 7) that cap cut the
-    /// 2^28 sums and argmax to 0.27-0.41 ms (Fast batched 1.29 -> 0.27 ms, Accurate 1.96 ->
-    /// 0.41 ms, argmax 0.58 -> 0.40 ms) against one workgroup per tile, and was no slower at
-    /// 2^20 and 2^24; more loads in flight (8, 16) were slower at every size.
+    /// 4 loads, at most 8192 workgroups: on an H200 that cap made the 2^28 sums and argmax
+    /// 1.4 to 4.8 times as fast as one workgroup per tile and was no slower at 2^20 and 2^24;
+    /// more loads in flight (8, 16) were slower at every size (BENCHMARKS.md).
     fn default() -> Self {
         Self {
             items: 4,

@@ -14,9 +14,8 @@
 //!   which never take this path. Tiles are numbered in the order their workgroups start, so a
 //!   tile waits only on tiles that are running, and a tile that waits past [`Tuning::spins`]
 //!   polls sums its predecessor's elements itself: no hang on adapters without forward-progress
-//!   guarantees either. It is not the default because on an H100 it measured slower (runs 10 and
-//!   11 in `BENCHMARKS.md`: 2^28 u32 in 2.9 ms against 2.4 ms): the look-back, not the memory
-//!   traffic, bounds it there.
+//!   guarantees either. It is not the default because on an H100 it measured slower than
+//!   reduce-then-scan (`BENCHMARKS.md`): the look-back, not the memory traffic, bounds it there.
 //!
 //! Integer sums wrap (as `wrapping_add`).
 //!
@@ -25,7 +24,7 @@
 //! stays from where it enters (exclusive scans: from the element after it). A finite prefix
 //! whose magnitudes cannot overflow is finite and within the tree's rounding of the exact sum.
 //! Denormals may be flushed to zero by the adapter; zero prefixes may come out as either `+0.0`
-//! or `-0.0`. `tests/hardening_props.rs` checks this against the twin on random inputs.
+//! or `-0.0`. `tests/special_values.rs` checks this against the twin on random inputs.
 //!
 //! Compaction turns u32 flags (non-zero = set) into the indices of the set elements, in order,
 //! their count, and indirect-dispatch arguments `[ceil(count / group_size), 1, 1]` (folded into
@@ -85,7 +84,7 @@ pub struct Tuning {
     /// that tile's elements itself (0 to 65536; 0: at the first unpublished poll).
     pub spins: u32,
     /// Predecessor tiles each invocation reads per look-back window (1 to 8): a window is 256
-    /// times this (H100, run 11: 1 is fastest; 4 and 8 cost more per window than they save).
+    /// times this (1 is fastest on an H100: 4 and 8 cost more per window than they save).
     pub window: u32,
 }
 
