@@ -8,6 +8,9 @@
 //!   that can stay on the GPU.
 //! - [`scan`]: exclusive and inclusive prefix sums, and stream compaction with indirect-dispatch
 //!   arguments written on the GPU.
+//! - [`sort`]: stable radix sort of u32, i32 and f32 keys (alone, with u32 values, or as an
+//!   argsort), ascending or descending, over any bit range; one sweep with decoupled look-back
+//!   or reduce-then-scan, chosen by adapter.
 //! - [`stencil`]: 2D 5-point stencil steps (heat diffusion, Jacobi) through a ping-pong pair, with
 //!   clamp, wrap and fixed boundaries.
 //! - [`edt`]: Euclidean distance transforms, 2D and 3D: exact (with the feature transform) and
@@ -23,6 +26,7 @@ mod element;
 pub mod reduce;
 pub mod scan;
 mod shaders;
+pub mod sort;
 pub mod stencil;
 mod tuning;
 

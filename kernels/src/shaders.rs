@@ -75,6 +75,16 @@ pub static SHADERS: ShaderLib = ShaderLib {
             "stencil/stencil4.wgsl",
             include_str!("stencil/wgsl/stencil4.wgsl"),
         ),
+        ("sort/keys.wgsl", include_str!("sort/wgsl/keys.wgsl")),
+        ("sort/sort.wgsl", include_str!("sort/wgsl/sort.wgsl")),
+        (
+            "sort/rank_subgroup.wgsl",
+            include_str!("sort/wgsl/rank_subgroup.wgsl"),
+        ),
+        (
+            "sort/rank_tree.wgsl",
+            include_str!("sort/wgsl/rank_tree.wgsl"),
+        ),
         ("edt/common.wgsl", include_str!("edt/wgsl/common.wgsl")),
         (
             "edt/nearest1d.wgsl",

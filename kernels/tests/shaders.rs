@@ -6,7 +6,7 @@ use std::collections::HashSet;
 
 use gpgpu_core::{KernelSpec, Result, validate};
 use kernels::edt::{Grid, JfaVariant, Method, Options};
-use kernels::{edt, reduce, scan, stencil};
+use kernels::{edt, reduce, scan, sort, stencil};
 
 fn check(
     covered: &mut HashSet<String>,
@@ -49,6 +49,11 @@ fn every_kernel_validates_under_every_set_of_constants_and_covers_every_file() {
         }
     }
     stencil::for_each_spec(check(&mut covered, &mut n)).unwrap();
+    for subgroup_min in [None, Some(4), Some(8), Some(32), Some(128)] {
+        for items in [1, 3, 8, 15, 32] {
+            sort::for_each_spec(subgroup_min, items, check(&mut covered, &mut n)).unwrap();
+        }
+    }
 
     let grids = [
         Grid::new2(64, 48),

@@ -1,0 +1,55 @@
+//! The CPU twin of the sort: the specification and the tests' oracle. A stable sort by the radix
+//! key's compared bits, nothing more.
+
+use super::{Order, SortOptions};
+use crate::element::{ElemKind, Element};
+
+/// The u32 whose unsigned order is `key`'s order (f32: [`f32::total_cmp`]'s), inverted for a
+/// descending sort: what the GPU sorts by (`wgsl/keys.wgsl`).
+pub fn radix_key<K: Element>(key: K, order: Order) -> u32 {
+    let k = key.to_bits();
+    let r = match K::KIND {
+        ElemKind::U32 => k,
+        ElemKind::I32 => k ^ 0x8000_0000,
+        ElemKind::F32 if k >> 31 == 1 => !k,
+        ElemKind::F32 => k ^ 0x8000_0000,
+    };
+    match order {
+        Order::Ascending => r,
+        Order::Descending => !r,
+    }
+}
+
+/// The bits of the radix key that `opts` compares.
+pub fn sort_key<K: Element>(key: K, opts: &SortOptions) -> u64 {
+    let r = radix_key(key, opts.order) as u64;
+    (r >> opts.bits.start) & ((1u64 << opts.bits.len()) - 1)
+}
+
+/// The stable permutation that sorts `keys` by `opts`: `keys[perm[0]]` comes first.
+pub fn argsort<K: Element>(keys: &[K], opts: &SortOptions) -> Vec<u32> {
+    let mut idx: Vec<u32> = (0..keys.len() as u32).collect();
+    idx.sort_by_key(|&i| sort_key(keys[i as usize], opts));
+    idx
+}
+
+/// `keys` sorted stably by `opts`.
+pub fn sort<K: Element>(keys: &[K], opts: &SortOptions) -> Vec<K> {
+    let mut v = keys.to_vec();
+    v.sort_by_key(|&k| sort_key(k, opts));
+    v
+}
+
+/// `keys` and `values` sorted stably by key.
+pub fn sort_pairs<K: Element>(
+    keys: &[K],
+    values: &[u32],
+    opts: &SortOptions,
+) -> (Vec<K>, Vec<u32>) {
+    assert_eq!(keys.len(), values.len(), "one value per key");
+    let perm = argsort(keys, opts);
+    (
+        perm.iter().map(|&i| keys[i as usize]).collect(),
+        perm.iter().map(|&i| values[i as usize]).collect(),
+    )
+}

@@ -1,0 +1,32 @@
+// Radix keys: the u32 image of a 32-bit key whose unsigned order is the key's order, so that a
+// radix sort of the images sorts the keys. u32 keys are their own images; i32 keys flip the sign
+// bit; f32 keys flip the sign bit of positives and every bit of negatives, which orders them as
+// f32::total_cmp does (-NaN < -inf < ... < -0.0 < +0.0 < ... < +inf < +NaN). A descending sort
+// inverts the image; a stable sort of inverted images keeps equal keys in input order.
+
+const RADIX_U32: u32 = 0u;
+const RADIX_I32: u32 = 1u;
+const RADIX_F32: u32 = 2u;
+
+// The image of the key with bits `k` of type `kind`, inverted when `desc`.
+fn radix_of(k: u32, kind: u32, desc: bool) -> u32 {
+    var r = k;
+    if kind == RADIX_I32 {
+        r = k ^ 0x80000000u;
+    } else if kind == RADIX_F32 {
+        r = select(k ^ 0x80000000u, ~k, (k >> 31u) == 1u);
+    }
+    return select(r, ~r, desc);
+}
+
+// The key whose image is `r`: radix_inverse(radix_of(k, kind, desc), kind, desc) == k.
+fn radix_inverse(r0: u32, kind: u32, desc: bool) -> u32 {
+    let r = select(r0, ~r0, desc);
+    if kind == RADIX_I32 {
+        return r ^ 0x80000000u;
+    }
+    if kind == RADIX_F32 {
+        return select(~r, r ^ 0x80000000u, (r >> 31u) == 1u);
+    }
+    return r;
+}
