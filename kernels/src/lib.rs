@@ -8,6 +8,8 @@
 //!   that can stay on the GPU.
 //! - [`scan`]: exclusive and inclusive prefix sums, and stream compaction with indirect-dispatch
 //!   arguments written on the GPU.
+//! - [`histogram`]: u32 values into N bins and f32 values over a range in N equal bins, the
+//!   values outside counted apart, with workgroup-privatised atomics.
 //! - [`sort`]: stable radix sort of u32, i32 and f32 keys (alone, with u32 values, or as an
 //!   argsort), ascending or descending, over any bit range; one sweep with decoupled look-back
 //!   or reduce-then-scan, chosen by adapter.
@@ -23,6 +25,7 @@
 pub mod bench;
 pub mod edt;
 mod element;
+pub mod histogram;
 pub mod reduce;
 pub mod scan;
 mod shaders;

@@ -75,6 +75,10 @@ pub static SHADERS: ShaderLib = ShaderLib {
             "stencil/stencil4.wgsl",
             include_str!("stencil/wgsl/stencil4.wgsl"),
         ),
+        (
+            "histogram/histogram.wgsl",
+            include_str!("histogram/wgsl/histogram.wgsl"),
+        ),
         ("sort/keys.wgsl", include_str!("sort/wgsl/keys.wgsl")),
         ("sort/sort.wgsl", include_str!("sort/wgsl/sort.wgsl")),
         (

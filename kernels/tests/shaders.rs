@@ -6,7 +6,7 @@ use std::collections::HashSet;
 
 use gpgpu_core::{KernelSpec, Result, validate};
 use kernels::edt::{Grid, JfaVariant, Method, Options};
-use kernels::{edt, reduce, scan, sort, stencil};
+use kernels::{edt, histogram, reduce, scan, sort, stencil};
 
 fn check(
     covered: &mut HashSet<String>,
@@ -49,6 +49,9 @@ fn every_kernel_validates_under_every_set_of_constants_and_covers_every_file() {
         }
     }
     stencil::for_each_spec(check(&mut covered, &mut n)).unwrap();
+    for words in [1, 4096, 8192] {
+        histogram::for_each_spec(words, check(&mut covered, &mut n)).unwrap();
+    }
     for subgroup_min in [None, Some(4), Some(8), Some(32), Some(128)] {
         for items in [1, 3, 8, 15, 32] {
             sort::for_each_spec(subgroup_min, items, check(&mut covered, &mut n)).unwrap();
