@@ -10,6 +10,8 @@
 //!   arguments written on the GPU.
 //! - [`histogram`]: u32 values into N bins and f32 values over a range in N equal bins, the
 //!   values outside counted apart, with workgroup-privatised atomics.
+//! - [`segmented`]: runs of equal keys: segment starts, unique, run-length encoding and
+//!   reduce-by-key (sum, min, max).
 //! - [`sort`]: stable radix sort of u32, i32 and f32 keys (alone, with u32 values, or as an
 //!   argsort), ascending or descending, over any bit range; one sweep with decoupled look-back
 //!   or reduce-then-scan, chosen by adapter.
@@ -28,6 +30,7 @@ mod element;
 pub mod histogram;
 pub mod reduce;
 pub mod scan;
+pub mod segmented;
 mod shaders;
 pub mod sort;
 pub mod stencil;

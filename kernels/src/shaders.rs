@@ -79,6 +79,14 @@ pub static SHADERS: ShaderLib = ShaderLib {
             "histogram/histogram.wgsl",
             include_str!("histogram/wgsl/histogram.wgsl"),
         ),
+        (
+            "segmented/runs.wgsl",
+            include_str!("segmented/wgsl/runs.wgsl"),
+        ),
+        (
+            "segmented/reduce_by_key.wgsl",
+            include_str!("segmented/wgsl/reduce_by_key.wgsl"),
+        ),
         ("sort/keys.wgsl", include_str!("sort/wgsl/keys.wgsl")),
         ("sort/sort.wgsl", include_str!("sort/wgsl/sort.wgsl")),
         (
