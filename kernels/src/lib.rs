@@ -8,6 +8,8 @@
 //!   that can stay on the GPU.
 //! - [`scan`]: exclusive and inclusive prefix sums, and stream compaction with indirect-dispatch
 //!   arguments written on the GPU.
+//! - [`hash`]: a spatial hash grid (dense or hashed): points sorted by cell, each cell's range,
+//!   and a WGSL include that visits the 27 cells around a point.
 //! - [`histogram`]: u32 values into N bins and f32 values over a range in N equal bins, the
 //!   values outside counted apart, with workgroup-privatised atomics.
 //! - [`segmented`]: runs of equal keys: segment starts, unique, run-length encoding and
@@ -27,6 +29,7 @@
 pub mod bench;
 pub mod edt;
 mod element;
+pub mod hash;
 pub mod histogram;
 pub mod reduce;
 pub mod scan;

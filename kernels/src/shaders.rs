@@ -87,6 +87,11 @@ pub static SHADERS: ShaderLib = ShaderLib {
             "segmented/reduce_by_key.wgsl",
             include_str!("segmented/wgsl/reduce_by_key.wgsl"),
         ),
+        ("hash/grid.wgsl", include_str!("hash/wgsl/grid.wgsl")),
+        (
+            "hash/neighbors.wgsl",
+            include_str!("hash/wgsl/neighbors.wgsl"),
+        ),
         ("sort/keys.wgsl", include_str!("sort/wgsl/keys.wgsl")),
         ("sort/sort.wgsl", include_str!("sort/wgsl/sort.wgsl")),
         (

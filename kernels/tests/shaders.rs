@@ -6,7 +6,7 @@ use std::collections::HashSet;
 
 use gpgpu_core::{KernelSpec, Result, validate};
 use kernels::edt::{Grid, JfaVariant, Method, Options};
-use kernels::{edt, histogram, reduce, scan, segmented, sort, stencil};
+use kernels::{edt, hash, histogram, reduce, scan, segmented, sort, stencil};
 
 fn check(
     covered: &mut HashSet<String>,
@@ -50,6 +50,7 @@ fn every_kernel_validates_under_every_set_of_constants_and_covers_every_file() {
     }
     stencil::for_each_spec(check(&mut covered, &mut n)).unwrap();
     segmented::for_each_spec(check(&mut covered, &mut n)).unwrap();
+    hash::for_each_spec(check(&mut covered, &mut n)).unwrap();
     for words in [1, 4096, 8192] {
         histogram::for_each_spec(words, check(&mut covered, &mut n)).unwrap();
     }
