@@ -40,6 +40,8 @@ pub mod stencil;
 mod tuning;
 
 #[cfg(test)]
+mod speed;
+#[cfg(test)]
 mod testutil;
 
 pub use element::{ElemKind, Element};
