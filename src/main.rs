@@ -24,6 +24,10 @@ enum Cmd {
     Reduce(cli::reduce::ReduceArgs),
     /// Prefix sums of an NPY array, written to another NPY file.
     Scan(cli::scan::ScanArgs),
+    /// Stable radix sort of an NPY array (keys, keys with values, or an argsort).
+    Sort(cli::sort::SortArgs),
+    /// Counts of an NPY array's values in N bins (bincount, or equal bins over a range).
+    Histogram(cli::histogram::HistogramArgs),
     /// Run N steps of a 2D 5-point stencil (heat diffusion or Jacobi) and write the field.
     Stencil(cli::stencil::StencilArgs),
     /// Run a cloth scene headless: mesh frames, stats.csv, rendered PNGs; `cloth sweep`: time against error.
@@ -40,6 +44,8 @@ fn main() -> ExitCode {
         Cmd::Info(a) => cli::info::run(a),
         Cmd::Reduce(a) => cli::reduce::run(a),
         Cmd::Scan(a) => cli::scan::run(a),
+        Cmd::Sort(a) => cli::sort::run(a),
+        Cmd::Histogram(a) => cli::histogram::run(a),
         Cmd::Stencil(a) => cli::stencil::run(a),
         Cmd::Bench(a) => cli::bench::run(a),
         Cmd::Cloth(a) => cli::cloth::run(a),
@@ -76,6 +82,8 @@ mod argv_tests {
         &["info"],
         &["reduce"],
         &["scan"],
+        &["sort"],
+        &["histogram"],
         &["stencil"],
         &["edt"],
         &["cloth"],
@@ -90,6 +98,12 @@ mod argv_tests {
         "--json",
         "--out",
         "--inclusive",
+        "--values",
+        "--values-out",
+        "--descending",
+        "--argsort",
+        "--bins",
+        "--range",
         "--force",
         "--size",
         "--steps",

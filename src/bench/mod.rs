@@ -15,6 +15,7 @@ pub mod layer;
 pub mod overhead;
 pub mod render;
 pub mod report;
+pub mod sort;
 pub mod stats;
 
 use gpgpu_core::Gpu;
@@ -48,6 +49,10 @@ pub const FAMILIES: &[Family] = &[
     Family {
         name: "scan",
         size_unit: "elements",
+    },
+    Family {
+        name: "sort",
+        size_unit: "keys (values for the histogram, points for the hash build)",
     },
     Family {
         name: "stencil",
@@ -92,6 +97,7 @@ fn bytes_per_element(name: &str) -> (u64, u64) {
         "core" => (8, 4),
         "reduce" => (16, 8),
         "scan" => (12, 12),
+        "sort" => (48, 24),
         "stencil" => (36, 8),
         "edt" | "jfa" | "bake" => (32, 12),
         _ => (0, 0),
@@ -148,6 +154,7 @@ pub fn check_sizes(name: &str, gpu: &Gpu, s: &Settings) -> BoxResult<()> {
         match name {
             "core" => layer::check_size(gpu, n)?,
             "reduce" | "scan" | "stencil" => kernels::check_size(gpu, name, n)?,
+            "sort" => sort::check_size(gpu, n)?,
             "edt" | "jfa" => edt::check_side(name, n)?,
             "bake" => bake::check_side(n)?,
             "render" => render::check_width(n)?,
@@ -164,6 +171,7 @@ pub fn units(name: &str, s: &Settings) -> u64 {
     match name {
         "core" => layer::units(s),
         "reduce" | "scan" | "stencil" => kernels::plan(name, s).len() as u64,
+        "sort" => sort::units(s),
         "edt" => edt::units(s),
         "jfa" => jfa::units(s),
         "bake" => bake::units(s),
@@ -183,6 +191,16 @@ pub fn run(name: &str, gpu: &Gpu, s: &Settings, pb: &ProgressBar) -> BoxResult<V
             for (op, size) in kernels::plan(name, s) {
                 pb.set_message(format!("{name} {}", kernels::case_name(op, size)));
                 rows.push(kernels::row(gpu, name, op, size, s, &mut copy)?);
+                pb.inc(1);
+            }
+            Ok(rows)
+        }
+        "sort" => {
+            let mut rows = Vec::new();
+            for (c, n, alg) in sort::plan(s) {
+                let r = sort::row(gpu, c, n, alg, s)?;
+                pb.set_message(format!("sort {}", r.case));
+                rows.push(r);
                 pb.inc(1);
             }
             Ok(rows)

@@ -22,7 +22,7 @@ pub struct BenchArgs {
     /// Large sizes and more repetitions (for a real GPU).
     #[arg(long)]
     full: bool,
-    /// Comma-separated families to run (default: all): core, reduce, scan, stencil, edt, jfa,
+    /// Comma-separated families to run (default: all): core, reduce, scan, sort, stencil, edt, jfa,
     /// bake, render, cloth.
     #[arg(long, value_delimiter = ',')]
     only: Vec<String>,

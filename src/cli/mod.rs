@@ -7,9 +7,11 @@ pub mod bench;
 pub mod cloth;
 pub mod distmap;
 pub mod edt;
+pub mod histogram;
 pub mod info;
 pub mod reduce;
 pub mod scan;
+pub mod sort;
 pub mod stencil;
 
 pub mod error;

@@ -4,15 +4,21 @@
 use super::{Order, SortOptions};
 use crate::element::{ElemKind, Element};
 
-/// The u32 whose unsigned order is `key`'s order (f32: [`f32::total_cmp`]'s), inverted for a
-/// descending sort: what the GPU sorts by (`wgsl/keys.wgsl`).
+/// The total-order image of `-inf` (`!0xff80_0000`): the NaNs with the sign bit set lie below
+/// it, and rotating every f32 image down by it moves them to the top.
+const F32_ROTATE: u32 = 0x007f_ffff;
+
+/// The u32 whose unsigned order is `key`'s order, inverted for a descending sort: what the GPU
+/// sorts by (`wgsl/keys.wgsl`). f32 keys order as [`f32::total_cmp`] does but for the NaNs with
+/// the sign bit set, which come after the others, so that every NaN sorts last, as in NumPy:
+/// `-inf < ... < -0.0 < +0.0 < ... < +inf < +NaN < -NaN`.
 pub fn radix_key<K: Element>(key: K, order: Order) -> u32 {
     let k = key.to_bits();
     let r = match K::KIND {
         ElemKind::U32 => k,
         ElemKind::I32 => k ^ 0x8000_0000,
-        ElemKind::F32 if k >> 31 == 1 => !k,
-        ElemKind::F32 => k ^ 0x8000_0000,
+        ElemKind::F32 if k >> 31 == 1 => (!k).wrapping_sub(F32_ROTATE),
+        ElemKind::F32 => (k ^ 0x8000_0000).wrapping_sub(F32_ROTATE),
     };
     match order {
         Order::Ascending => r,

@@ -3,9 +3,10 @@
 //!
 //! Guarantees, for every length from 0 to the largest buffer of the adapter:
 //!
-//! - **Order**: u32 and i32 as integers; f32 by [`f32::total_cmp`]: `-NaN < -inf < ... < -0.0 <
-//!   +0.0 < ... < +inf < +NaN` (a NaN with its sign bit clear, as [`f32::NAN`], sorts last; one
-//!   with it set first). Keys come back bit for bit, NaN payloads included.
+//! - **Order**: u32 and i32 as integers; f32 as [`f32::total_cmp`] orders them (`-0.0` before
+//!   `+0.0`) but with every NaN last, as NumPy sorts: `-inf < ... < -0.0 < +0.0 < ... < +inf <
+//!   +NaN < -NaN` (NaNs with the sign bit set after the others). Keys come back bit for bit, NaN
+//!   payloads included.
 //! - **Stable**, both ways: equal keys keep their input order, in a descending sort too (a
 //!   descending sort is an ascending sort of the inverted radix keys, not a reversal).
 //! - **Bit range** ([`SortOptions::bits`]): only bits `begin..end` of the radix key are compared

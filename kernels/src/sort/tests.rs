@@ -209,7 +209,7 @@ fn i32_and_f32_keys_in_both_orders_with_special_values() {
 }
 
 #[test]
-fn f32_order_is_total_cmp() {
+fn f32_order_is_total_cmp_with_every_nan_last() {
     let s = Sorter::new(gpu()).unwrap();
     let keys = [
         3.0f32,
@@ -221,16 +221,16 @@ fn f32_order_is_total_cmp() {
         f32::NEG_INFINITY,
     ];
     let got = s.sort_slice(&keys, &SortOptions::default()).unwrap();
-    let mut want = keys.to_vec();
-    want.sort_by(f32::total_cmp);
+    // total_cmp's order, but for the negative NaN, which goes last with the other NaN.
     let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    let want = [f32::NEG_INFINITY, -1.0, -0.0, 0.0, 3.0, f32::NAN, -f32::NAN];
     assert_eq!(bits(&got), bits(&want));
-    assert!(got[0].is_nan() && got[0].is_sign_negative() && got[6].is_nan());
-    assert_eq!(got[3].to_bits(), (-0.0f32).to_bits());
+    assert!(got[5].is_nan() && got[6].is_nan() && got[6].is_sign_negative());
+    assert!(!got[..5].iter().any(|x| x.is_nan()));
     let desc = s
         .argsort(&keys, &SortOptions::default().order(Order::Descending))
         .unwrap();
-    assert_eq!(desc, [2, 0, 4, 3, 1, 6, 5]);
+    assert_eq!(desc, [5, 2, 0, 4, 3, 1, 6]);
 }
 
 /// Equal keys keep their input order, both ways: few distinct keys, all equal, and equal

@@ -1,12 +1,16 @@
 // Radix keys: the u32 image of a 32-bit key whose unsigned order is the key's order, so that a
 // radix sort of the images sorts the keys. u32 keys are their own images; i32 keys flip the sign
 // bit; f32 keys flip the sign bit of positives and every bit of negatives, which orders them as
-// f32::total_cmp does (-NaN < -inf < ... < -0.0 < +0.0 < ... < +inf < +NaN). A descending sort
-// inverts the image; a stable sort of inverted images keeps equal keys in input order.
+// f32::total_cmp does (-NaN < -inf < ... < -0.0 < +0.0 < ... < +inf < +NaN), then rotate the
+// images down by F32_ROTATE so that the NaNs with the sign bit set come after the others, as
+// NumPy puts every NaN last: -inf < ... < -0.0 < +0.0 < ... < +inf < +NaN < -NaN. A descending
+// sort inverts the image; a stable sort of inverted images keeps equal keys in input order.
 
 const RADIX_U32: u32 = 0u;
 const RADIX_I32: u32 = 1u;
 const RADIX_F32: u32 = 2u;
+// The total-order image of -inf: the negative NaNs' images lie below it.
+const F32_ROTATE: u32 = 0x007fffffu;
 
 // The image of the key with bits `k` of type `kind`, inverted when `desc`.
 fn radix_of(k: u32, kind: u32, desc: bool) -> u32 {
@@ -14,7 +18,7 @@ fn radix_of(k: u32, kind: u32, desc: bool) -> u32 {
     if kind == RADIX_I32 {
         r = k ^ 0x80000000u;
     } else if kind == RADIX_F32 {
-        r = select(k ^ 0x80000000u, ~k, (k >> 31u) == 1u);
+        r = select(k ^ 0x80000000u, ~k, (k >> 31u) == 1u) - F32_ROTATE;
     }
     return select(r, ~r, desc);
 }
@@ -26,7 +30,8 @@ fn radix_inverse(r0: u32, kind: u32, desc: bool) -> u32 {
         return r ^ 0x80000000u;
     }
     if kind == RADIX_F32 {
-        return select(~r, r ^ 0x80000000u, (r >> 31u) == 1u);
+        let t = r + F32_ROTATE;
+        return select(~t, t ^ 0x80000000u, (t >> 31u) == 1u);
     }
     return r;
 }
