@@ -11,6 +11,14 @@
 #
 # Jobs (each under ten minutes on an H100; the device allows ten a call):
 #   bench-full    gpgpu bench --full (every family), then anchors.py          (BENCHMARKS.md table)
+#   sort          the sort family (both algorithms, pairs, f32, few and equal keys, histograms, the
+#                 hash build) at 2^20, 2^24 and 2^28, the copy kernel at 2^28, then CuPy's and
+#                 PyTorch's sorts, histograms and hash build (scripts/peer_sort.py)
+#   core          the stream layer's fixed costs (bench core, and .bin/gpgpu-base's), then the
+#                 criterion bench of a checked bind and of dispatch overhead (.bin/core-bench,
+#                 built from benches/core.rs)
+#   ab:F,G        families F,G at the default settings, alternately with .bin/gpgpu and
+#                 .bin/gpgpu-base, twice each: an A/B of two builds with its own noise
 #   bench:F,G     the same for families F,G only (to split bench-full over calls if it runs long),
 #                 and again with .bin/gpgpu-base where that exists (an A/B of two builds)
 #   render        the renderer at 1280x1024, 16 iterations, every method and view, 50 frames each
@@ -107,6 +115,32 @@ for arg in "$@"; do
                 --out "$W/$job/bench-base" --force
         fi
         anchors
+        ;;
+    sort)
+        step sort "$B" bench --full --only sort --sizes '2^20,2^24,2^28' --out "$W/$job/sort" \
+            --force
+        step copy "$B" bench --full --only reduce --sizes '2^28' --out "$W/$job/copy" --force
+        step peer_sort python3 scripts/peer_sort.py 20,24,28
+        ;;
+    core)
+        step core "$B" bench --full --only core --out "$W/$job/core" --force
+        if [ -x .bin/gpgpu-base ]; then
+            step core-base .bin/gpgpu-base bench --full --only core --out "$W/$job/core-base" \
+                --force
+        fi
+        if [ -x .bin/core-bench ]; then
+            CRITERION_HOME=$W/criterion step criterion .bin/core-bench --bench 'bind|dispatch' \
+                --measurement-time 2 --warm-up-time 1 --noplot
+        fi
+        ;;
+    ab:*)
+        for round in 1 2; do
+            for bin in "$B" .bin/gpgpu-base; do
+                [ -x "$bin" ] || continue
+                step "ab-$(basename "$bin")-$round" "$bin" bench --only "${arg#ab:}" \
+                    --out "$W/$job/$(basename "$bin")-$round" --force
+            done
+        done
         ;;
     bench-full)
         step bench "$B" bench --full --out "$W/$job/bench" --force
@@ -255,7 +289,7 @@ for arg in "$@"; do
         rm -f "$W"/*.npy
         ;;
     *)
-        echo "unknown job $arg (bench-full, bench:F,G, render, reduce-sweep, reduce-repeat, scan-sweep, cloth-sweep, edt-sweep, edt-passes, checks, mem, small-sum, ill-sum, edt2d-sweep)" >&2
+        echo "unknown job $arg (sort, core, ab:F,G, bench-full, bench:F,G, render, reduce-sweep, reduce-repeat, scan-sweep, cloth-sweep, edt-sweep, edt-passes, checks, mem, small-sum, ill-sum, edt2d-sweep)" >&2
         exit 2
         ;;
     esac
