@@ -40,8 +40,6 @@ pub mod stencil;
 mod tuning;
 
 #[cfg(test)]
-mod speed;
-#[cfg(test)]
 mod testutil;
 
 pub use element::{ElemKind, Element};

@@ -7,9 +7,9 @@
 //! and only the last one writes distances. Jump flooding: one pass per step, the first reading
 //! the mask. Signed transforms run twice (seeds = zero, then nonzero elements).
 //!
-//! [`time_case`] gives the GPU time of a whole transform, [`time_passes`] that of each dispatch;
-//! [`Tuning`] (or `GPGPU_EDT_TUNING`) changes band sizes, workgroup memory and the split search
-//! without a rebuild.
+//! `timing::time_passes` gives the GPU time of each dispatch; [`Tuning`] (or
+//! `GPGPU_EDT_TUNING`) changes band sizes, workgroup memory and the split search without a
+//! rebuild.
 
 use gpgpu_core::{
     BindingSpec, Buffer, Error, Gpu, Kernel, KernelOptions, KernelSpec, Recorder, Result, Value,
