@@ -17,6 +17,8 @@
 #   core          the stream layer's fixed costs (bench core, and .bin/gpgpu-base's), then the
 #                 criterion bench of a checked bind and of dispatch overhead (.bin/core-bench,
 #                 built from benches/core.rs)
+#   sdf           the sdf family --full: torus knots of 1k, 100k and 1M triangles at 128^3, 256^3
+#                 and 512^3, each against the CPU twin
 #   ab:F,G        families F,G at the default settings, alternately with .bin/gpgpu and
 #                 .bin/gpgpu-base, twice each: an A/B of two builds with its own noise
 #   bench:F,G     the same for families F,G only (to split bench-full over calls if it runs long),
@@ -121,6 +123,9 @@ for arg in "$@"; do
             --force
         step copy "$B" bench --full --only reduce --sizes '2^28' --out "$W/$job/copy" --force
         step peer_sort python3 scripts/peer_sort.py 20,24,28
+        ;;
+    sdf)
+        step sdf "$B" bench --full --only sdf --out "$W/$job/sdf" --force
         ;;
     core)
         step core "$B" bench --full --only core --out "$W/$job/core" --force
@@ -289,7 +294,7 @@ for arg in "$@"; do
         rm -f "$W"/*.npy
         ;;
     *)
-        echo "unknown job $arg (sort, core, ab:F,G, bench-full, bench:F,G, render, reduce-sweep, reduce-repeat, scan-sweep, cloth-sweep, edt-sweep, edt-passes, checks, mem, small-sum, ill-sum, edt2d-sweep)" >&2
+        echo "unknown job $arg (sort, sdf, core, ab:F,G, bench-full, bench:F,G, render, reduce-sweep, reduce-repeat, scan-sweep, cloth-sweep, edt-sweep, edt-passes, checks, mem, small-sum, ill-sum, edt2d-sweep)" >&2
         exit 2
         ;;
     esac

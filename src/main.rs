@@ -34,6 +34,8 @@ enum Cmd {
     Cloth(cli::cloth::ClothArgs),
     /// Distance transform of a mask (PNG or NPY; SciPy's convention): exact, jump flooding or Danielsson.
     Edt(cli::edt::EdtArgs),
+    /// A triangle mesh to a signed distance field (NPY), exact near the surface.
+    Sdf(cli::sdf::SdfArgs),
     /// Height maps to 3D distance maps (`bake`), the displacement renderer (`render`, `sweep`).
     Distmap(cli::distmap::DistmapArgs),
 }
@@ -51,6 +53,7 @@ fn main() -> ExitCode {
         Cmd::Cloth(a) => cli::cloth::run(a),
         Cmd::Edt(a) => cli::edt::run(a),
         Cmd::Distmap(a) => cli::distmap::run(a),
+        Cmd::Sdf(a) => cli::sdf::run(a),
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,
@@ -90,6 +93,7 @@ mod argv_tests {
         &["cloth", "sweep"],
         &["bench"],
         &["distmap"],
+        &["sdf"],
     ];
 
     const FLAGS: &[&str] = &[
@@ -104,6 +108,14 @@ mod argv_tests {
         "--argsort",
         "--bins",
         "--range",
+        "--resolution",
+        "--voxel",
+        "--padding",
+        "--bounds",
+        "--band",
+        "--sign",
+        "--weld",
+        "--repeat",
         "--force",
         "--size",
         "--steps",

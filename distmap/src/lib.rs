@@ -25,6 +25,7 @@ mod map;
 pub mod npy;
 pub mod render;
 mod report;
+pub mod sdf;
 mod shaders;
 pub mod voxel;
 

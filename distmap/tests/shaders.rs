@@ -19,6 +19,7 @@ fn every_kernel_validates_under_every_set_of_constants_and_covers_every_file() {
     };
     distmap::for_each_spec(&mut check).unwrap();
     distmap::render::for_each_spec(&mut check).unwrap();
+    distmap::sdf::for_each_spec(&mut check).unwrap();
     assert!(n >= 160, "only {n} specs");
     validate::coverage(&distmap::SHADERS, &covered).unwrap();
 }

@@ -15,6 +15,7 @@ pub mod layer;
 pub mod overhead;
 pub mod render;
 pub mod report;
+pub mod sdf;
 pub mod sort;
 pub mod stats;
 
@@ -71,6 +72,10 @@ pub const FAMILIES: &[Family] = &[
         size_unit: "side of a square cobbles height map, depth 16",
     },
     Family {
+        name: "sdf",
+        size_unit: "voxels along the box's longest side (torus knots of 1k to 1M triangles)",
+    },
+    Family {
         name: "render",
         size_unit: "image width (height 4/5 of it), the built-in map at 45 degrees",
     },
@@ -100,6 +105,8 @@ fn bytes_per_element(name: &str) -> (u64, u64) {
         "sort" => (48, 24),
         "stencil" => (36, 8),
         "edt" | "jfa" | "bake" => (32, 12),
+        // GPU and twin fields, and the GPU's band, ids and EDT buffers.
+        "sdf" => (12, 28),
         _ => (0, 0),
     }
 }
@@ -111,6 +118,7 @@ fn elements(name: &str, n: usize) -> u64 {
     match name {
         "stencil" | "edt" | "jfa" => n.saturating_mul(n),
         "bake" => n.saturating_mul(n).saturating_mul(bake::DEPTH as u64),
+        "sdf" => n.saturating_mul(n).saturating_mul(n),
         _ => n,
     }
 }
@@ -157,6 +165,7 @@ pub fn check_sizes(name: &str, gpu: &Gpu, s: &Settings) -> BoxResult<()> {
             "sort" => sort::check_size(gpu, n)?,
             "edt" | "jfa" => edt::check_side(name, n)?,
             "bake" => bake::check_side(n)?,
+            "sdf" => sdf::check_side(n)?,
             "render" => render::check_width(n)?,
             "cloth" => cloth::check_side(n)?,
             _ => return Err(family(name).err().unwrap_or_default().into()),
@@ -175,6 +184,7 @@ pub fn units(name: &str, s: &Settings) -> u64 {
         "edt" => edt::units(s),
         "jfa" => jfa::units(s),
         "bake" => bake::units(s),
+        "sdf" => sdf::units(s),
         "render" => render::units(s),
         "cloth" => cloth::units(s),
         _ => 0,
@@ -208,6 +218,7 @@ pub fn run(name: &str, gpu: &Gpu, s: &Settings, pb: &ProgressBar) -> BoxResult<V
         "edt" => edt::rows(gpu, s, pb),
         "jfa" => jfa::rows(gpu, s, pb),
         "bake" => bake::rows(gpu, s, pb),
+        "sdf" => sdf::rows(gpu, s, pb),
         "render" => render::rows(gpu, s, pb),
         "cloth" => cloth::rows(gpu, s, pb),
         _ => Err(family(name).err().unwrap_or_default().into()),

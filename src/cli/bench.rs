@@ -23,7 +23,7 @@ pub struct BenchArgs {
     #[arg(long)]
     full: bool,
     /// Comma-separated families to run (default: all): core, reduce, scan, sort, stencil, edt, jfa,
-    /// bake, render, cloth.
+    /// bake, sdf, render, cloth.
     #[arg(long, value_delimiter = ',')]
     only: Vec<String>,
     /// Comma-separated sizes replacing each family's defaults (integers or 2^K; what a size

@@ -11,6 +11,7 @@ pub mod histogram;
 pub mod info;
 pub mod reduce;
 pub mod scan;
+pub mod sdf;
 pub mod sort;
 pub mod stencil;
 
