@@ -64,7 +64,13 @@ fn bench(dir: &Path, only: &str, sizes: &str) -> Vec<HashMap<String, String>> {
         assert!(dir.join(f).is_file(), "{f} missing");
     }
     let md = std::fs::read_to_string(dir.join("bench.md")).unwrap();
-    for needle in ["- adapter: ", "driver", "- CPU: ", "- date: 20"] {
+    for needle in [
+        "- adapter: ",
+        "driver",
+        "- CPU: ",
+        "- date: 20",
+        "- method: quick mode: ",
+    ] {
         assert!(md.contains(needle), "{needle:?} not in bench.md:\n{md}");
     }
     let json: serde_json::Value =

@@ -124,8 +124,7 @@ pub fn read_ktx2(path: &Path) -> Result<DistanceMap> {
 
 /// Parses KTX2 bytes into a map.
 pub fn parse_ktx2(bytes: &[u8]) -> std::result::Result<DistanceMap, String> {
-    let reader =
-        ktx2::Reader::new(bytes).map_err(|e| format!("not a readable KTX2 file: {e:?}"))?;
+    let reader = ktx2::Reader::new(bytes).map_err(|e| format!("not a readable KTX2 file: {e}"))?;
     let h = reader.header();
     let vk = h.format.map(|f| f.value()).unwrap_or(0);
     let format = MapFormat::from_vk_format(vk).ok_or_else(|| {

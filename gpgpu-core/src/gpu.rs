@@ -244,10 +244,43 @@ fn type_name(t: wgpu::DeviceType) -> &'static str {
     }
 }
 
+/// A backend's name in words: Vulkan, Metal, DirectX 12, OpenGL, WebGPU.
+pub fn backend_name(b: wgpu::Backend) -> &'static str {
+    match b {
+        wgpu::Backend::Vulkan => "Vulkan",
+        wgpu::Backend::Metal => "Metal",
+        wgpu::Backend::Dx12 => "DirectX 12",
+        wgpu::Backend::Gl => "OpenGL",
+        wgpu::Backend::BrowserWebGpu => "WebGPU",
+        wgpu::Backend::Noop => "no-op",
+    }
+}
+
+/// A set of backends in words, `Vulkan, OpenGL`.
+fn backends_names(set: wgpu::Backends) -> String {
+    let names: Vec<&str> = [
+        wgpu::Backend::Vulkan,
+        wgpu::Backend::Metal,
+        wgpu::Backend::Dx12,
+        wgpu::Backend::Gl,
+        wgpu::Backend::BrowserWebGpu,
+        wgpu::Backend::Noop,
+    ]
+    .into_iter()
+    .filter(|&b| set.contains(wgpu::Backends::from(b)))
+    .map(backend_name)
+    .collect();
+    if names.is_empty() {
+        "none".into()
+    } else {
+        names.join(", ")
+    }
+}
+
 fn summary(a: &wgpu::AdapterInfo, chosen: bool) -> AdapterSummary {
     AdapterSummary {
         name: a.name.clone(),
-        backend: format!("{:?}", a.backend),
+        backend: backend_name(a.backend).to_string(),
         device_type: type_name(a.device_type).to_string(),
         driver: a.driver.clone(),
         driver_info: a.driver_info.clone(),
@@ -274,7 +307,7 @@ fn choose(infos: &[wgpu::AdapterInfo], wanted: Option<&str>) -> Result<(usize, S
             if hits.is_empty() {
                 let available = infos
                     .iter()
-                    .map(|i| format!("{} ({:?})", i.name, i.backend))
+                    .map(|i| format!("{} ({})", i.name, backend_name(i.backend)))
                     .collect::<Vec<_>>()
                     .join(", ");
                 return Err(Error::AdapterNotFound {
@@ -305,9 +338,9 @@ fn choose(infos: &[wgpu::AdapterInfo], wanted: Option<&str>) -> Result<(usize, S
         })?;
     let i = &infos[best];
     let mut reason = format!(
-        "{} on {:?}: discrete > integrated > virtual > CPU, Vulkan first",
+        "{} on {}: discrete > integrated > virtual > CPU, Vulkan first",
         type_name(i.device_type),
-        i.backend
+        backend_name(i.backend)
     );
     if let Some(w) = wanted {
         reason = format!("GPGPU_ADAPTER={w:?} matched; then {reason}");
@@ -349,7 +382,7 @@ impl Gpu {
         let mut adapters = instance.enumerate_adapters(backends).await;
         if adapters.is_empty() {
             return Err(Error::NoAdapter {
-                backends: format!("{backends:?}"),
+                backends: backends_names(backends),
             });
         }
         let infos: Vec<_> = adapters.iter().map(|a| a.get_info()).collect();
@@ -384,7 +417,10 @@ impl Gpu {
         let lost_sink = lost.clone();
         device.set_device_lost_callback(move |reason, msg| {
             if let Ok(mut l) = lost_sink.lock() {
-                *l = Some(format!("{reason:?}: {msg}"));
+                *l = Some(match reason {
+                    wgpu::DeviceLostReason::Destroyed => format!("destroyed: {msg}"),
+                    wgpu::DeviceLostReason::Unknown => msg.to_string(),
+                });
             }
         });
 
@@ -393,7 +429,7 @@ impl Gpu {
             .then_some((ainfo.subgroup_min_size, ainfo.subgroup_max_size));
         let info = GpuInfo {
             name: ainfo.name.clone(),
-            backend: format!("{:?}", ainfo.backend),
+            backend: backend_name(ainfo.backend).to_string(),
             device_type: type_name(ainfo.device_type).to_string(),
             driver: ainfo.driver.clone(),
             driver_info: ainfo.driver_info.clone(),
@@ -541,6 +577,24 @@ mod tests {
             choose(&[list[0].clone(), list[1].clone()], None).unwrap().0,
             1
         );
+    }
+
+    #[test]
+    fn backends_and_the_reason_are_named_in_words() {
+        assert_eq!(backend_name(Backend::Gl), "OpenGL");
+        assert_eq!(backend_name(Backend::Dx12), "DirectX 12");
+        assert_eq!(
+            backends_names(wgpu::Backends::VULKAN | wgpu::Backends::GL),
+            "Vulkan, OpenGL"
+        );
+        let list = [
+            info("igpu-gl", DeviceType::IntegratedGpu, Backend::Gl),
+            info("soft", DeviceType::Cpu, Backend::Vulkan),
+        ];
+        let (_, why) = choose(&list, None).unwrap();
+        assert!(why.starts_with("integrated GPU on OpenGL:"), "{why}");
+        let e = choose(&list, Some("radeon")).unwrap_err().to_string();
+        assert!(e.contains("igpu-gl (OpenGL)"), "{e}");
     }
 
     #[test]

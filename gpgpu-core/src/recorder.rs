@@ -19,6 +19,16 @@ pub enum TimingSource {
     Wall,
 }
 
+impl std::fmt::Display for TimingSource {
+    /// In words: "GPU timestamps" or "wall time".
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            TimingSource::GpuTimestamps => "GPU timestamps",
+            TimingSource::Wall => "wall time",
+        })
+    }
+}
+
 /// Time of one named scope.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct ScopeTime {

@@ -19,6 +19,17 @@ pub enum Mode {
     Full,
 }
 
+impl std::fmt::Display for Mode {
+    /// The flag's word: "quick", "normal" (no flag) or "full".
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Mode::Quick => "quick",
+            Mode::Normal => "normal",
+            Mode::Full => "full",
+        })
+    }
+}
+
 /// What every family needs to know about the run: the mode, the sizes asked for, and the
 /// repetition counts that follow from the mode.
 #[derive(Debug, Clone, serde::Serialize)]

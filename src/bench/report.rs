@@ -131,7 +131,7 @@ impl Context {
             command: std::env::args().collect::<Vec<_>>().join(" "),
             tuning: tuning_vars(),
             method: format!(
-                "{:?} mode: GPU {} warm-up submits, then {} submits of one run each; CPU one \
+                "{} mode: GPU {} warm-up submits, then {} submits of one run each; CPU one \
                  warm-up run, then up to {} runs within {:.1} s",
                 settings.mode,
                 settings.warmup,

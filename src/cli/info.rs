@@ -49,7 +49,8 @@ pub fn run(a: InfoArgs) -> CliResult {
     println!("chosen: {} ({})", info.name, info.backend);
     println!("  why: {}", info.reason);
     match info.subgroup_size {
-        Some((lo, hi)) => println!("  subgroups: {lo}..={hi}"),
+        Some((lo, hi)) if lo == hi => println!("  subgroups: {lo} lanes"),
+        Some((lo, hi)) => println!("  subgroups: {lo} to {hi} lanes"),
         None => println!("  subgroups: none"),
     }
     println!(

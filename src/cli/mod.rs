@@ -18,3 +18,4 @@ pub mod files;
 pub mod fuzz;
 pub mod npy;
 pub mod progress;
+pub mod range;

@@ -152,7 +152,7 @@ pub fn run(a: StencilArgs) -> CliResult {
         String::new()
     };
     println!(
-        "{w}x{h}, {} steps of {} ({boundary:?}) in {:.3} ms ({:?}{rate}) -> {}",
+        "{w}x{h}, {} steps of {} (boundary: {boundary}) in {:.3} ms ({}{rate}) -> {}",
         a.steps,
         if a.jacobi {
             "Jacobi".to_string()

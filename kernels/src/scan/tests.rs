@@ -70,7 +70,7 @@ fn tuning_parses_and_refuses_what_it_cannot_run() {
         .find(|&i| fits(i))
         .expect("items=1 fits");
     // (llvmpipe's GL compiles a shader of that size for minutes: there the check alone.)
-    if !gpu().info().backend.eq_ignore_ascii_case("gl") {
+    if gpu().info().backend != "OpenGL" {
         let s = Scanner::build(gpu(), false, items(most)).unwrap();
         let data: Vec<u32> = (0..70_000u32).map(|i| i % 7).collect();
         let got = s.scan_slice(&data, ScanKind::Exclusive).unwrap();

@@ -47,6 +47,17 @@ pub enum Boundary {
     Fixed(f32),
 }
 
+impl std::fmt::Display for Boundary {
+    /// In words: "clamp", "wrap" or "fixed at 0.7".
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Boundary::Clamp => f.write_str("clamp"),
+            Boundary::Wrap => f.write_str("wrap"),
+            Boundary::Fixed(v) => write!(f, "fixed at {v}"),
+        }
+    }
+}
+
 impl Boundary {
     fn code(self) -> u32 {
         match self {

@@ -36,16 +36,16 @@ pub struct RunArgs {
     #[arg(long, value_name = "NAME", conflicts_with = "scene_file")]
     scene: Option<String>,
     /// Frames to run (at the scene's dt, 1/60 s in the built-ins).
-    #[arg(long, default_value_t = 240, value_parser = clap::value_parser!(u64).range(1..))]
+    #[arg(long, default_value_t = 240, value_parser = crate::cli::range::u64_at_least::<1>)]
     frames: u64,
     /// Grid size WIDTHxHEIGHT in particles, keeping the cloth's physical size and mass.
     #[arg(long, value_name = "WxH", value_parser = parse_size)]
     size: Option<(u32, u32)>,
     /// Substeps per frame (overrides the scene).
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    #[arg(long, value_parser = crate::cli::range::u32_in::<1, 1000>)]
     substeps: Option<u32>,
     /// Constraint iterations per substep (overrides the scene).
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    #[arg(long, value_parser = crate::cli::range::u32_in::<1, 1000>)]
     iterations: Option<u32>,
     /// Constraint solver (overrides the scene).
     #[arg(long, value_enum)]
@@ -54,7 +54,7 @@ pub struct RunArgs {
     #[arg(long)]
     cpu: bool,
     /// Write a mesh every K frames (and always the last).
-    #[arg(long, value_name = "K", default_value_t = 20, value_parser = clap::value_parser!(u64).range(1..))]
+    #[arg(long, value_name = "K", default_value_t = 20, value_parser = crate::cli::range::u64_at_least::<1>)]
     every: u64,
     /// Mesh file format.
     #[arg(long, value_enum, default_value = "obj")]

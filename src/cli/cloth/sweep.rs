@@ -27,17 +27,17 @@ pub struct SweepArgs {
     scene: Vec<String>,
     /// Substeps per frame to try, comma-separated.
     #[arg(long, value_delimiter = ',', default_values_t = [1u32, 2, 4, 8, 16, 32],
-          value_parser = clap::value_parser!(u32).range(1..=1000))]
+          value_parser = crate::cli::range::u32_in::<1, 1000>)]
     substeps: Vec<u32>,
     /// Iterations per substep to try, comma-separated.
     #[arg(long, value_delimiter = ',', default_values_t = [1u32, 2, 4, 8],
-          value_parser = clap::value_parser!(u32).range(1..=1000))]
+          value_parser = crate::cli::range::u32_in::<1, 1000>)]
     iterations: Vec<u32>,
     /// Solvers to try, comma-separated.
     #[arg(long, value_delimiter = ',', value_enum, default_values = ["jacobi", "colored"])]
     solver: Vec<MethodArg>,
     /// Frames per run.
-    #[arg(long, default_value_t = 40, value_parser = clap::value_parser!(u64).range(1..))]
+    #[arg(long, default_value_t = 40, value_parser = crate::cli::range::u64_at_least::<1>)]
     frames: u64,
     /// Grid size WIDTHxHEIGHT for every scene (physical size and mass kept).
     #[arg(long, value_name = "WxH", default_value = "24x24", value_parser = parse_size)]

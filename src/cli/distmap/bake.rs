@@ -126,7 +126,7 @@ fn repeat(
                 // The plan's passes are its scopes; their sum is the bake.
                 times.push(t.total());
             }
-            clock = format!("GPU time ({:?})", source.expect("at least one repeat"));
+            clock = format!("GPU time (from {})", source.expect("at least one repeat"));
             println!(
                 "plan holds {:.1} MiB of GPU memory",
                 plan.gpu_bytes() as f64 / (1 << 20) as f64
@@ -224,7 +224,7 @@ pub fn run(a: BakeArgs) -> CliResult {
                 .map(|s| format!("{} {:.3}", s.name, ms(s.duration)))
                 .collect();
             println!(
-                "baked on {} in {:.3} ms of GPU time ({:?}: {} ms), {:.1} ms wall",
+                "baked on {} in {:.3} ms of GPU time ({}: {} ms), {:.1} ms wall",
                 device_name(&baked),
                 ms(*t),
                 tm.source,
