@@ -7,7 +7,7 @@ mod common;
 use std::collections::HashMap;
 use std::path::Path;
 
-use common::cli::{TempDir, fails_with, gpgpu, ok, p};
+use common::cli::{TempDir, fails_with, fits, gpgpu, gpgpu_env, ok, p};
 
 /// The CSV as one map per row, by column name.
 fn read_csv(path: &Path) -> Vec<HashMap<String, String>> {
@@ -34,28 +34,41 @@ fn num(row: &HashMap<String, String>, col: &str) -> f64 {
 
 /// Runs the cheap families at tiny sizes into `dir` and returns the CSV rows.
 fn bench(dir: &Path, only: &str, sizes: &str) -> Vec<HashMap<String, String>> {
-    let out = gpgpu(&[
-        "bench",
-        "--quick",
-        "--only",
-        only,
-        "--sizes",
-        sizes,
-        "--out",
-        p(dir),
-    ]);
+    // A short interval, so that even a run of seconds shows its plain progress lines.
+    let out = gpgpu_env(
+        &[
+            "bench",
+            "--quick",
+            "--only",
+            only,
+            "--sizes",
+            sizes,
+            "--out",
+            p(dir),
+        ],
+        &[("GPGPU_PROGRESS_SECS", "0.1")],
+    );
     let stdout = ok(&out);
     let stderr = String::from_utf8_lossy(&out.stderr);
-    // Not a terminal: no progress bar in the logs.
+    // Not a terminal: no bar drawn into the logs, but plain progress lines on stderr (and none
+    // on stdout, which holds the results).
     assert!(
-        !stderr.contains("eta"),
-        "progress bar drawn to a pipe: {stderr}"
+        !stderr.contains("eta") && stderr.contains("progress: ") && stderr.contains(" cases ("),
+        "no plain progress lines, or a bar drawn to a pipe: {stderr}"
     );
-    for col in [
-        "family", "CPU", "thr", "GPU", "GPU wall", "speedup", "error",
-    ] {
+    assert!(!stdout.contains("progress: "), "{stdout}");
+    for col in ["case", "CPU", "GPU", "GPU wall", "speedup", "error"] {
         assert!(stdout.contains(col), "no {col} column in:\n{stdout}");
     }
+    // The table fits a terminal of 100 columns; every column is in the CSV.
+    fits(&stdout, 100);
+    // It says how long it took, measured.
+    let last = stdout.lines().last().unwrap_or("");
+    assert!(
+        last.starts_with("quick mode: ") && last.contains(" families in ") && last.ends_with(" s"),
+        "{stdout}"
+    );
+    assert!(stdout.contains("bench.csv"), "{stdout}");
     assert!(
         stdout.contains("adapter: ") && stdout.contains("CPU: "),
         "{stdout}"

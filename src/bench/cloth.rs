@@ -125,7 +125,7 @@ pub fn rows(gpu: &Gpu, s: &Settings, pb: &ProgressBar) -> BoxResult<Vec<Row>> {
         let (ct, strain) = cpu_frame_time(&scene, cpu_frames)?;
         let mut r = Row::new(
             "cloth",
-            &format!("drape {n}x{n}, 30 substeps x 1 Jacobi, per frame"),
+            &format!("drape {n}x{n} frame, 30x1 Jacobi"),
             (n * n) as u64,
         );
         r.cpu = Some(ct);
@@ -155,11 +155,8 @@ pub fn rows(gpu: &Gpu, s: &Settings, pb: &ProgressBar) -> BoxResult<Vec<Row>> {
         n: s.n,
     };
     let sub = per(t90, t30);
-    let mut r = Row::new(
-        "cloth",
-        "overhead per substep (4x4 drape, 90 against 30 substeps)",
-        16,
-    );
+    let mut r = Row::new("cloth", "substep cost (4x4 drape)", 16);
+    r.note = "what a substep adds: frames of 90 against 30 substeps, the difference over 60".into();
     r.gpu = Some(sub);
     r.gpu_clock = clock.into();
     r.gpu_wall = Some(per(w90, w30));
@@ -170,11 +167,8 @@ pub fn rows(gpu: &Gpu, s: &Settings, pb: &ProgressBar) -> BoxResult<Vec<Row>> {
         max: s.max - 30.0 * sub.median,
         n: s.n,
     };
-    let mut r = Row::new(
-        "cloth",
-        "fixed cost per frame (4x4 drape: gate, save, metrics)",
-        16,
-    );
+    let mut r = Row::new("cloth", "frame fixed cost (4x4 drape)", 16);
+    r.note = "gate, save and metrics: a frame of 30 substeps less their cost".into();
     r.gpu = Some(fixed(t30));
     r.gpu_clock = clock.into();
     rows.push(r);
@@ -210,14 +204,17 @@ fn sleep_row(gpu: &Gpu, n: u32) -> BoxResult<Row> {
     let awake = time(&mut a)?;
     let mut r = Row::new(
         "cloth",
-        &format!("hang {n}x{n} at rest: asleep (GPU) vs awake (as CPU column), wall per frame"),
+        &format!("hang {n}x{n} at rest, a frame"),
         (n * n) as u64,
     );
     r.cpu = Some(Stats::of(&[awake]));
     r.gpu = Some(Stats::of(&[asleep]));
     r.gpu_clock = "wall".into();
     r.note = if g.is_sleeping() {
-        format!("asleep after {frames} frames; speedup = what sleeping saves")
+        format!(
+            "wall time a frame, asleep (GPU column) against awake (CPU column); asleep after \
+             {frames} frames; speedup = what sleeping saves"
+        )
     } else {
         format!("did not fall asleep within {frames} frames")
     };

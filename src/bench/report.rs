@@ -266,7 +266,40 @@ pub fn utc_now() -> String {
     format!("{y:04}-{mo:02}-{d:02} {h:02}:{m:02} UTC")
 }
 
-/// Column heads of the terminal and Markdown tables.
+/// The widest line of the printed table and notes: they fit a 100-column terminal.
+pub const TABLE_WIDTH: usize = 100;
+
+/// Column heads of the printed table (the Markdown, CSV and JSON keep every column).
+const PRINTED_HEAD: [&str; 7] = ["case", "size", "CPU", "GPU", "GPU wall", "speedup", "error"];
+
+/// `text` broken at spaces into lines of at most `width` characters (a word longer than that
+/// stands alone), the lines after the first indented by `indent`; every line ends in `\n`.
+pub fn wrap(text: &str, width: usize, indent: &str) -> String {
+    let mut out = String::new();
+    let mut line = text[..text.len() - text.trim_start().len()].to_string();
+    // Whether the line holds no word yet.
+    let mut fresh = true;
+    for word in text.split(' ').filter(|w| !w.is_empty()) {
+        if !fresh && line.chars().count() + 1 + word.chars().count() > width {
+            out.push_str(line.trim_end());
+            out.push('\n');
+            line = indent.to_string();
+            fresh = true;
+        }
+        if !fresh {
+            line.push(' ');
+        }
+        line.push_str(word);
+        fresh = false;
+    }
+    if !fresh {
+        out.push_str(line.trim_end());
+        out.push('\n');
+    }
+    out
+}
+
+/// Column heads of the Markdown table.
 const HEAD: [&str; 16] = [
     "family",
     "case",
@@ -320,29 +353,119 @@ impl Report {
         ]
     }
 
-    /// The rows as an aligned text table.
+    /// The cells of one row of the printed table, in [`PRINTED_HEAD`]'s order (after the
+    /// case, which [`Report::table`] fits to the width).
+    fn printed_cells(r: &Row) -> [String; 6] {
+        [
+            r.size.to_string(),
+            fmt_time(r.cpu.as_ref()),
+            fmt_time(r.gpu.as_ref()),
+            fmt_time(r.gpu_wall.as_ref()),
+            fmt_opt(r.speedup(), |s| {
+                if s >= 1.0 {
+                    format!("{s:.1}x")
+                } else {
+                    format!("{s:.3}x")
+                }
+            }),
+            fmt_opt(r.error, |v| format!("{v:.2e}")),
+        ]
+    }
+
+    /// The rows as an aligned text table that fits [`TABLE_WIDTH`] columns: per family a line
+    /// naming it and what its errors measure, then its rows with the case, size, CPU and GPU
+    /// medians, the GPU's wall time, the speedup and the error. A case too long for the width
+    /// is shortened with `…`. The other columns (threads, spreads, the GPU clock, GB/s, the
+    /// CPU twin's error, largest over- and underestimates) are in the Markdown, CSV and JSON.
     pub fn table(&self) -> String {
-        let rows: Vec<[String; 16]> = self.rows.iter().map(Self::cells).collect();
-        let mut w = HEAD.map(|h| h.len());
-        for r in &rows {
-            for (i, c) in r.iter().enumerate() {
-                w[i] = w[i].max(c.chars().count());
+        let cells: Vec<[String; 6]> = self.rows.iter().map(Self::printed_cells).collect();
+        let mut w = PRINTED_HEAD.map(|h| h.chars().count());
+        for c in &cells {
+            for (i, v) in c.iter().enumerate() {
+                w[i + 1] = w[i + 1].max(v.chars().count());
             }
         }
-        let mut out = String::new();
-        let line = |cells: Vec<String>, out: &mut String| {
-            let s: Vec<String> = cells
-                .iter()
-                .enumerate()
-                .map(|(i, c)| format!("{c:<width$}", width = w[i]))
-                .collect();
-            let _ = writeln!(out, "{}", s.join("  ").trim_end());
+        // Rows are indented by two under their family's line; columns are two apart.
+        let others: usize = w[1..].iter().sum::<usize>() + 2 * (PRINTED_HEAD.len() - 1);
+        let longest = self
+            .rows
+            .iter()
+            .map(|r| r.case.chars().count())
+            .max()
+            .unwrap_or(0)
+            .max(w[0]);
+        w[0] = longest.min(TABLE_WIDTH.saturating_sub(2 + others)).max(8);
+        let fit = |c: &str| -> String {
+            if c.chars().count() <= w[0] {
+                c.to_string()
+            } else {
+                let mut t: String = c.chars().take(w[0] - 1).collect();
+                t.push('…');
+                t
+            }
         };
-        line(HEAD.iter().map(|s| s.to_string()).collect(), &mut out);
-        for r in rows {
-            line(r.to_vec(), &mut out);
+        let mut out = String::new();
+        let line = |first: String, rest: &[String], out: &mut String| {
+            let mut s = format!("  {first:<width$}", width = w[0]);
+            for (i, c) in rest.iter().enumerate() {
+                let _ = write!(s, "  {c:<width$}", width = w[i + 1]);
+            }
+            let _ = writeln!(out, "{}", s.trim_end());
+        };
+        let head: Vec<String> = PRINTED_HEAD[1..].iter().map(|h| h.to_string()).collect();
+        line(PRINTED_HEAD[0].to_string(), &head, &mut out);
+        let mut k = 0;
+        while k < self.rows.len() {
+            let fam = &self.rows[k].family;
+            let end = (k..self.rows.len())
+                .find(|&j| &self.rows[j].family != fam)
+                .unwrap_or(self.rows.len());
+            // What the family's errors measure, each kind with the series it applies to.
+            let mut kinds: Vec<(&str, Vec<&str>)> = Vec::new();
+            for r in &self.rows[k..end] {
+                if r.error.is_none() || r.error_kind.is_empty() {
+                    continue;
+                }
+                match kinds.iter_mut().find(|(kind, _)| *kind == r.error_kind) {
+                    Some((_, series)) => {
+                        if !series.contains(&r.series.as_str()) {
+                            series.push(&r.series);
+                        }
+                    }
+                    None => kinds.push((&r.error_kind, vec![&r.series])),
+                }
+            }
+            let title = if kinds.is_empty() {
+                fam.to_string()
+            } else {
+                let ks: Vec<String> = kinds
+                    .iter()
+                    .map(|(kind, series)| format!("{kind} ({})", series.join(", ")))
+                    .collect();
+                format!("{fam}; error: {}", ks.join("; "))
+            };
+            out.push_str(&wrap(&title, TABLE_WIDTH, "    "));
+            for j in k..end {
+                line(fit(&self.rows[j].case), &cells[j], &mut out);
+            }
+            k = end;
         }
         out
+    }
+
+    /// The notes of the rows, one a paragraph, indented by two and wrapped to [`TABLE_WIDTH`].
+    pub fn notes(&self) -> String {
+        self.rows
+            .iter()
+            .filter(|r| !r.note.is_empty())
+            .map(|r| {
+                wrap(
+                    &format!("  {} / {}: {}", r.family, r.case, r.note),
+                    TABLE_WIDTH,
+                    "      ",
+                )
+            })
+            .collect()
     }
 
     /// Markdown: context, then one table, then the notes.
@@ -507,11 +630,81 @@ mod tests {
         ] {
             assert!(md.contains(needle), "{needle} not in {md}");
         }
+        assert!(
+            md.contains("50%..200% n=3") && md.contains("1.00e-7"),
+            "{md}"
+        );
         let table = r.table();
         assert!(
-            table.contains("50%..200% n=3") && table.contains("1.00e-7"),
+            table.contains("1.00e-7") && table.contains("4.0x"),
             "{table}"
         );
+        assert!(
+            table.contains("reduce; error: relative error, vs exact (sum-fast)"),
+            "{table}"
+        );
+    }
+
+    #[test]
+    fn the_printed_table_and_notes_fit_100_columns() {
+        let mut r = report();
+        let t = |m: f64| Stats {
+            median: m,
+            min: m * 0.01,
+            max: m * 150.0,
+            n: 1000,
+        };
+        // The widest cells a run makes: a long case, large sizes, times in every unit, a
+        // speedup under one, long error kinds and notes.
+        let mut long = Row::new(
+            "cloth",
+            "hang 24x24 at rest: asleep (GPU) vs awake (as CPU column), wall per frame, and more",
+            1 << 40,
+        );
+        long.cpu = Some(t(123.456));
+        long.gpu = Some(t(1.234e-5));
+        long.gpu_wall = Some(t(0.5));
+        long.cpu_threads = 128;
+        long.error = Some(-1.5e-300);
+        long.error_kind =
+            "share of stored voxels differing from the exact bake, in a long phrase".into();
+        long.cpu_error = Some(1e-3);
+        long.max_over = Some(123.4);
+        long.max_under = Some(5.0);
+        long.bytes = Some(1 << 40);
+        long.note = "a note that goes on and on, ".repeat(12);
+        r.rows.push(long);
+        let mut slow = Row::new("render", "sphere-bisect 1024 it 4096x3277", 4096 * 3277);
+        slow.cpu = Some(t(3600.0));
+        slow.gpu = Some(t(2e-3));
+        slow.error = Some(0.5);
+        slow.error_kind = "mean hit error; texel widths".into();
+        r.rows.push(slow);
+        r.context.adapter = "NVIDIA H100 80GB HBM3 with a long name, ".repeat(3);
+        let printed = format!(
+            "{}{}{}",
+            wrap(&r.context.line(), TABLE_WIDTH, "  "),
+            r.table(),
+            r.notes()
+        );
+        for l in printed.lines() {
+            assert!(
+                l.chars().count() <= TABLE_WIDTH,
+                "{} columns: {l}\n{printed}",
+                l.chars().count()
+            );
+        }
+        // The shortened case keeps its start; the CSV keeps all of it.
+        assert!(printed.contains("hang 24x24 at rest: asleep"), "{printed}");
+        assert!(r.csv().contains("wall per frame; and more"));
+        assert!(printed.contains("on and on"), "{printed}");
+    }
+
+    #[test]
+    fn wrap_breaks_at_spaces_and_indents() {
+        assert_eq!(wrap("a bb ccc dddd", 6, "  "), "a bb\n  ccc\n  dddd\n");
+        assert_eq!(wrap("  x y", 10, "    "), "  x y\n");
+        assert_eq!(wrap("", 10, ""), "");
     }
 
     #[test]

@@ -4,13 +4,14 @@ use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
 use clap::Args;
+use gpgpu::bench::report::{TABLE_WIDTH, wrap};
 use gpgpu::bench::{self, Context, FAMILIES, Mode, Report, Row, Settings};
 use gpgpu_core::fsutil::Overwrite;
 use gpgpu_core::{Gpu, GpuOptions};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use crate::cli::error::CliResult;
 use crate::cli::files::check_overwrite;
+use crate::cli::progress;
 
 /// Arguments of `gpgpu bench`.
 #[derive(Args)]
@@ -93,22 +94,9 @@ fn check_out(dir: &Path, fams: &[&str], force: bool) -> CliResult {
     Ok(())
 }
 
-/// A bar on stderr while it is a terminal; hidden otherwise, so pipes and logs stay clean.
-fn progress(len: u64) -> ProgressBar {
-    if !std::io::stderr().is_terminal() {
-        return ProgressBar::hidden();
-    }
-    let pb = ProgressBar::with_draw_target(Some(len), ProgressDrawTarget::stderr());
-    if let Ok(style) =
-        ProgressStyle::with_template("{bar:30} {pos}/{len} {elapsed} (eta {eta}) {msg}")
-    {
-        pb.set_style(style);
-    }
-    pb
-}
-
 /// Runs `gpgpu bench`.
 pub fn run(a: BenchArgs) -> CliResult {
+    let started = std::time::Instant::now();
     let mode = if a.quick {
         Mode::Quick
     } else if a.full {
@@ -133,7 +121,10 @@ pub fn run(a: BenchArgs) -> CliResult {
         // Beside the bar, so a long run says early what it runs on.
         eprintln!("{}", report.context.line());
     }
-    let pb = progress(fams.iter().map(|f| bench::units(f, &settings)).sum());
+    let pb = progress::bar(
+        fams.iter().map(|f| bench::units(f, &settings)).sum(),
+        "cases",
+    );
     for f in &fams {
         let rows = bench::run(f, &gpu, &settings, &pb).map_err(|e| format!("bench {f}: {e}"));
         match rows {
@@ -146,12 +137,33 @@ pub fn run(a: BenchArgs) -> CliResult {
     }
     pb.finish_and_clear();
     let fronts = mark_pareto(&mut report.rows);
-    println!("{}", report.context.line());
+    print!("{}", wrap(&report.context.line(), TABLE_WIDTH, "  "));
     print!("{}", report.table());
-    for r in &report.rows {
-        if !r.note.is_empty() {
-            println!("  {} / {}: {}", r.family, r.case, r.note);
-        }
+    print!("{}", report.notes());
+    let rest = "threads, spreads, the GPU clock, GB/s, the CPU twin's error, the largest over- and \
+                underestimates";
+    match &a.out {
+        Some(dir) => print!(
+            "{}",
+            wrap(
+                &format!(
+                    "Every column ({rest}): bench.csv, bench.md and bench.json in {}.",
+                    dir.display()
+                ),
+                TABLE_WIDTH,
+                "  "
+            )
+        ),
+        None => print!(
+            "{}",
+            wrap(
+                &format!(
+                    "--out DIR writes every column ({rest}) to bench.csv, bench.md and bench.json."
+                ),
+                TABLE_WIDTH,
+                "  "
+            )
+        ),
     }
     if let Some(dir) = &a.out {
         let failed = |e: Box<dyn std::error::Error>| format!("writing into {}: {e}", dir.display());
@@ -160,6 +172,14 @@ pub fn run(a: BenchArgs) -> CliResult {
         write_plots(&report, dir, &fronts, overwrite).map_err(failed)?;
         println!("wrote {}", dir.display());
     }
+    // The whole command's time, adapter start-up included: what the README's figures quote.
+    println!(
+        "{} mode: {} cases of {} families in {:.1} s",
+        mode,
+        report.rows.len(),
+        fams.len(),
+        started.elapsed().as_secs_f64()
+    );
     Ok(())
 }
 

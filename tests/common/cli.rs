@@ -39,6 +39,26 @@ pub fn gpgpu(args: &[&str]) -> Output {
         .unwrap()
 }
 
+/// Runs the `gpgpu` binary with `args` and the environment variables `envs` set.
+pub fn gpgpu_env(args: &[&str], envs: &[(&str, &str)]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_gpgpu"))
+        .args(args)
+        .envs(envs.iter().copied())
+        .output()
+        .unwrap()
+}
+
+/// Asserts that no line of `text` is wider than `width` characters.
+pub fn fits(text: &str, width: usize) {
+    for l in text.lines() {
+        let n = l.chars().count();
+        assert!(
+            n <= width,
+            "a line of {n} columns (at most {width}): {l}\nin:\n{text}"
+        );
+    }
+}
+
 /// A path as a command-line argument.
 pub fn p(path: &Path) -> &str {
     path.to_str().unwrap()

@@ -13,6 +13,7 @@ use gpgpu_core::fsutil::{self, Overwrite};
 use super::scene::{SceneArgs, check_iterations, load_scene, ms, parse_size, source_name};
 use crate::cli::error::CliResult;
 use crate::cli::files::prepare_out_dir;
+use crate::cli::progress;
 
 /// Arguments of `gpgpu distmap sweep`.
 #[derive(Args)]
@@ -124,8 +125,25 @@ pub fn run(a: SweepArgs) -> CliResult {
         shadows: a.shadows,
     };
     println!("{desc}; {} ({})", gpu.info().name, gpu.info().backend);
+    let cases_per_view: usize = opts
+        .methods
+        .iter()
+        .map(|m| {
+            if m.iterates() {
+                opts.iterations.len()
+            } else {
+                1
+            }
+        })
+        .sum();
+    let pb = progress::bar((cases_per_view * opts.views.len()) as u64, "cases");
     let rows = sweep::sweep(&mut r, &opts, |row| {
-        println!(
+        pb.inc(1);
+        pb.set_message(format!(
+            "{} {} it, {} degrees",
+            row.method, row.iterations, row.view
+        ));
+        pb.suspend(|| println!(
             "{:>9} {:>3} it {:>4} deg: {:.4} ms, mean hit error {:.3} texels, {:.1}% off > 0.5, PSNR {:.1} dB",
             row.method.name(),
             row.iterations,
@@ -134,8 +152,9 @@ pub fn run(a: SweepArgs) -> CliResult {
             row.metrics.mean_hit_error,
             row.metrics.bad_share * 100.0,
             row.metrics.psnr
-        )
+        ))
     })?;
+    pb.finish_and_clear();
     let source = rows
         .first()
         .map(|r| source_name(r.time.source))
