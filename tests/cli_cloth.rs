@@ -412,7 +412,7 @@ fn sweep_writes_its_table_csv_and_plots() {
     assert_eq!(rows.len(), 4, "{csv}");
     for r in &rows {
         assert_eq!(
-            (r[0], r[1], r[2], r[6], r[11]),
+            (r[0], r[1], r[2], r[6], r[18]),
             ("hang", "6", "6", "5", "ok"),
             "{r:?}"
         );

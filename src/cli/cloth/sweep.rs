@@ -1,7 +1,13 @@
 //! `gpgpu cloth sweep`: run time against error over substeps x iterations x solver. Each
-//! combination runs the same frames as a reference with many substeps; the error is the position
-//! difference at the last frame, and the maximum strain there is the other measure of quality.
-//! Writes `sweep.md`, `sweep.csv` and per scene two SVG plots with the Pareto front marked.
+//! combination runs the same frames as a reference with many substeps, and is compared with it
+//! by measures of two kinds. Particle by particle at the last frame (RMS and largest distance):
+//! exact, but cloth is chaotic, so after a second or so of contact or wind every setting
+//! differs from the reference by about as much, and these say little. And measures that chaos
+//! leaves stable, because they do not ask where each particle went: the peak strain of the run,
+//! the sag (the cloth's mean height at the last frame), the kinetic energy averaged over the
+//! run, and the Hausdorff distance between the final shapes as point sets. Writes `sweep.md`,
+//! `sweep.csv`, `sweep.json` and per scene one SVG plot of time against each measure, the
+//! Pareto front marked.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -73,9 +79,23 @@ fn method_name(m: SolverMethod) -> &'static str {
 struct Outcome {
     /// Wall time per frame, s: the median over batches of [`BATCH`] frames.
     per_frame: f64,
+    /// The largest strain at the last frame.
     max_strain: f32,
+    /// The shape and motion of the run, compared with the reference's.
+    summary: Summary,
     positions: Vec<[f64; 3]>,
     device: String,
+}
+
+/// What a run is compared by that chaos leaves stable.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Summary {
+    /// The largest strain of any constraint over all frames.
+    peak_strain: f64,
+    /// The cloth's mean height at the last frame (m, along minus gravity): how far it sags.
+    sag: f64,
+    /// Kinetic energy averaged over the frames, J.
+    mean_energy: f64,
 }
 
 /// Frames per `step_frames` call and per timing sample: the median over batches keeps a moment
@@ -106,12 +126,39 @@ fn simulate(
         Ok(c) => c,
         Err(e) => return Ok(Err(e)),
     };
+    let positions = cloth.positions_world();
+    let summary = Summary {
+        peak_strain: metrics
+            .iter()
+            .map(|m| m.max_strain() as f64)
+            .fold(0.0, f64::max),
+        sag: mean_height(&positions, scene.physics.gravity),
+        mean_energy: metrics.iter().map(|m| m.kinetic_energy).sum::<f64>()
+            / metrics.len().max(1) as f64,
+    };
     Ok(Ok(Outcome {
         per_frame: gpgpu_core::stats::median(&samples).as_secs_f64(),
         max_strain: metrics.last().map_or(0.0, |m| m.max_strain()),
-        positions: cloth.positions_world(),
+        summary,
+        positions,
         device,
     }))
+}
+
+/// The mean height of `points` along minus `gravity` (along world y where there is none), m.
+fn mean_height(points: &[[f64; 3]], gravity: [f32; 3]) -> f64 {
+    let g = gravity.map(f64::from);
+    let len = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
+    let up = if len > 0.0 {
+        g.map(|c| -c / len)
+    } else {
+        [0.0, 1.0, 0.0]
+    };
+    let sum: f64 = points
+        .iter()
+        .map(|p| p[0] * up[0] + p[1] * up[1] + p[2] * up[2])
+        .sum();
+    sum / points.len().max(1) as f64
 }
 
 /// RMS and largest distance between matching particles, m.
@@ -125,17 +172,156 @@ fn position_error(a: &[[f64; 3]], b: &[[f64; 3]]) -> (f64, f64) {
     ((sum / a.len().max(1) as f64).sqrt(), max)
 }
 
+/// The symmetric Hausdorff distance between two point sets, m: the farthest any point of one
+/// lies from the nearest point of the other. Which particle is where does not enter, only the
+/// shape the particles make.
+fn hausdorff(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
+    if a.is_empty() || b.is_empty() {
+        return 0.0;
+    }
+    directed_hausdorff(a, b).max(directed_hausdorff(b, a))
+}
+
+/// The farthest a point of `from` lies from its nearest point of `to`. The nearest point is
+/// searched outward from `from`'s x in `to` sorted by x, until the x gap alone exceeds the best
+/// distance so far (or the best falls under the farthest found, which it then cannot raise).
+fn directed_hausdorff(from: &[[f64; 3]], to: &[[f64; 3]]) -> f64 {
+    let d2 = |p: &[f64; 3], q: &[f64; 3]| (0..3).map(|k| (p[k] - q[k]).powi(2)).sum::<f64>();
+    let mut sorted = to.to_vec();
+    sorted.sort_by(|p, q| p[0].total_cmp(&q[0]));
+    let mut worst = 0.0f64;
+    for p in from {
+        let i = sorted.partition_point(|q| q[0] < p[0]);
+        let mut best = f64::INFINITY;
+        for q in &sorted[i..] {
+            if (q[0] - p[0]).powi(2) >= best || best <= worst {
+                break;
+            }
+            best = best.min(d2(p, q));
+        }
+        for q in sorted[..i].iter().rev() {
+            if (p[0] - q[0]).powi(2) >= best || best <= worst {
+                break;
+            }
+            best = best.min(d2(p, q));
+        }
+        worst = worst.max(best);
+    }
+    worst.sqrt()
+}
+
+/// How a run's stable measures differ from the reference's: the peak strain's difference,
+/// the sag's difference (m) and the mean kinetic energy's difference relative to the
+/// reference's (absolute, in J, where the reference's is 0).
+fn summary_error(run: &Summary, reference: &Summary) -> (f64, f64, f64) {
+    let de = (run.mean_energy - reference.mean_energy).abs();
+    (
+        (run.peak_strain - reference.peak_strain).abs(),
+        (run.sag - reference.sag).abs(),
+        if reference.mean_energy > 0.0 {
+            de / reference.mean_energy
+        } else {
+            de
+        },
+    )
+}
+
 /// The measures of one run that finished.
 #[derive(Clone, Copy)]
 struct Measured {
     /// s.
     per_frame: f64,
+    /// At the last frame.
     strain: f32,
     /// m.
     rms: f64,
     /// m.
     max: f64,
+    /// The run's own stable measures.
+    summary: Summary,
+    /// |peak strain - the reference's|.
+    strain_err: f64,
+    /// |sag - the reference's|, m.
+    sag_err: f64,
+    /// |mean kinetic energy - the reference's| / the reference's.
+    energy_err: f64,
+    /// Hausdorff distance of the final shapes, m.
+    hausdorff: f64,
 }
+
+impl Measured {
+    /// A run's measures against the reference's.
+    fn of(o: &Outcome, reference: &Outcome) -> Self {
+        let (rms, max) = position_error(&o.positions, &reference.positions);
+        let (strain_err, sag_err, energy_err) = summary_error(&o.summary, &reference.summary);
+        Measured {
+            per_frame: o.per_frame,
+            strain: o.max_strain,
+            rms,
+            max,
+            summary: o.summary,
+            strain_err,
+            sag_err,
+            energy_err,
+            hausdorff: hausdorff(&o.positions, &reference.positions),
+        }
+    }
+}
+
+/// The measures plotted against time, each with its Pareto front: (key, file suffix, what it
+/// is, its axis label).
+type Measure = (
+    &'static str,
+    &'static str,
+    &'static str,
+    &'static str,
+    fn(&Measured) -> f64,
+);
+
+const MEASURES: [Measure; 6] = [
+    (
+        "rms",
+        "error",
+        "RMS position error",
+        "RMS position error at the end (m)",
+        |v| v.rms,
+    ),
+    (
+        "strain",
+        "strain",
+        "maximum strain at the end",
+        "max strain",
+        |v| v.strain as f64,
+    ),
+    (
+        "hausdorff",
+        "hausdorff",
+        "Hausdorff distance of the final shape",
+        "Hausdorff distance at the end (m)",
+        |v| v.hausdorff,
+    ),
+    (
+        "sag",
+        "sag",
+        "sag error",
+        "|mean height - reference's| at the end (m)",
+        |v| v.sag_err,
+    ),
+    (
+        "energy",
+        "energy",
+        "error of the time-averaged kinetic energy",
+        "|mean kinetic energy - reference's| / reference's",
+        |v| v.energy_err,
+    ),
+    (
+        "peak strain",
+        "peak_strain",
+        "error of the peak strain",
+        "|peak strain - reference's|",
+        |v| v.strain_err,
+    ),
+];
 
 struct Row {
     method: SolverMethod,
@@ -148,7 +334,8 @@ struct Row {
 struct SceneResult {
     name: String,
     size: (u32, u32),
-    reference: (f64, f32),
+    /// Time per frame (s), strain at the end, and the stable measures of the reference.
+    reference: (f64, f32, Summary),
     rows: Vec<Row>,
 }
 
@@ -233,15 +420,7 @@ pub fn run(a: SweepArgs) -> CliResult {
                     .apply(&mut sc)?;
                     pb.set_message(format!("{name} {} {s}x{i}", method_name(method)));
                     let result = match simulate(&backend, &sc, a.frames)? {
-                        Ok(o) => {
-                            let (rms, max) = position_error(&o.positions, &reference.positions);
-                            Ok(Measured {
-                                per_frame: o.per_frame,
-                                strain: o.max_strain,
-                                rms,
-                                max,
-                            })
-                        }
+                        Ok(o) => Ok(Measured::of(&o, &reference)),
                         Err(e) => Err(e.to_string()),
                     };
                     rows.push(Row {
@@ -257,7 +436,7 @@ pub fn run(a: SweepArgs) -> CliResult {
         results.push(SceneResult {
             name: name.clone(),
             size: (base.cloth.width, base.cloth.height),
-            reference: (reference.per_frame, reference.max_strain),
+            reference: (reference.per_frame, reference.max_strain, reference.summary),
             rows,
         });
     }
@@ -266,51 +445,35 @@ pub fn run(a: SweepArgs) -> CliResult {
         device = format!("{device} ({why})");
     }
 
-    let mut csv = String::from(
-        "scene,width,height,solver,substeps,iterations,frames,ms_per_frame,max_strain,rms_error_m,\
-         max_error_m,status\n",
-    );
-    for r in &results {
-        for row in &r.rows {
-            let head = format!(
-                "{},{},{},{},{},{},{}",
-                r.name,
-                r.size.0,
-                r.size.1,
-                method_name(row.method),
-                row.substeps,
-                row.iterations,
-                a.frames
-            );
-            match &row.result {
-                Ok(Measured {
-                    per_frame: t,
-                    strain,
-                    rms,
-                    max,
-                }) => {
-                    let _ = writeln!(csv, "{head},{:.6},{strain:e},{rms:e},{max:e},ok", t * 1e3);
-                }
-                Err(e) => {
-                    let _ = writeln!(csv, "{head},,,,,\"{}\"", e.replace('"', "'"));
-                }
-            }
-        }
-    }
     let overwrite = Overwrite::forced(a.force);
-    fsutil::write_atomic(&a.out.join("sweep.csv"), csv.as_bytes(), overwrite)?;
-
     let (rs, ri) = a.reference;
+    fsutil::write_atomic(
+        &a.out.join("sweep.csv"),
+        csv(&results, a.frames).as_bytes(),
+        overwrite,
+    )?;
+    let json = serde_json::to_string_pretty(&json(&results, a.frames, a.reference, &device))?;
+    fsutil::write_atomic(&a.out.join("sweep.json"), json.as_bytes(), overwrite)?;
+
     let dt = scenes.first().map_or(1.0 / 60.0, |(_, s)| s.solver.dt);
     let mut md = String::from("# Cloth: run time against error\n\n");
     let _ = writeln!(
         md,
-        "Device: {device}. {} frames per run ({:.2} s simulated). **Time**: wall time per \
+        "Device: {device}. {} frames per run ({:.2} s simulated), each against a reference run \
+         of {rs} substeps x {ri} iterations (coloured Gauss-Seidel). **Time**: wall time per \
          frame (the median over batches of {BATCH} frames; sleeping is off). **Strain**: the \
-         largest stretch (length - rest) / rest of any constraint at the last frame. **Error**: \
-         distance of each particle at the last frame from the reference run ({rs} substeps x \
-         {ri} iterations, coloured Gauss-Seidel), RMS and largest, in metres. **Front**: on the \
-         Pareto front of time against that measure (no run is both faster and better).\n",
+         largest stretch (length - rest) / rest of any constraint at the last frame.\n\n\
+         Particle by particle, at the last frame: **RMS** and **max**, the RMS and largest \
+         distance of each particle from itself in the reference (m). Cloth in contact or wind \
+         is chaotic: rounding alone sends runs apart within a second or so, so these end up \
+         about equal for every setting.\n\n\
+         Stable under chaos, because they do not follow single particles: **Hausdorff**, the \
+         farthest any particle of one final shape lies from the other shape (m; symmetric, over \
+         the particle positions); **sag**, the difference of the mean height of the cloth at \
+         the last frame (m); **energy**, the difference of the kinetic energy averaged over \
+         the frames, relative to the reference's; **peak strain**, the difference of the \
+         largest strain over all frames. **Front**: the measures on whose Pareto front of time \
+         against that measure the run lies (no run is both faster and better).\n",
         a.frames,
         a.frames as f64 * dt
     );
@@ -318,24 +481,33 @@ pub fn run(a: SweepArgs) -> CliResult {
         let ok: Vec<(usize, Measured)> = (r.rows.iter().enumerate())
             .filter_map(|(k, row)| row.result.as_ref().ok().map(|v| (k, *v)))
             .collect();
-        let by = |f: &dyn Fn(&Measured) -> f64| -> Vec<usize> {
-            let pts: Vec<(f64, f64)> = ok.iter().map(|(_, v)| (v.per_frame, f(v))).collect();
-            pareto_front(&pts).into_iter().map(|i| ok[i].0).collect()
-        };
-        let front_err = by(&|v| v.rms);
-        let front_strain = by(&|v| v.strain as f64);
+        let fronts: Vec<Vec<usize>> = MEASURES
+            .iter()
+            .map(|m| {
+                let pts: Vec<(f64, f64)> =
+                    ok.iter().map(|(_, v)| (v.per_frame, (m.4)(v))).collect();
+                pareto_front(&pts).into_iter().map(|i| ok[i].0).collect()
+            })
+            .collect();
+        let (rt, rstrain, rsum) = r.reference;
         let _ = writeln!(
             md,
-            "## {} ({}x{})\n\nReference {rs}x{ri} colored: {:.3} ms/frame, max strain {:.4}.\n",
+            "## {} ({}x{})\n\nReference {rs}x{ri} colored: {:.3} ms/frame, max strain {:.4} at \
+             the end and {:.4} at its peak, mean height {:.4} m at the end, mean kinetic energy \
+             {:.4e} J.\n",
             r.name,
             r.size.0,
             r.size.1,
-            r.reference.0 * 1e3,
-            r.reference.1
+            rt * 1e3,
+            rstrain,
+            rsum.peak_strain,
+            rsum.sag,
+            rsum.mean_energy
         );
         md.push_str(
-            "| solver | substeps | iterations | ms/frame | max strain | RMS error (m) | max error (m) | front |\n\
-             |---|---:|---:|---:|---:|---:|---:|---|\n",
+            "| solver | substeps | iterations | ms/frame | max strain | RMS (m) | max (m) | \
+             Hausdorff (m) | sag (m) | energy | peak strain | front |\n\
+             |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|\n",
         );
         for (k, row) in r.rows.iter().enumerate() {
             let head = format!(
@@ -345,34 +517,39 @@ pub fn run(a: SweepArgs) -> CliResult {
                 row.iterations
             );
             match &row.result {
-                Ok(Measured {
-                    per_frame: t,
-                    strain,
-                    rms,
-                    max,
-                }) => {
-                    let front: Vec<&str> = [
-                        (front_err.contains(&k), "error"),
-                        (front_strain.contains(&k), "strain"),
-                    ]
-                    .iter()
-                    .filter(|(on, _)| *on)
-                    .map(|(_, n)| *n)
-                    .collect();
+                Ok(v) => {
+                    let front: Vec<&str> = MEASURES
+                        .iter()
+                        .zip(&fronts)
+                        .filter(|(_, f)| f.contains(&k))
+                        .map(|(m, _)| m.0)
+                        .collect();
                     let _ = writeln!(
                         md,
-                        "{head}| {:.3} | {strain:.4} | {rms:.2e} | {max:.2e} | {} |",
-                        t * 1e3,
+                        "{head}| {:.3} | {:.4} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | \
+                         {:.2e} | {} |",
+                        v.per_frame * 1e3,
+                        v.strain,
+                        v.rms,
+                        v.max,
+                        v.hausdorff,
+                        v.sag_err,
+                        v.energy_err,
+                        v.strain_err,
                         front.join(", ")
                     );
                 }
                 Err(e) => {
-                    let _ = writeln!(md, "{head}| - | - | - | - | {} |", e.replace('|', "/"));
+                    let _ = writeln!(
+                        md,
+                        "{head}| - | - | - | - | - | - | - | - | {} |",
+                        e.replace('|', "/")
+                    );
                 }
             }
         }
         let title = format!("{} {}x{}, {} frames", r.name, r.size.0, r.size.1, a.frames);
-        let points = |f: &dyn Fn(&Measured) -> f64| -> Vec<Point> {
+        let points = |f: fn(&Measured) -> f64| -> Vec<Point> {
             ok.iter()
                 .map(|(k, v)| {
                     let row = &r.rows[*k];
@@ -385,25 +562,27 @@ pub fn run(a: SweepArgs) -> CliResult {
                 })
                 .collect()
         };
-        let err_svg = format!("sweep_{}_error.svg", r.name);
-        let strain_svg = format!("sweep_{}_strain.svg", r.name);
-        error_vs_time(
-            &a.out.join(&err_svg),
-            &format!("{title}: RMS error against {rs}x{ri} colored"),
-            "RMS position error at the end (m)",
-            &points(&|v| v.rms),
-            overwrite,
-        )?;
-        error_vs_time(
-            &a.out.join(&strain_svg),
-            &format!("{title}: maximum strain at the end"),
-            "max strain",
-            &points(&|v| v.strain as f64),
-            overwrite,
-        )?;
+        let mut links = Vec::new();
+        for (key, suffix, what, axis, f) in MEASURES {
+            let svg = format!("sweep_{}_{suffix}.svg", r.name);
+            let against = if key == "strain" {
+                String::new()
+            } else {
+                format!(" against {rs}x{ri} colored")
+            };
+            error_vs_time(
+                &a.out.join(&svg),
+                &format!("{title}: {what}{against}"),
+                axis,
+                &points(f),
+                overwrite,
+            )?;
+            links.push(format!("[{key}]({svg})"));
+        }
         let _ = writeln!(
             md,
-            "\nPlots (labels: substeps x iterations): [error]({err_svg}), [strain]({strain_svg}).\n"
+            "\nPlots of time against each (labels: substeps x iterations): {}.\n",
+            links.join(", ")
         );
     }
     fsutil::write_atomic(&a.out.join("sweep.md"), md.as_bytes(), overwrite)?;
@@ -420,6 +599,115 @@ pub fn run(a: SweepArgs) -> CliResult {
         a.out.join("sweep.md").display()
     );
     Ok(())
+}
+
+/// `sweep.csv`: a row per run, every measure in a column of its own.
+fn csv(results: &[SceneResult], frames: u64) -> String {
+    let mut csv = String::from(
+        "scene,width,height,solver,substeps,iterations,frames,ms_per_frame,max_strain,rms_error_m,\
+         max_error_m,hausdorff_m,sag_error_m,energy_error_rel,peak_strain_error,peak_strain,\
+         mean_height_m,mean_kinetic_energy_j,status\n",
+    );
+    for r in results {
+        for row in &r.rows {
+            let head = format!(
+                "{},{},{},{},{},{},{frames}",
+                r.name,
+                r.size.0,
+                r.size.1,
+                method_name(row.method),
+                row.substeps,
+                row.iterations,
+            );
+            match &row.result {
+                Ok(v) => {
+                    let _ = writeln!(
+                        csv,
+                        "{head},{:.6},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},ok",
+                        v.per_frame * 1e3,
+                        v.strain,
+                        v.rms,
+                        v.max,
+                        v.hausdorff,
+                        v.sag_err,
+                        v.energy_err,
+                        v.strain_err,
+                        v.summary.peak_strain,
+                        v.summary.sag,
+                        v.summary.mean_energy
+                    );
+                }
+                Err(e) => {
+                    let _ = writeln!(csv, "{head},,,,,,,,,,,,\"{}\"", e.replace('"', "'"));
+                }
+            }
+        }
+    }
+    csv
+}
+
+/// `sweep.json`: the device, the reference and per scene its reference's measures and a row
+/// per run.
+fn json(
+    results: &[SceneResult],
+    frames: u64,
+    reference: (u32, u32),
+    device: &str,
+) -> serde_json::Value {
+    let scenes: Vec<serde_json::Value> = results
+        .iter()
+        .map(|r| {
+            let (t, strain, sum) = r.reference;
+            let rows: Vec<serde_json::Value> = r
+                .rows
+                .iter()
+                .map(|row| {
+                    let mut o = serde_json::json!({
+                        "solver": method_name(row.method),
+                        "substeps": row.substeps,
+                        "iterations": row.iterations,
+                    });
+                    match &row.result {
+                        Ok(v) => {
+                            o["status"] = "ok".into();
+                            o["ms_per_frame"] = (v.per_frame * 1e3).into();
+                            o["max_strain"] = (v.strain as f64).into();
+                            o["rms_error_m"] = v.rms.into();
+                            o["max_error_m"] = v.max.into();
+                            o["hausdorff_m"] = v.hausdorff.into();
+                            o["sag_error_m"] = v.sag_err.into();
+                            o["energy_error_rel"] = v.energy_err.into();
+                            o["peak_strain_error"] = v.strain_err.into();
+                            o["peak_strain"] = v.summary.peak_strain.into();
+                            o["mean_height_m"] = v.summary.sag.into();
+                            o["mean_kinetic_energy_j"] = v.summary.mean_energy.into();
+                        }
+                        Err(e) => o["status"] = e.clone().into(),
+                    }
+                    o
+                })
+                .collect();
+            serde_json::json!({
+                "scene": r.name,
+                "width": r.size.0,
+                "height": r.size.1,
+                "reference": {
+                    "ms_per_frame": t * 1e3,
+                    "max_strain": strain as f64,
+                    "peak_strain": sum.peak_strain,
+                    "mean_height_m": sum.sag,
+                    "mean_kinetic_energy_j": sum.mean_energy,
+                },
+                "runs": rows,
+            })
+        })
+        .collect();
+    serde_json::json!({
+        "device": device,
+        "frames": frames,
+        "reference": { "substeps": reference.0, "iterations": reference.1, "solver": "colored" },
+        "scenes": scenes,
+    })
 }
 
 /// Keeps the first of repeated values, in order.
@@ -443,6 +731,92 @@ mod tests {
         let b = [[0.0, 3.0, 4.0], [1.0, 0.0, 0.0]];
         let (rms, max) = position_error(&a, &b);
         assert!((rms - (25.0f64 / 2.0).sqrt()).abs() < 1e-12 && max == 5.0);
+    }
+
+    #[test]
+    fn hausdorff_is_the_farthest_nearest_distance_either_way() {
+        let a = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]];
+        // The same shape with its points swapped: no distance, though every particle moved.
+        let swapped = [a[1], a[0]];
+        assert_eq!(hausdorff(&a, &swapped), 0.0);
+        assert_eq!(position_error(&a, &swapped).1, 1.0);
+        // One point far from the other set: symmetric, whichever set holds it.
+        let b = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 3.0, 4.0]];
+        assert_eq!(hausdorff(&a, &b), 5.0);
+        assert_eq!(hausdorff(&b, &a), 5.0);
+        assert_eq!(hausdorff(&a, &[]), 0.0);
+        // The pruned search against brute force, on random clouds.
+        let mut seed = 7u64;
+        let mut rnd = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for n in [1, 2, 17, 300] {
+            let a: Vec<[f64; 3]> = (0..n).map(|_| [rnd(), rnd(), rnd()]).collect();
+            let b: Vec<[f64; 3]> = (0..n + 5).map(|_| [rnd(), rnd() * 2.0, rnd()]).collect();
+            let brute = |f: &[[f64; 3]], t: &[[f64; 3]]| {
+                f.iter()
+                    .map(|p| {
+                        t.iter()
+                            .map(|q| (0..3).map(|k| (p[k] - q[k]).powi(2)).sum::<f64>())
+                            .fold(f64::INFINITY, f64::min)
+                    })
+                    .fold(0.0, f64::max)
+                    .sqrt()
+            };
+            assert_eq!(hausdorff(&a, &b), brute(&a, &b).max(brute(&b, &a)), "{n}");
+        }
+    }
+
+    #[test]
+    fn the_reference_against_itself_has_no_error() {
+        let positions = vec![[0.0, 1.0, 0.0], [0.5, 0.25, 0.1], [1.0, 1.0, 0.0]];
+        let reference = Outcome {
+            per_frame: 1e-3,
+            max_strain: 0.05,
+            summary: Summary {
+                peak_strain: 0.08,
+                sag: mean_height(&positions, [0.0, -9.81, 0.0]),
+                mean_energy: 0.02,
+            },
+            positions,
+            device: "test".into(),
+        };
+        let m = Measured::of(&reference, &reference);
+        for (name, v) in [
+            ("rms", m.rms),
+            ("max", m.max),
+            ("hausdorff", m.hausdorff),
+            ("sag", m.sag_err),
+            ("energy", m.energy_err),
+            ("peak strain", m.strain_err),
+        ] {
+            assert_eq!(v, 0.0, "{name}");
+        }
+        // A run that sags 0.1 m lower with twice the energy and a higher peak strain.
+        let mut lower = Outcome {
+            positions: reference
+                .positions
+                .iter()
+                .map(|p| [p[0], p[1] - 0.1, p[2]])
+                .collect(),
+            device: String::new(),
+            ..reference
+        };
+        lower.summary.sag = mean_height(&lower.positions, [0.0, -9.81, 0.0]);
+        lower.summary.mean_energy = 0.04;
+        lower.summary.peak_strain = 0.1;
+        let m = Measured::of(&lower, &reference);
+        assert!((m.sag_err - 0.1).abs() < 1e-12 && (m.hausdorff - 0.1).abs() < 1e-12);
+        assert!((m.energy_err - 1.0).abs() < 1e-12 && (m.strain_err - 0.02).abs() < 1e-12);
+    }
+
+    #[test]
+    fn height_is_measured_against_gravity() {
+        let p = [[1.0, 2.0, 3.0], [3.0, 4.0, 5.0]];
+        assert_eq!(mean_height(&p, [0.0, -9.81, 0.0]), 3.0);
+        assert_eq!(mean_height(&p, [0.0, 0.0, 2.0]), -4.0);
+        assert_eq!(mean_height(&p, [0.0, 0.0, 0.0]), 3.0);
     }
 
     #[test]
