@@ -108,7 +108,7 @@ impl<const N: usize> Shape<N> {
                 return Err(if self.max == usize::MAX {
                     format!("{s:?}: {name} must be at least {}", self.min)
                 } else {
-                    format!("{s:?}: {name} must be in {}..={}", self.min, self.max)
+                    format!("{s:?}: {name} must be from {} to {}", self.min, self.max)
                 });
             }
             *o = v;
@@ -155,10 +155,10 @@ mod tests {
             ("8xx4", &["WIDTHxHEIGHT"]),
             ("-5x4", &["-5x4", "WIDTHxHEIGHT"]),
             ("16by9", &["16by9", "WIDTHxHEIGHT"]),
-            ("0x4", &["0x4", "WIDTH", "1..=2048"]),
-            ("4x0", &["HEIGHT", "1..=2048"]),
-            ("4096x4", &["WIDTH", "1..=2048"]),
-            ("4x2^40", &["HEIGHT", "1..=2048"]),
+            ("0x4", &["0x4", "WIDTH", "from 1 to 2048"]),
+            ("4x0", &["HEIGHT", "from 1 to 2048"]),
+            ("4096x4", &["WIDTH", "from 1 to 2048"]),
+            ("4x2^40", &["HEIGHT", "from 1 to 2048"]),
             ("18446744073709551616x2", &["WIDTH", "too large"]),
         ] {
             let e = grid.parse(bad).unwrap_err();

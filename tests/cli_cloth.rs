@@ -251,11 +251,11 @@ fn bad_arguments_are_refused() {
     );
     fails_with(
         &gpgpu(&["cloth", "--size", "0x8", "--out", o]),
-        &["--size", "1..=2048"],
+        &["--size", "from 1 to 2048"],
     );
     fails_with(
         &gpgpu(&["cloth", "--size", "4096x8", "--out", o]),
-        &["--size", "1..=2048"],
+        &["--size", "from 1 to 2048"],
     );
     fails_with(&gpgpu(&["cloth", "--size", "1x1", "--out", o]), &["1x1"]);
     fails_with(

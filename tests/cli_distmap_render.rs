@@ -37,6 +37,9 @@ fn render_writes_a_png_of_the_asked_size_and_refuses_to_overwrite() {
     ]);
     let s = ok(&o);
     assert!(s.contains("GPU time per frame") && s.contains("fps"), "{s}");
+    // The default method is sphere tracing finished by bisection, the one the sweep puts on
+    // the Pareto front at the default iterations.
+    assert!(s.contains("\nsphere-bisect 96x64, 8 iterations"), "{s}");
     assert_eq!(png_size(&out), (96, 64));
     // Not overwritten without --force.
     let before = std::fs::read(&out).unwrap();
@@ -280,4 +283,37 @@ fn sweep_writes_table_csv_and_plots() {
         ]),
         &["95"],
     );
+}
+
+/// The `[default: ...]` clap's `--help` shows for `flag`.
+fn help_default(help: &str, flag: &str) -> String {
+    let at = help
+        .find(&format!("--{flag} "))
+        .unwrap_or_else(|| panic!("no --{flag} in:\n{help}"));
+    let rest = &help[at..];
+    let d = rest
+        .find("[default: ")
+        .unwrap_or_else(|| panic!("no default for --{flag}"));
+    rest[d + 10..].split(']').next().unwrap().to_string()
+}
+
+#[test]
+fn the_sweep_covers_the_render_default() {
+    use distmap::render::{DEFAULT_ITERATIONS, Method};
+    let render = ok(&gpgpu(&["distmap", "render", "--help"]));
+    assert_eq!(help_default(&render, "method"), Method::DEFAULT.name());
+    assert!(
+        render.contains(&format!("{DEFAULT_ITERATIONS} by default")),
+        "{render}"
+    );
+    // The sweep that picks the default measures it: its default iterations include the
+    // render's, and its default methods are every traced one, the default among them.
+    let sweep = ok(&gpgpu(&["distmap", "sweep", "--help"]));
+    let its: Vec<u32> = help_default(&sweep, "iterations")
+        .split(',')
+        .map(|n| n.parse().unwrap())
+        .collect();
+    assert!(its.contains(&DEFAULT_ITERATIONS), "{its:?}");
+    assert!(Method::TRACED.contains(&Method::DEFAULT));
+    assert!(sweep.contains("default: all but the reference"), "{sweep}");
 }

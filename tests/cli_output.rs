@@ -106,9 +106,20 @@ fn range_errors_are_said_in_words() {
         (&["cloth", "--substeps", "0"], "must be from 1 to 1000"),
         (&["cloth", "--iterations", "1001"], "must be from 1 to 1000"),
         (&["cloth", "sweep", "--frames", "0"], "must be at least 1"),
-        (&["cloth", "sweep", "--substeps", "4,0"], "must be from 1 to 1000"),
-        (&["cloth", "sweep", "--iterations", "2000"], "must be from 1 to 1000"),
-        (&["cloth", "--frames", "x"], "must be a whole number, at least 1"),
+        (
+            &["cloth", "sweep", "--substeps", "4,0"],
+            "must be from 1 to 1000",
+        ),
+        (
+            &["cloth", "sweep", "--iterations", "2000"],
+            "must be from 1 to 1000",
+        ),
+        (
+            &["cloth", "--frames", "x"],
+            "must be a whole number, at least 1",
+        ),
+        (&["cloth", "--size", "0x8"], "must be from 1 to 2048"),
+        (&["distmap", "bake", "--size", "4x99999"], "must be from"),
     ] {
         let mut argv = args.to_vec();
         argv.extend(["--out", p(&out)]);

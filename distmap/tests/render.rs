@@ -5,8 +5,8 @@
 mod common;
 
 use distmap::render::{
-    Camera, Frame, Method, Metrics, ReferenceHits, Relief, Renderer, Scene, Settings, compare,
-    refine_cpu, sphere_cpu, sweep,
+    Camera, DEFAULT_ITERATIONS, Frame, Method, Metrics, ReferenceHits, Relief, Renderer, Scene,
+    Settings, compare, refine_cpu, sphere_cpu, sweep,
 };
 use distmap::{BakeOptions, HeightMap, Pattern, bake_cpu};
 use gpgpu_core::testing::gpu;
@@ -506,15 +506,11 @@ fn shadows_darken_the_far_side_of_the_relief() {
     assert!(m.psnr > 20.0, "{m:?}");
 }
 
-#[test]
-fn stone_demo_at_the_chapter_defaults_matches_the_reference() {
+/// The stone demo's maps, baked on the GPU as the chapter's defaults (256x256x16, the plain
+/// map, wrapping), with its colour and normal maps; `None` where the demo's maps are skipped.
+fn stone_demo(test: &str) -> Option<Renderer> {
     let files = ["stone-height.png", "stone-color.png", "stone-normal.png"];
-    let Some(dir) = common::demo_data(
-        "stone_demo_at_the_chapter_defaults_matches_the_reference",
-        &files,
-    ) else {
-        return;
-    };
+    let dir = common::demo_data(test, &files)?;
     let height = HeightMap::load(&dir.join(files[0])).unwrap();
     let opts = BakeOptions {
         wrap: true,
@@ -529,7 +525,14 @@ fn stone_demo_at_the_chapter_defaults_matches_the_reference() {
         .unwrap()
         .with_color(distmap::render::load_image(&dir.join(files[1])).unwrap())
         .with_normal(distmap::render::load_image(&dir.join(files[2])).unwrap());
-    let mut r = Renderer::new(gpu(), &scene).unwrap();
+    Some(Renderer::new(gpu(), &scene).unwrap())
+}
+
+#[test]
+fn stone_demo_at_the_chapter_defaults_matches_the_reference() {
+    let Some(mut r) = stone_demo("stone_demo_at_the_chapter_defaults_matches_the_reference") else {
+        return;
+    };
     // The chapter's defaults: 256x256x16, 16 iterations, the plain map; PSNR over the quad.
     for view in [0.0, 45.0, 80.0] {
         let s = settings(Method::Sphere, 16, view);
@@ -540,10 +543,97 @@ fn stone_demo_at_the_chapter_defaults_matches_the_reference() {
     }
 }
 
-/// The stone demo's render against its reference render over the quad, 128x96 pixels,
-/// trilinear colour and normal maps, at every view (lavapipe: 36.8, 31.3 and 34.9 dB head-on,
-/// at 45 and at 80 degrees), dB.
+/// The least PSNR, dB, of the stone demo's render against its reference render over the quad
+/// (128x96 pixels, trilinear colour and normal maps) at every view; the README has the figures
+/// measured.
 const STONE_PSNR: f64 = 30.0;
+
+#[test]
+fn stone_demo_with_shadows_has_no_terracing_with_the_default_method() {
+    let Some(mut r) =
+        stone_demo("stone_demo_with_shadows_has_no_terracing_with_the_default_method")
+    else {
+        return;
+    };
+    // The case: the stone demo at 45 degrees with self-shadowing. Plain sphere tracing
+    // starts its shadow rays on the distance map's voxel staircase, which draws terraces of
+    // shadow across the smooth slopes; the default finishes both traces on the bilinear surface.
+    let mut s = settings(Method::DEFAULT, DEFAULT_ITERATIONS, 45.0);
+    s.shadows = true;
+    let t = truth(&mut r, &s);
+    let default = measure(&mut r, &t, &s);
+    let mut plain = s.clone();
+    plain.method = Method::Sphere;
+    let plain = measure(&mut r, &t, &plain);
+    let said = format!("{}: {default:?}\nsphere: {plain:?}", Method::DEFAULT);
+    assert!(default.psnr >= STONE_SHADOWED_PSNR, "{said}");
+    assert!(default.psnr > plain.psnr + 6.0, "{said}");
+}
+
+/// The least PSNR, dB, of the stone demo's shadowed render with the default method against the
+/// shadowed reference at 45 degrees, 128x96 pixels: a few dB under what lavapipe gives, far
+/// over what plain sphere tracing's terraces allow.
+const STONE_SHADOWED_PSNR: f64 = 27.0;
+
+#[test]
+fn the_default_method_is_on_the_pareto_front_and_shadows_without_terracing() {
+    // Smooth domes: sphere tracing's hits settle on the voxel staircase, whose terraces its
+    // shadow traces draw across every slope (as on the stone demo's).
+    let mut r = Renderer::new(gpu(), &scene(Pattern::Bumps, 64, false, true)).unwrap();
+    let opts = sweep::SweepOptions {
+        width: W,
+        height: H,
+        methods: Method::TRACED.to_vec(),
+        iterations: vec![DEFAULT_ITERATIONS],
+        views: vec![45.0],
+        reps: 1,
+        shadows: true,
+    };
+    let rows = sweep::sweep(&mut r, &opts, |_| {}).unwrap();
+    let all: Vec<&sweep::SweepRow> = rows.iter().collect();
+    let front = sweep::pareto(&all);
+    let at = |m: Method| rows.iter().position(|r| r.method == m).unwrap();
+    let (d, sphere) = (at(Method::DEFAULT), at(Method::Sphere));
+    let summary: Vec<String> = rows
+        .iter()
+        .map(|r| {
+            format!(
+                "{} {:.1} ms {:.4} texels {:.1} dB",
+                r.method,
+                r.time.median.as_secs_f64() * 1e3,
+                r.metrics.mean_hit_error,
+                r.metrics.psnr
+            )
+        })
+        .collect();
+    assert!(
+        front.contains(&d),
+        "{} is not on the front: {summary:?}",
+        Method::DEFAULT
+    );
+    // On the front by error, not by speed: the lowest error of every method.
+    for (i, row) in rows.iter().enumerate() {
+        assert!(
+            i == d || row.metrics.mean_hit_error > rows[d].metrics.mean_hit_error,
+            "{summary:?}"
+        );
+    }
+    // And on the front of time against PSNR, shadows included: no method that is not slower
+    // matches the reference render better.
+    for row in &rows {
+        assert!(
+            row.method == Method::DEFAULT
+                || row.time.median > rows[d].time.median
+                || row.metrics.psnr <= rows[d].metrics.psnr,
+            "{} is no slower and closer to the reference: {summary:?}",
+            row.method
+        );
+    }
+    assert!(
+        rows[d].metrics.psnr > rows[sphere].metrics.psnr + 3.0,
+        "with shadows the default should beat plain sphere tracing's PSNR: {summary:?}"
+    );
+}
 
 #[test]
 fn sweep_writes_every_case() {

@@ -87,11 +87,14 @@ fn wrong_type_names_key_and_line() {
 fn out_of_range_names_key_line_and_range() {
     let (line, key, msg) = scene_err(&format!("{GRID}\n[solver]\ndt = 0.5\n"));
     assert_eq!((line, key.as_str()), (Some(6), "solver.dt"));
-    assert!(msg.contains("0.5") && msg.contains("0.0001..=0.1"), "{msg}");
+    assert!(
+        msg.contains("0.5") && msg.contains("from 0.0001 to 0.1"),
+        "{msg}"
+    );
 
     let (line, key, msg) = scene_err("[cloth]\nwidth = 8\nheight = 4096\n");
     assert_eq!((line, key.as_str()), (Some(3), "cloth.height"));
-    assert!(msg.contains("1..=2048"), "{msg}");
+    assert!(msg.contains("from 1 to 2048"), "{msg}");
 
     let (line, key, msg) = scene_err(&format!(
         "{GRID}[constraints]\nstructural = {{ stiffness = 1.5 }}\n"
@@ -100,12 +103,12 @@ fn out_of_range_names_key_line_and_range() {
         (line, key.as_str()),
         (Some(5), "constraints.structural.stiffness")
     );
-    assert!(msg.contains("0..=1"), "{msg}");
+    assert!(msg.contains("from 0 to 1"), "{msg}");
 
     let src = format!("{GRID}[[colliders]]\nshape = \"sphere\"\ncenter = [0, 0, 0]\nradius = -1\n");
     let (line, key, msg) = scene_err(&src);
     assert_eq!((line, key.as_str()), (Some(7), "colliders[0].radius"));
-    assert!(msg.contains("(0, 1000000]"), "{msg}");
+    assert!(msg.contains("above 0, up to 1000000"), "{msg}");
 
     let src = format!("{GRID}[[pins]]\nselect = \"list\"\nparticles = [[0, 0], [9, 1]]\n");
     let (line, key, msg) = scene_err(&src);
@@ -141,7 +144,7 @@ fn validate_names_keys_of_edited_scenes() {
     s.solver.substeps = 0;
     let e = s.validate().unwrap_err().to_string();
     assert!(
-        e.contains("solver.substeps") && e.contains("1..=1000"),
+        e.contains("solver.substeps") && e.contains("from 1 to 1000"),
         "{e}"
     );
 }

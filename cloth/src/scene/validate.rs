@@ -60,7 +60,7 @@ impl Scene {
                 return Err(Invalid {
                     path: vec![K("cloth"), K(name)],
                     message: format!(
-                        "{v} is out of range: allowed 1..={MAX_SIDE} (1 only for a rope)"
+                        "{v} is out of range: allowed from 1 to {MAX_SIDE} (1 only for a rope)"
                     ),
                 });
             }
@@ -86,7 +86,7 @@ impl Scene {
         if !(s.dt.is_finite() && (1e-4..=0.1).contains(&s.dt)) {
             return Err(Invalid {
                 path: vec![K("solver"), K("dt")],
-                message: format!("{} is out of range: allowed 0.0001..=0.1 s", s.dt),
+                message: format!("{} is out of range: allowed from 0.0001 to 0.1 s", s.dt),
             });
         }
         range_u32(&[K("solver"), K("substeps")], s.substeps, 1, 1000)?;
@@ -94,7 +94,7 @@ impl Scene {
         if !(s.omega.is_finite() && s.omega > 0.0 && s.omega < 2.0) {
             return Err(Invalid {
                 path: vec![K("solver"), K("omega")],
-                message: format!("{} is out of range: allowed (0, 2) exclusive", s.omega),
+                message: format!("{} is out of range: allowed above 0 and below 2", s.omega),
             });
         }
 
@@ -296,7 +296,7 @@ fn check_collider(i: usize, col: &ColliderSpec) -> VResult {
             if !(v.is_finite() && *v > 0.0 && *v <= 1e6) {
                 return Err(Invalid {
                     path: [&at("half_extents")[..], &[I(j)]].concat(),
-                    message: format!("{v} is out of range: allowed (0, 1e6]"),
+                    message: format!("{v} is out of range: allowed above 0, up to 1e6"),
                 });
             }
         }
@@ -348,7 +348,7 @@ fn range_f32(p: &[Seg], v: f32, lo: f32, hi: f32) -> VResult {
     } else {
         Err(Invalid {
             path: p.to_vec(),
-            message: format!("{v} is out of range: allowed {lo}..={hi}"),
+            message: format!("{v} is out of range: allowed from {lo} to {hi}"),
         })
     }
 }
@@ -359,7 +359,7 @@ fn pos_f32(p: &[Seg], v: f32, hi: f32) -> VResult {
     } else {
         Err(Invalid {
             path: p.to_vec(),
-            message: format!("{v} is out of range: allowed (0, {hi}]"),
+            message: format!("{v} is out of range: allowed above 0, up to {hi}"),
         })
     }
 }
@@ -370,7 +370,7 @@ fn range_u32(p: &[Seg], v: u32, lo: u32, hi: u32) -> VResult {
     } else {
         Err(Invalid {
             path: p.to_vec(),
-            message: format!("{v} is out of range: allowed {lo}..={hi}"),
+            message: format!("{v} is out of range: allowed from {lo} to {hi}"),
         })
     }
 }
@@ -381,7 +381,7 @@ fn vec_f32(p: &[Seg], v: &[f32; 3], max_abs: f32) -> VResult {
             return Err(Invalid {
                 path: [p, &[Seg::Index(j)]].concat(),
                 message: format!(
-                    "{x} is out of range: allowed a finite value in -{max_abs}..={max_abs}"
+                    "{x} is out of range: allowed a finite value from -{max_abs} to {max_abs}"
                 ),
             });
         }
@@ -395,7 +395,7 @@ fn vec_f64(p: &[Seg], v: &[f64; 3], max_abs: f64) -> VResult {
             return Err(Invalid {
                 path: [p, &[Seg::Index(j)]].concat(),
                 message: format!(
-                    "{x} is out of range: allowed a finite value in -{max_abs}..={max_abs}"
+                    "{x} is out of range: allowed a finite value from -{max_abs} to {max_abs}"
                 ),
             });
         }

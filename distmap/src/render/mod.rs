@@ -55,6 +55,10 @@ use crate::{DistanceMap, Error, HeightMap, MapFormat, Result};
 
 /// The most iterations a frame may ask for.
 pub const MAX_ITERATIONS: u32 = 1024;
+
+/// The iterations a frame takes unless told otherwise: the chapter's 16, which `gpgpu distmap
+/// sweep` measures by default.
+pub const DEFAULT_ITERATIONS: u32 = 16;
 /// The largest image side.
 pub const MAX_IMAGE_SIDE: u32 = 8192;
 
@@ -88,6 +92,15 @@ pub enum Method {
 }
 
 impl Method {
+    /// The method to use unless told otherwise (`gpgpu distmap render`'s default): sphere
+    /// tracing finished on the bilinear height field. At [`DEFAULT_ITERATIONS`] it has the
+    /// lowest mean hit error of the traced methods, so [`sweep::pareto`] puts it on the front
+    /// of GPU time against error; and its shadow rays, finished the same way, start on the
+    /// surface the reference meets, not on the distance map's voxel staircase, so
+    /// self-shadowing draws no terraces on smooth slopes as plain [`Method::Sphere`]'s does.
+    /// The README's sweep tables have the figures.
+    pub const DEFAULT: Method = Method::SphereBisect;
+
     /// Every method the GPU traces, cheapest first.
     pub const TRACED: [Method; 9] = [
         Method::Bump,

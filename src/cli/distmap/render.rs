@@ -4,7 +4,9 @@
 use std::path::{Path, PathBuf};
 
 use clap::Args;
-use distmap::render::{Camera, FrameTime, Method, Metrics, Renderer, Settings, compare};
+use distmap::render::{
+    Camera, DEFAULT_ITERATIONS, FrameTime, Method, Metrics, Renderer, Settings, compare,
+};
 use gpgpu_core::Gpu;
 use gpgpu_core::fsutil::{self, Overwrite};
 
@@ -17,11 +19,13 @@ use crate::cli::files::check_overwrite;
 pub struct RenderArgs {
     #[command(flatten)]
     scene: SceneArgs,
-    /// sphere, sphere-bisect (sphere tracing finished on the bilinear height field), relief,
-    /// linear, parallax, pom, cone, relaxed-cone, bump or reference (the CPU ground truth).
-    #[arg(long, default_value = "sphere")]
+    /// sphere-bisect (sphere tracing finished on the bilinear height field: the lowest error
+    /// at the default iterations, and shadows without terracing), sphere (plain sphere
+    /// tracing, as the chapter), relief, linear, parallax, pom, cone, relaxed-cone, bump or
+    /// reference (the CPU ground truth).
+    #[arg(long, default_value_t = Method::DEFAULT)]
     method: Method,
-    /// Iterations per pixel (texture samples; see the README), 1 to 1024. With
+    /// Iterations per pixel (texture samples; see the README), 1 to 1024; 16 by default. With
     /// --target-error, the most the search may use (default 256).
     #[arg(long)]
     iterations: Option<u32>,
@@ -152,7 +156,13 @@ pub fn run(a: RenderArgs) -> CliResult {
             g.height as f64 / g.width as f64,
         )?,
     };
-    let mut s = Settings::new(a.method, a.iterations.unwrap_or(16), w, h, camera);
+    let mut s = Settings::new(
+        a.method,
+        a.iterations.unwrap_or(DEFAULT_ITERATIONS),
+        w,
+        h,
+        camera,
+    );
     if let Some(l) = a.light {
         s.light = l;
     }
