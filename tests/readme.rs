@@ -162,8 +162,7 @@ fn bench_usage_lists_every_family() {
 }
 
 /// The folder the demo-data tests look in by default, from the workspace root: the one
-/// `distmap/tests/common/mod.rs` names (relative to the distmap crate), so that README and tests
-/// cannot drift apart.
+/// `distmap/tests/common/mod.rs` names, so that README and tests cannot drift apart.
 fn demo_dir() -> String {
     let common = std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),
@@ -174,19 +173,9 @@ fn demo_dir() -> String {
         .lines()
         .find(|l| l.starts_with("const DEFAULT_DIR: &str = \""))
         .expect("distmap/tests/common/mod.rs names a DEFAULT_DIR");
+    // Relative to the workspace root (the tests join it to the distmap crate's parent).
     let dir = line.split('"').nth(1).unwrap();
-    // Relative to distmap/, whose parent is the workspace root.
-    let from_root = std::path::Path::new("distmap").join(dir);
-    let mut parts: Vec<String> = Vec::new();
-    for c in from_root.components() {
-        match c {
-            std::path::Component::ParentDir if parts.last().is_some_and(|p| p != "..") => {
-                parts.pop();
-            }
-            c => parts.push(c.as_os_str().to_string_lossy().into_owned()),
-        }
-    }
-    format!("{}/", parts.join("/"))
+    format!("{}/", dir.trim_end_matches('/'))
 }
 
 #[test]
