@@ -445,8 +445,8 @@ impl Report {
                 format!("{fam}; error: {}", ks.join("; "))
             };
             out.push_str(&wrap(&title, TABLE_WIDTH, "    "));
-            for j in k..end {
-                line(fit(&self.rows[j].case), &cells[j], &mut out);
+            for (row, c) in self.rows[k..end].iter().zip(&cells[k..end]) {
+                line(fit(&row.case), c, &mut out);
             }
             k = end;
         }
