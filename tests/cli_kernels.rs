@@ -321,3 +321,52 @@ fn stencil_matches_the_twin_and_checks_its_arguments() {
         &["out.npy", "already exists"],
     );
 }
+
+#[test]
+fn stencil_refuses_an_unstable_alpha_unless_asked() {
+    let d = TempDir::new("stencil-alpha");
+    let run = |alpha: &str, extra: &[&str], out: &str| {
+        let o = d.path(out);
+        let mut args = vec![
+            "stencil", "--size", "16x16", "--steps", "100", "--alpha", alpha, "--out",
+        ];
+        args.push(p(&o));
+        args.extend_from_slice(extra);
+        (gpgpu(&args), o)
+    };
+    // The explicit 5-point heat step is stable for 0 <= alpha <= 0.25; past that the
+    // checkerboard mode grows by |1 - 8 alpha| a step (2e12 after 100 steps at 0.3).
+    for bad in ["0.3", "1.5", "0.2500001", "-0.01"] {
+        let (o, out) = run(bad, &[], "bad.npy");
+        let e = fails_with(&o, &["--alpha", bad, "0.25", "--allow-unstable"]);
+        assert!(e.contains("stable"), "{e}");
+        assert!(!out.exists(), "nothing is written for a refused alpha");
+    }
+    // The bound itself and zero are stable.
+    for good in ["0.25", "0"] {
+        let (o, out) = run(good, &[], &format!("ok{good}.npy"));
+        stdout(&o);
+        let f: Array2<f32> = read_npy(&out).unwrap();
+        assert!(f.iter().all(|v| (0.0..=1.0).contains(v)), "alpha {good}");
+    }
+    // Asked for, the blow-up runs (and is what it is: the field leaves [0, 1]).
+    let (o, out) = run("0.3", &["--allow-unstable"], "blowup.npy");
+    let msg = stdout(&o);
+    assert!(msg.contains("unstable"), "{msg}");
+    let f: Array2<f32> = read_npy(&out).unwrap();
+    assert!(
+        f.iter().any(|v| v.abs() > 1e6),
+        "the unstable run should blow up"
+    );
+    // Jacobi has no alpha to check.
+    stdout(&gpgpu(&[
+        "stencil",
+        "--size",
+        "16x16",
+        "--steps",
+        "3",
+        "--jacobi",
+        "--out",
+        p(&d.path("j.npy")),
+    ]));
+}

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use clap::{Args, ValueEnum};
 use gpgpu::sizes::Shape;
 use gpgpu_core::Gpu;
-use kernels::stencil::{Boundary, Stencil, Weights};
+use kernels::stencil::{Boundary, HEAT_STABLE_ALPHA, Stencil, Weights};
 use ndarray::{Array2, Ix2};
 
 use crate::cli::error::CliResult;
@@ -40,9 +40,15 @@ pub struct StencilArgs {
     /// The fixed boundary's value.
     #[arg(long, default_value_t = 0.0, value_parser = parse_finite)]
     value: f32,
-    /// Diffusion number alpha = D dt / dx^2 of the heat step (stable up to 0.25).
-    #[arg(long, default_value_t = 0.2, conflicts_with = "jacobi", value_parser = parse_finite)]
+    /// Diffusion number alpha = D dt / dx^2 of the explicit heat step, stable for
+    /// 0 <= alpha <= 0.25 (2D 5-point); others are refused without --allow-unstable.
+    #[arg(long, default_value_t = 0.2, conflicts_with = "jacobi", value_parser = parse_finite,
+          allow_negative_numbers = true)]
     alpha: f32,
+    /// Run an --alpha outside the stable range anyway, to study the blow-up (the field grows
+    /// without bound).
+    #[arg(long, conflicts_with = "jacobi")]
+    allow_unstable: bool,
     /// Jacobi relaxation (each cell becomes its neighbours' mean) instead of a heat step.
     #[arg(long)]
     jacobi: bool,
@@ -61,6 +67,26 @@ pub struct StencilArgs {
 fn parse_size(s: &str) -> Result<(usize, usize), String> {
     let [w, h] = Shape::new(["WIDTH", "HEIGHT"], "1024x768").parse(s)?;
     Ok((w, h))
+}
+
+/// Refuses an alpha outside the explicit heat step's stable range unless `allow`.
+fn check_alpha(alpha: f32, allow: bool) -> Result<(), String> {
+    if (0.0..=HEAT_STABLE_ALPHA).contains(&alpha) || allow {
+        return Ok(());
+    }
+    let why = if alpha < 0.0 {
+        "below 0 every mode grows".to_string()
+    } else {
+        format!(
+            "past {HEAT_STABLE_ALPHA} the checkerboard mode grows by |1 - 8 alpha| = {:.3} a step",
+            (1.0 - 8.0 * alpha as f64).abs()
+        )
+    };
+    Err(format!(
+        "--alpha {alpha} is outside the explicit heat step's stable range \
+         0 <= alpha <= {HEAT_STABLE_ALPHA} (2D 5-point stencil: {why}); pass --allow-unstable \
+         to run it anyway"
+    ))
 }
 
 /// Steps recorded into one command buffer at most.
@@ -91,6 +117,9 @@ fn hot_disc(w: usize, h: usize) -> Array2<f32> {
 
 /// Runs `gpgpu stencil`.
 pub fn run(a: StencilArgs) -> CliResult {
+    if !a.jacobi {
+        check_alpha(a.alpha, a.allow_unstable)?;
+    }
     files::check_output(&a.out, a.force)?;
     let (w, h) = a.size;
     let boundary = match a.boundary {
@@ -156,6 +185,11 @@ pub fn run(a: StencilArgs) -> CliResult {
         a.steps,
         if a.jacobi {
             "Jacobi".to_string()
+        } else if check_alpha(a.alpha, false).is_err() {
+            format!(
+                "heat, alpha {} (unstable: outside 0..={HEAT_STABLE_ALPHA})",
+                a.alpha
+            )
         } else {
             format!("heat, alpha {}", a.alpha)
         },

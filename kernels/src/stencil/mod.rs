@@ -57,6 +57,12 @@ impl Boundary {
     }
 }
 
+/// The largest diffusion number `alpha = diffusivity * dt / dx^2` at which the explicit 5-point
+/// heat step is stable: von Neumann's amplification of the wave `(kx, ky)` is
+/// `1 - 4 alpha (sin^2(kx / 2) + sin^2(ky / 2))`, at worst (the checkerboard) `1 - 8 alpha`,
+/// within [-1, 1] for `0 <= alpha <= 1/4` only.
+pub const HEAT_STABLE_ALPHA: f32 = 0.25;
+
 /// The stencil's two weights.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Weights {
@@ -67,7 +73,8 @@ pub struct Weights {
 }
 
 impl Weights {
-    /// Explicit heat diffusion with `alpha = diffusivity * dt / dx^2` (stable for alpha <= 1/4).
+    /// Explicit heat diffusion with `alpha = diffusivity * dt / dx^2` (stable for
+    /// `0 <= alpha <=` [`HEAT_STABLE_ALPHA`]).
     pub fn heat(alpha: f32) -> Self {
         Self {
             center: 1.0 - 4.0 * alpha,
