@@ -607,7 +607,7 @@ fn table(f: &Fixtures) -> Vec<Case> {
         ),
         case(
             &["edt", &s("mask.npy"), "--sampling", "1,x", "--out", o],
-            &["'x'"],
+            &["\"x\" is not a number"],
         ),
         case(
             &["edt", &s("mask.npy"), "--max-distance=-1", "--out", o],

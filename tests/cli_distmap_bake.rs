@@ -226,3 +226,38 @@ fn bad_inputs_fail_cleanly() {
         &["--size"],
     );
 }
+
+#[test]
+fn sizes_take_the_array_order_or_names() {
+    let t = TempDir::new("bake-size-forms");
+    // 40 wide, 30 tall: WxH as ever, rows first as a NumPy shape, or named.
+    for (k, size) in ["40x30", "30,40", "x=40,y=30", "y=30,x=40"]
+        .iter()
+        .enumerate()
+    {
+        let m = t.path(&format!("m{k}.ktx2"));
+        let out = ok(&gpgpu(&[
+            "distmap",
+            "bake",
+            "--size",
+            size,
+            "--depth",
+            "4",
+            "--cpu",
+            "--out",
+            p(&m),
+        ]));
+        assert!(out.contains("40x30x4"), "--size {size}: {out}");
+    }
+    fails_with(
+        &gpgpu(&[
+            "distmap",
+            "bake",
+            "--size",
+            "x=40",
+            "--out",
+            p(&t.path("q.ktx2")),
+        ]),
+        &["--size", "y"],
+    );
+}

@@ -117,8 +117,9 @@ fn npy_volume_with_options_matches_the_cpu_twin() {
             s(&m),
             "--method",
             method.name(),
+            // SciPy's order, z first: x 1, y 1.5, z 2.
             "--sampling",
-            "1,1.5,2",
+            "2,1.5,1",
             "--wrap",
             "x,z",
             "--signed",

@@ -370,3 +370,35 @@ fn stencil_refuses_an_unstable_alpha_unless_asked() {
         p(&d.path("j.npy")),
     ]));
 }
+
+#[test]
+fn stencil_size_takes_the_array_order_or_names() {
+    let d = TempDir::new("stencil-size");
+    // 16 wide, 9 tall: the output's shape is (9, 16) whichever way it is written.
+    for (k, size) in ["16x9", "9,16", "x=16,y=9", "y=9, x=16"].iter().enumerate() {
+        let o = d.path(&format!("o{k}.npy"));
+        stdout(&gpgpu(&[
+            "stencil",
+            "--size",
+            size,
+            "--steps",
+            "1",
+            "--out",
+            p(&o),
+        ]));
+        let f: Array2<f32> = read_npy(&o).unwrap();
+        assert_eq!(f.dim(), (9, 16), "--size {size}");
+    }
+    fails_with(
+        &gpgpu(&[
+            "stencil",
+            "--size",
+            "9,16,3",
+            "--steps",
+            "1",
+            "--out",
+            p(&d.path("bad.npy")),
+        ]),
+        &["9,16,3"],
+    );
+}

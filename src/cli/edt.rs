@@ -1,6 +1,7 @@
 //! `gpgpu edt`: distance transform of a mask (PNG or NPY) into an NPY of distances, and
 //! optionally of features, following SciPy's `distance_transform_edt`: each nonzero element gets
-//! its distance to the nearest zero element.
+//! its distance to the nearest zero element, with the spacings in the array's axis order as
+//! SciPy's `sampling` (rows first) or named by axis.
 
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -12,6 +13,8 @@ use gpgpu_core::{Gpu, warm_up};
 use kernels::edt::{Edt, ErrorReport, MAX_AXIS, Mask, Method, Options, Transform, cpu};
 use ndarray::{ArrayD, IxDyn};
 use ndarray_npy::{ReadNpyError, ReadNpyExt, WriteNpyExt};
+
+use gpgpu::sizes::PerAxis;
 
 use crate::cli::error::CliResult;
 use crate::cli::{files, npy};
@@ -25,9 +28,11 @@ pub struct EdtArgs {
     /// exact, jfa, jfa+1, jfa+2, 1+jfa or danielsson (the demo's CPU sweep).
     #[arg(long, default_value = "exact")]
     method: Method,
-    /// Spacing along x, y (and z for 3D masks), e.g. `1,1,0.25`.
-    #[arg(long, value_delimiter = ',')]
-    sampling: Vec<f32>,
+    /// The spacing of the elements along each axis, in the array's axis order as SciPy's
+    /// `sampling` (rows first: `DY,DX` for a 2D mask, `DZ,DY,DX` for a 3D one; `0.5,2` puts rows
+    /// 0.5 apart and columns 2), or named, in any order: `x=2,y=0.5[,z=..]` (x along a row).
+    #[arg(long, value_name = "DY,DX | x=DX,y=DY", value_parser = parse_sampling)]
+    sampling: Option<PerAxis<f32>>,
     /// Periodic axes, e.g. `x,y`.
     #[arg(long, value_delimiter = ',')]
     wrap: Vec<String>,
@@ -115,6 +120,15 @@ fn read_npy(path: &Path) -> CliResult<Mask> {
     Ok(Mask::from_array(&a).map_err(|e| format!("{}: {e}", path.display()))?)
 }
 
+/// `--sampling`: a spacing per axis ([`PerAxis`]), each a number (its range is the
+/// transform's to check).
+fn parse_sampling(s: &str) -> Result<PerAxis<f32>, String> {
+    PerAxis::parse(s, |t| {
+        t.parse::<f32>()
+            .map_err(|_| format!("{t:?} is not a number"))
+    })
+}
+
 fn read_mask(path: &Path) -> CliResult<Mask> {
     let ext = path
         .extension()
@@ -127,22 +141,16 @@ fn read_mask(path: &Path) -> CliResult<Mask> {
     }
 }
 
-/// Options from the flags, for a mask of `ndim` axes (x first on the command line).
+/// Options from the flags, for a mask of `ndim` axes (the library takes spacings x first).
 fn options(a: &EdtArgs, ndim: usize) -> CliResult<Options> {
     let mut opts = Options {
         signed: a.signed,
         max_distance: a.max_distance,
         ..Options::default()
     };
-    if !a.sampling.is_empty() {
-        if a.sampling.len() != ndim {
-            return Err(format!(
-                "--sampling has {} values; a {ndim}D mask takes {ndim} (x first)",
-                a.sampling.len()
-            )
-            .into());
-        }
-        opts.sampling[..ndim].copy_from_slice(&a.sampling);
+    if let Some(s) = &a.sampling {
+        let xyz = s.xyz(ndim).map_err(|e| format!("--sampling: {e}"))?;
+        opts.sampling[..ndim].copy_from_slice(&xyz);
     }
     for w in &a.wrap {
         let axis = match w.trim().to_ascii_lowercase().as_str() {

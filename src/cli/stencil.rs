@@ -28,7 +28,8 @@ pub enum BoundaryArg {
 /// Arguments of `gpgpu stencil`.
 #[derive(Args)]
 pub struct StencilArgs {
-    /// Grid size as WIDTHxHEIGHT, e.g. 1024x768.
+    /// Grid size: WIDTHxHEIGHT (1024x768), or the output's NumPy shape HEIGHT,WIDTH (768,1024:
+    /// rows first), or named: x=1024,y=768.
     #[arg(long, value_parser = parse_size)]
     size: (usize, usize),
     /// Steps to run (in one submit up to 1024 steps).
@@ -65,7 +66,9 @@ pub struct StencilArgs {
 }
 
 fn parse_size(s: &str) -> Result<(usize, usize), String> {
-    let [w, h] = Shape::new(["WIDTH", "HEIGHT"], "1024x768").parse(s)?;
+    let [w, h] = Shape::new(["WIDTH", "HEIGHT"], "1024x768")
+        .axes()
+        .parse(s)?;
     Ok((w, h))
 }
 

@@ -272,7 +272,9 @@ impl Mask {
 /// Options shared by every method.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Options {
-    /// Spacing of the samples along x, y and z (SciPy's `sampling`, in x, y, z order).
+    /// Spacing of the samples along x, y and z, in that order: the reverse of SciPy's
+    /// `sampling`, which follows the array's axes (rows first: `[dz, dy, dx]`, where this is
+    /// `[dx, dy, dz]`). `gpgpu edt --sampling` takes SciPy's order, or the axes by name.
     pub sampling: [f32; 3],
     /// Periodic boundary along x, y and z.
     pub wrap: [bool; 3],

@@ -19,7 +19,8 @@ pub struct BakeArgs {
     /// The height map: PNG (8- or 16-bit, grey or RGB: the red channel) or a 2D float32 NPY in
     /// [0, 1]. Without one, the built-in 256x256 procedural map.
     height: Option<PathBuf>,
-    /// The built-in map's size, WxH (only without HEIGHT).
+    /// The built-in map's size (only without HEIGHT): WIDTHxHEIGHT, the NumPy shape
+    /// HEIGHT,WIDTH (rows first), or x=WIDTH,y=HEIGHT.
     #[arg(long, value_parser = parse_size)]
     size: Option<(usize, usize)>,
     #[command(flatten)]
@@ -58,7 +59,9 @@ pub struct BakeArgs {
 }
 
 fn parse_size(s: &str) -> Result<(usize, usize), String> {
-    let shape = Shape::new(["WIDTH", "HEIGHT"], "256x256").at_most(distmap::MAX_SIDE);
+    let shape = Shape::new(["WIDTH", "HEIGHT"], "256x256")
+        .at_most(distmap::MAX_SIDE)
+        .axes();
     let [w, h] = shape.parse(s)?;
     Ok((w, h))
 }

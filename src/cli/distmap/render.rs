@@ -25,7 +25,8 @@ pub struct RenderArgs {
     /// --target-error, the most the search may use (default 256).
     #[arg(long)]
     iterations: Option<u32>,
-    /// Image size, WxH.
+    /// Image size: WIDTHxHEIGHT, the image's NumPy shape HEIGHT,WIDTH (rows first), or
+    /// x=WIDTH,y=HEIGHT.
     #[arg(long, default_value = "1280x1024", value_parser = parse_size)]
     size: (u32, u32),
     /// Camera: ex,ey,ez,tx,ty,tz[,fov] in world units (the quad is [0,1] x [0,H/W] at z = 0,

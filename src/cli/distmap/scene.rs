@@ -40,7 +40,9 @@ pub struct SceneArgs {
 
 pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
     let max = distmap::render::MAX_IMAGE_SIDE as usize;
-    let shape = Shape::new(["WIDTH", "HEIGHT"], "1280x1024").at_most(max);
+    let shape = Shape::new(["WIDTH", "HEIGHT"], "1280x1024")
+        .at_most(max)
+        .axes();
     let [w, h] = shape.parse(s)?.map(|v| v as u32);
     Ok((w, h))
 }
@@ -124,6 +126,9 @@ mod tests {
     #[test]
     fn sizes_parse() {
         assert_eq!(parse_size("1280x1024"), Ok((1280, 1024)));
+        // The image's NumPy shape, rows first, and the named form.
+        assert_eq!(parse_size("1024,1280"), Ok((1280, 1024)));
+        assert_eq!(parse_size("x=1280,y=1024"), Ok((1280, 1024)));
         for bad in ["0x5", "5x0", "x", "12", "99999x2", "-1x4"] {
             assert!(parse_size(bad).is_err(), "{bad}");
         }

@@ -28,7 +28,8 @@ pub struct SweepArgs {
     /// View angles in degrees off the quad's normal (or head-on, grazing), comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "0,45,80")]
     views: Vec<String>,
-    /// Image size, WxH.
+    /// Image size: WIDTHxHEIGHT, the image's NumPy shape HEIGHT,WIDTH (rows first), or
+    /// x=WIDTH,y=HEIGHT.
     #[arg(long, default_value = "640x512", value_parser = parse_size)]
     size: (u32, u32),
     /// Frames timed per case (median).
