@@ -83,8 +83,7 @@ impl Fixtures {
         let f = Fixtures { d };
         write_npy(f.at("good.npy"), &Array1::from(vec![1.5f32, -2.0, 4.25])).unwrap();
         write_npy(f.at("ints.npy"), &Array1::from(vec![1i32, 2, 3])).unwrap();
-        write_npy(f.at("f64.npy"), &Array1::from(vec![1.0f64, 2.0])).unwrap();
-        write_npy(f.at("bytes.npy"), &Array1::from(vec![1u8, 2])).unwrap();
+        write_npy(f.at("big64.npy"), &Array1::from(vec![1i64, 1 << 40])).unwrap();
         write_npy(f.at("zero-len.npy"), &Array1::<f32>::zeros(0)).unwrap();
         write_npy(f.at("mask.npy"), &Array2::<u8>::ones((4, 6))).unwrap();
         let mut seeded = Array2::<u8>::ones((4, 6));
@@ -101,6 +100,8 @@ impl Fixtures {
         std::fs::write(f.at("truncated.npy"), &good[..good.len() - 5]).unwrap();
         std::fs::write(f.at("header-only.npy"), &good[..good.len() - 12]).unwrap();
         std::fs::write(f.at("lying.npy"), lie(&good, "(3,)", "(1000000000000,)")).unwrap();
+        // A dtype NumPy has and no command takes: unicode strings of one character.
+        std::fs::write(f.at("strings.npy"), lie(&good, "<f4", "<U1")).unwrap();
         let mut zero = Vec::new();
         ndarray::Array3::<f32>::zeros((1, 0, 3))
             .write_npy_to(&mut zero)
@@ -281,12 +282,12 @@ fn table(f: &Fixtures) -> Vec<Case> {
             &["zero-huge.npy", "too large"],
         ),
         case(
-            &["reduce", "--op", "sum", &s("f64.npy")],
-            &["f64.npy", "unsupported dtype"],
+            &["reduce", "--op", "sum", &s("strings.npy")],
+            &["strings.npy", "unsupported dtype", "<U1", "float64"],
         ),
         case(
-            &["reduce", "--op", "sum", &s("bytes.npy")],
-            &["bytes.npy", "unsupported dtype"],
+            &["reduce", "--op", "sumsq", &s("big64.npy")],
+            &["big64.npy", "index 1", "int32"],
         ),
         case(
             &["reduce", "--op", "argmin", &s("zero-len.npy")],
@@ -319,7 +320,14 @@ fn table(f: &Fixtures) -> Vec<Case> {
             &["lying.npy", "truncated"],
         ),
         case(&["scan", &s("zero-huge.npy"), "--out", o], &["too large"]),
-        case(&["scan", &s("f64.npy"), "--out", o], &["unsupported dtype"]),
+        case(
+            &["scan", &s("strings.npy"), "--out", o],
+            &["unsupported dtype"],
+        ),
+        case(
+            &["scan", &s("big64.npy"), "--out", o],
+            &["big64.npy", "index 1", "int32"],
+        ),
         case(
             &["scan", &s("good.npy"), "--out", md],
             &["no such dir", "does not exist"],
@@ -576,8 +584,8 @@ fn table(f: &Fixtures) -> Vec<Case> {
         ),
         case(&["edt", &s("truncated.npy"), "--out", o], &["truncated"]),
         case(
-            &["edt", &s("good.npy"), "--out", o],
-            &["good.npy", "bool or uint8"],
+            &["edt", &s("strings.npy"), "--out", o],
+            &["strings.npy", "unsupported dtype"],
         ),
         case(
             &["edt", &s("lying mask.npy"), "--out", o],

@@ -118,9 +118,11 @@ fn bad_inputs_fail_cleanly() {
     let o = p(&out);
     std::fs::write(t.path("junk.png"), b"not an image").unwrap();
     std::fs::write(t.path("empty.npy"), b"").unwrap();
-    let mut f64npy = Vec::new();
-    Array2::<f64>::zeros((3, 3)).write_npy(&mut f64npy).unwrap();
-    std::fs::write(t.path("f64.npy"), &f64npy).unwrap();
+    let mut vol = Vec::new();
+    ndarray::Array3::<f64>::zeros((3, 3, 2))
+        .write_npy(&mut vol)
+        .unwrap();
+    std::fs::write(t.path("vol.npy"), &vol).unwrap();
     let mut high = Vec::new();
     Array2::<f32>::from_elem((3, 3), 1.5)
         .write_npy(&mut high)
@@ -133,7 +135,7 @@ fn bad_inputs_fail_cleanly() {
             vec!["neither a PNG nor an NPY"],
         ),
         (vec![p(&t.path("empty.npy")).into()], vec!["empty"]),
-        (vec![p(&t.path("f64.npy")).into()], vec!["float32"]),
+        (vec![p(&t.path("vol.npy")).into()], vec!["3 axes", "2D"]),
         (vec![p(&t.path("high.npy")).into()], vec!["[0, 1]"]),
         (vec![t.dir().to_str().unwrap().into()], vec![]),
         (vec!["--depth".into(), "0".into()], vec!["depth"]),
@@ -224,6 +226,59 @@ fn bad_inputs_fail_cleanly() {
             p(&t.path("q.ktx2")),
         ]),
         &["--size"],
+    );
+}
+
+#[test]
+fn height_maps_of_numpy_dtypes_bake_as_their_values() {
+    let t = TempDir::new("bake-dtypes");
+    let h = HeightMap::pattern(Pattern::Steps, 20, 12).unwrap();
+    let f32s = Array2::from_shape_vec((12, 20), h.data().to_vec()).unwrap();
+    let bake = |input: &std::path::Path, name: &str| -> Vec<f32> {
+        let (k, n) = (
+            t.path(&format!("{name}-map.ktx2")),
+            t.path(&format!("{name}-map.npy")),
+        );
+        ok(&gpgpu(&[
+            "distmap",
+            "bake",
+            p(input),
+            "--depth",
+            "4",
+            "--cpu",
+            "--out",
+            p(&k),
+            "--npy",
+            p(&n),
+        ]));
+        let a = ndarray::Array3::<f32>::read_npy(std::fs::File::open(&n).unwrap()).unwrap();
+        a.iter().copied().collect()
+    };
+    let a = t.path("f32.npy");
+    f32s.write_npy(std::fs::File::create(&a).unwrap()).unwrap();
+    let want = bake(&a, "f32");
+    // float64 (NumPy's default): the same heights, the same map.
+    let b = t.path("f64.npy");
+    f32s.mapv(|v| v as f64)
+        .write_npy(std::fs::File::create(&b).unwrap())
+        .unwrap();
+    assert_eq!(bake(&b, "f64"), want);
+    // A bool or integer array is read as its values: 0 and 1 are heights, 200 is not.
+    let mask = Array2::from_shape_fn((12, 20), |(y, x)| (x + y) % 5 == 0);
+    let c = t.path("bool.npy");
+    mask.write_npy(std::fs::File::create(&c).unwrap()).unwrap();
+    let d = t.path("i64.npy");
+    mask.mapv(|v| v as i64)
+        .write_npy(std::fs::File::create(&d).unwrap())
+        .unwrap();
+    assert_eq!(bake(&c, "bool"), bake(&d, "i64"));
+    let e = t.path("u8.npy");
+    mask.mapv(|v| if v { 200u8 } else { 0 })
+        .write_npy(std::fs::File::create(&e).unwrap())
+        .unwrap();
+    fails_with(
+        &gpgpu(&["distmap", "bake", p(&e), "--out", p(&t.path("u8.ktx2"))]),
+        &["u8.npy", "200", "[0, 1]", "255"],
     );
 }
 

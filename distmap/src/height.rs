@@ -4,8 +4,7 @@
 use std::io::Cursor;
 use std::path::Path;
 
-use ndarray::Array2;
-use ndarray_npy::{ReadNpyError, ReadNpyExt};
+use ndarray_npy::ReadNpyError;
 
 use crate::{Error, Result};
 
@@ -166,22 +165,40 @@ impl HeightMap {
         Self::new(w, h, data).map_err(|e| e.to_string())
     }
 
-    /// Decodes a 2D float32 NPY height map.
+    /// Decodes a 2D NPY height map `[height][width]` of any numeric dtype or bool: float32
+    /// as it is, float64 rounded to float32, bool and integers read as their values (so only
+    /// 0 and 1 are heights; 8-bit levels must be divided by 255 first).
     pub fn from_npy(bytes: &[u8]) -> std::result::Result<Self, String> {
         // Before ndarray-npy allocates whatever the header claims.
         crate::npy::check_claim(bytes)?;
-        let a = Array2::<f32>::read_npy(Cursor::new(bytes)).map_err(|e| match e {
+        let a = crate::npy::read_any(bytes).map_err(|e| match e {
             ReadNpyError::WrongDescriptor(d) => format!(
-                "unsupported NPY array {d}; a height map is a 2D float32 array [height][width]"
-            ),
-            ReadNpyError::WrongNdim(_, n) => format!(
-                "the NPY array has {n} axes; a height map is a 2D float32 array [height][width]"
+                "unsupported NPY dtype {d}; a height map is a 2D array [height][width] of {}",
+                crate::npy::DTYPES
             ),
             e => format!("not a readable NPY file: {e}"),
         })?;
-        let (h, w) = a.dim();
-        let data: Vec<f32> = a.iter().copied().collect();
-        Self::new(w, h, data).map_err(|e| e.to_string())
+        let shape = a.shape().to_vec();
+        let [h, w] = shape[..] else {
+            return Err(format!(
+                "the NPY array has {} axes; a height map is a 2D array [height][width]",
+                shape.len()
+            ));
+        };
+        let data: Vec<f32> = match &a {
+            crate::npy::AnyArray::F32(x) => x.iter().copied().collect(),
+            other => other.to_f64().into_iter().map(|v| v as f32).collect(),
+        };
+        Self::new(w, h, data).map_err(|e| {
+            if a.is_integer() {
+                format!(
+                    "{e}; a {} array is read as its values: divide 8-bit levels by 255 first",
+                    a.dtype()
+                )
+            } else {
+                e.to_string()
+            }
+        })
     }
 
     /// Samples along x.

@@ -103,3 +103,140 @@ pub fn check_claim(bytes: &[u8]) -> Result<Claim, String> {
     }
     Ok(Claim { shape, item, data })
 }
+
+/// An NPY array of any NumPy numeric dtype or bool, as the file holds it: the one dtype
+/// dispatch of every NPY reader (height maps here, the CLI's arrays).
+#[derive(Debug, Clone, PartialEq)]
+pub enum AnyArray {
+    /// float32.
+    F32(ndarray::ArrayD<f32>),
+    /// float64, NumPy's default float.
+    F64(ndarray::ArrayD<f64>),
+    /// int8.
+    I8(ndarray::ArrayD<i8>),
+    /// int16.
+    I16(ndarray::ArrayD<i16>),
+    /// int32.
+    I32(ndarray::ArrayD<i32>),
+    /// int64, NumPy's default integer.
+    I64(ndarray::ArrayD<i64>),
+    /// uint8.
+    U8(ndarray::ArrayD<u8>),
+    /// uint16.
+    U16(ndarray::ArrayD<u16>),
+    /// uint32.
+    U32(ndarray::ArrayD<u32>),
+    /// uint64.
+    U64(ndarray::ArrayD<u64>),
+    /// bool.
+    Bool(ndarray::ArrayD<bool>),
+}
+
+/// The dtypes [`read_any`] takes, as NumPy names them.
+pub const DTYPES: &str =
+    "float32, float64, int8, int16, int32, int64, uint8, uint16, uint32, uint64, bool";
+
+/// Applies `$f` to the array inside an [`AnyArray`], whatever its element type.
+#[macro_export]
+macro_rules! with_any_array {
+    ($a:expr, $x:ident => $f:expr) => {
+        match $a {
+            $crate::npy::AnyArray::F32($x) => $f,
+            $crate::npy::AnyArray::F64($x) => $f,
+            $crate::npy::AnyArray::I8($x) => $f,
+            $crate::npy::AnyArray::I16($x) => $f,
+            $crate::npy::AnyArray::I32($x) => $f,
+            $crate::npy::AnyArray::I64($x) => $f,
+            $crate::npy::AnyArray::U8($x) => $f,
+            $crate::npy::AnyArray::U16($x) => $f,
+            $crate::npy::AnyArray::U32($x) => $f,
+            $crate::npy::AnyArray::U64($x) => $f,
+            $crate::npy::AnyArray::Bool($x) => $f,
+        }
+    };
+}
+
+impl AnyArray {
+    /// The NumPy dtype name.
+    pub fn dtype(&self) -> &'static str {
+        match self {
+            AnyArray::F32(_) => "float32",
+            AnyArray::F64(_) => "float64",
+            AnyArray::I8(_) => "int8",
+            AnyArray::I16(_) => "int16",
+            AnyArray::I32(_) => "int32",
+            AnyArray::I64(_) => "int64",
+            AnyArray::U8(_) => "uint8",
+            AnyArray::U16(_) => "uint16",
+            AnyArray::U32(_) => "uint32",
+            AnyArray::U64(_) => "uint64",
+            AnyArray::Bool(_) => "bool",
+        }
+    }
+
+    /// The array's shape.
+    pub fn shape(&self) -> &[usize] {
+        with_any_array!(self, x => x.shape())
+    }
+
+    /// Whether the dtype is an integer or bool (its values exact in `i128`).
+    pub fn is_integer(&self) -> bool {
+        !matches!(self, AnyArray::F32(_) | AnyArray::F64(_))
+    }
+
+    /// Each element as f64 (exact for every dtype but 64-bit integers past 2^53), C order.
+    pub fn to_f64(&self) -> Vec<f64> {
+        match self {
+            AnyArray::F32(x) => x.iter().map(|&v| v as f64).collect(),
+            AnyArray::F64(x) => x.iter().copied().collect(),
+            AnyArray::I8(x) => x.iter().map(|&v| v as f64).collect(),
+            AnyArray::I16(x) => x.iter().map(|&v| v as f64).collect(),
+            AnyArray::I32(x) => x.iter().map(|&v| v as f64).collect(),
+            AnyArray::I64(x) => x.iter().map(|&v| v as f64).collect(),
+            AnyArray::U8(x) => x.iter().map(|&v| v as f64).collect(),
+            AnyArray::U16(x) => x.iter().map(|&v| v as f64).collect(),
+            AnyArray::U32(x) => x.iter().map(|&v| v as f64).collect(),
+            AnyArray::U64(x) => x.iter().map(|&v| v as f64).collect(),
+            AnyArray::Bool(x) => x.iter().map(|&v| v as u8 as f64).collect(),
+        }
+    }
+
+    /// Whether each element is nonzero (NaN is; -0.0 is not), C order: a mask as NumPy's
+    /// `x != 0` and SciPy's morphology read one.
+    pub fn nonzero(&self) -> Vec<bool> {
+        match self {
+            AnyArray::F32(x) => x.iter().map(|&v| v != 0.0).collect(),
+            AnyArray::F64(x) => x.iter().map(|&v| v != 0.0).collect(),
+            AnyArray::Bool(x) => x.iter().copied().collect(),
+            other => other.to_f64().into_iter().map(|v| v != 0.0).collect(),
+        }
+    }
+}
+
+/// Reads an NPY array of any dtype [`AnyArray`] holds. Check the header with [`check_claim`]
+/// first: ndarray-npy allocates what it claims. A dtype none of them is comes back as
+/// `WrongDescriptor` with the file's descriptor.
+pub fn read_any(bytes: &[u8]) -> Result<AnyArray, ndarray_npy::ReadNpyError> {
+    use ndarray_npy::{ReadNpyError, ReadNpyExt};
+    macro_rules! attempt {
+        ($t:ty, $v:ident) => {
+            match ndarray::ArrayD::<$t>::read_npy(bytes) {
+                Ok(a) => return Ok(AnyArray::$v(a)),
+                Err(ReadNpyError::WrongDescriptor(d)) => d,
+                Err(e) => return Err(e),
+            }
+        };
+    }
+    attempt!(f32, F32);
+    attempt!(f64, F64);
+    attempt!(i8, I8);
+    attempt!(i16, I16);
+    attempt!(i32, I32);
+    attempt!(i64, I64);
+    attempt!(u8, U8);
+    attempt!(u16, U16);
+    attempt!(u32, U32);
+    attempt!(u64, U64);
+    let d = attempt!(bool, Bool);
+    Err(ReadNpyError::WrongDescriptor(d))
+}

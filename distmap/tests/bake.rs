@@ -523,10 +523,20 @@ fn bad_inputs_are_clear_errors() {
     // NPY of the wrong dtype and of the wrong rank.
     use ndarray_npy::WriteNpyExt;
     let mut v = Vec::new();
-    ndarray::Array2::<f64>::zeros((2, 2))
+    ndarray::Array2::<f32>::zeros((2, 2))
         .write_npy(&mut v)
         .unwrap();
-    assert!(HeightMap::from_npy(&v).unwrap_err().contains("float32"));
+    // Unicode strings: a dtype NumPy has and no height map is.
+    let at = v.windows(3).position(|w| w == b"<f4").unwrap();
+    v[at..at + 3].copy_from_slice(b"<U1");
+    let e = HeightMap::from_npy(&v).unwrap_err();
+    assert!(e.contains("unsupported") && e.contains("<U1"), "{e}");
+    // float64, NumPy's default, is a height map like its float32.
+    let mut v = Vec::new();
+    ndarray::Array2::<f64>::from_elem((2, 2), 0.25)
+        .write_npy(&mut v)
+        .unwrap();
+    assert_eq!(HeightMap::from_npy(&v).unwrap().data(), &[0.25; 4]);
     let mut v = Vec::new();
     ndarray::Array3::<f32>::zeros((2, 2, 2))
         .write_npy(&mut v)

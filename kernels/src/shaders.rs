@@ -64,6 +64,10 @@ pub static SHADERS: ShaderLib = ShaderLib {
         ),
         ("scan/result.wgsl", include_str!("scan/wgsl/result.wgsl")),
         (
+            "scan/transpose.wgsl",
+            include_str!("scan/wgsl/transpose.wgsl"),
+        ),
+        (
             "stencil/common.wgsl",
             include_str!("stencil/wgsl/common.wgsl"),
         ),

@@ -12,7 +12,7 @@ use gpgpu_core::stats::median;
 use gpgpu_core::{Gpu, warm_up};
 use kernels::edt::{Edt, ErrorReport, MAX_AXIS, Mask, Method, Options, Transform, cpu};
 use ndarray::{ArrayD, IxDyn};
-use ndarray_npy::{ReadNpyError, ReadNpyExt, WriteNpyExt};
+use ndarray_npy::WriteNpyExt;
 
 use gpgpu::sizes::PerAxis;
 
@@ -23,7 +23,7 @@ use crate::cli::{files, npy};
 #[derive(Args)]
 pub struct EdtArgs {
     /// The mask: a 2D PNG (a pixel is nonzero when any colour channel is; alpha is ignored) or a
-    /// 1D, 2D or 3D NPY of bool or uint8. Zero elements are the seeds.
+    /// 1D, 2D or 3D NPY of any numeric dtype or bool. Zero elements are the seeds.
     mask: PathBuf,
     /// exact, jfa, jfa+1, jfa+2, 1+jfa or danielsson (the demo's CPU sweep).
     #[arg(long, default_value = "exact")]
@@ -96,28 +96,12 @@ fn read_png(path: &Path) -> CliResult<Mask> {
     Ok(Mask::from_array(&a).map_err(|e| format!("{}: {e}", path.display()))?)
 }
 
+/// An NPY mask of any numeric dtype or bool: nonzero elements (NaN included, -0.0 not) are
+/// the foreground that gets distances, zeros the seeds, as SciPy's `distance_transform_edt`.
 fn read_npy(path: &Path) -> CliResult<Mask> {
-    let bytes = npy::read_checked(path)?;
-    let explain = |e: ReadNpyError| -> String {
-        let p = path.display();
-        match e {
-            ReadNpyError::WrongDescriptor(d) => {
-                format!("{p}: the mask must be bool or uint8, not {d}")
-            }
-            ReadNpyError::ParseHeader(h) => format!("{p}: not an NPY file ({h})"),
-            ReadNpyError::MissingData => format!("{p}: truncated NPY file"),
-            other => format!("{p}: cannot read as NPY: {other}"),
-        }
-    };
-    let bools = ArrayD::<bool>::read_npy(&bytes[..]);
-    let a = match bools {
-        Ok(a) => return Ok(Mask::from_bools(&a).map_err(|e| format!("{}: {e}", path.display()))?),
-        Err(ReadNpyError::WrongDescriptor(_)) => {
-            ArrayD::<u8>::read_npy(&bytes[..]).map_err(explain)?
-        }
-        Err(e) => return Err(explain(e).into()),
-    };
-    Ok(Mask::from_array(&a).map_err(|e| format!("{}: {e}", path.display()))?)
+    let a = npy::read_any(path)?;
+    let bools = ArrayD::from_shape_vec(IxDyn(a.shape()), a.nonzero())?;
+    Ok(Mask::from_bools(&bools).map_err(|e| format!("{}: {e}", path.display()))?)
 }
 
 /// `--sampling`: a spacing per axis ([`PerAxis`]), each a number (its range is the

@@ -11,35 +11,9 @@ use ndarray_npy::{ReadNpyError, ReadNpyExt, WritableElement, WriteNpyExt};
 use crate::cli::error::CliResult;
 use crate::cli::files;
 
-/// An NPY array of one of the element types the kernels take.
-pub enum NpyArray {
-    /// float32 (`<f4` or `>f4`).
-    F32(ArrayD<f32>),
-    /// int32.
-    I32(ArrayD<i32>),
-    /// uint32.
-    U32(ArrayD<u32>),
-}
-
-impl NpyArray {
-    /// The NumPy dtype name.
-    pub fn dtype(&self) -> &'static str {
-        match self {
-            NpyArray::F32(_) => "float32",
-            NpyArray::I32(_) => "int32",
-            NpyArray::U32(_) => "uint32",
-        }
-    }
-
-    /// The array's shape.
-    pub fn shape(&self) -> &[usize] {
-        match self {
-            NpyArray::F32(a) => a.shape(),
-            NpyArray::I32(a) => a.shape(),
-            NpyArray::U32(a) => a.shape(),
-        }
-    }
-}
+/// An NPY array of any NumPy numeric dtype or bool (the one dtype dispatch, in
+/// [`distmap::npy`]).
+pub use distmap::npy::AnyArray as NpyArray;
 
 /// The elements of `a` in C (row-major) order, whatever the file's order.
 pub fn flat<T: Copy>(a: &ArrayD<T>) -> Vec<T> {
@@ -81,28 +55,18 @@ fn explain(path: &Path, e: ReadNpyError) -> String {
     }
 }
 
-/// Reads an NPY file of float32, int32 or uint32.
+/// Reads an NPY file of any numeric dtype or bool.
 pub fn read_any(path: &Path) -> CliResult<NpyArray> {
     let bytes = read_checked(path)?;
-    let descr = match read_as::<f32>(&bytes) {
-        Ok(a) => return Ok(NpyArray::F32(a)),
-        Err(ReadNpyError::WrongDescriptor(d)) => d,
-        Err(e) => return Err(explain(path, e).into()),
-    };
-    match read_as::<i32>(&bytes) {
-        Ok(a) => return Ok(NpyArray::I32(a)),
-        Err(ReadNpyError::WrongDescriptor(_)) => {}
-        Err(e) => return Err(explain(path, e).into()),
-    }
-    match read_as::<u32>(&bytes) {
-        Ok(a) => Ok(NpyArray::U32(a)),
-        Err(ReadNpyError::WrongDescriptor(_)) => Err(format!(
-            "{}: unsupported dtype {descr} (supported: float32, int32, uint32)",
-            path.display()
+    distmap::npy::read_any(&bytes).map_err(|e| match e {
+        ReadNpyError::WrongDescriptor(d) => format!(
+            "{}: unsupported dtype {d} (supported: {})",
+            path.display(),
+            distmap::npy::DTYPES
         )
-        .into()),
-        Err(e) => Err(explain(path, e).into()),
-    }
+        .into(),
+        e => explain(path, e).into(),
+    })
 }
 
 /// Reads an NPY file that must hold float32.
@@ -242,7 +206,7 @@ mod tests {
                     ok += 1;
                     // What was read is all there: the data the header claims fits the file.
                     let n: usize = a.shape().iter().product();
-                    assert!(n * 4 <= b.len(), "{n} elements from {} bytes", b.len());
+                    assert!(n <= b.len(), "{n} elements from {} bytes", b.len());
                 }
                 Err(e) => {
                     let msg = e.to_string();

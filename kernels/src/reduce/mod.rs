@@ -59,6 +59,7 @@ pub mod cpu;
 mod gpu;
 #[cfg(test)]
 mod tests;
+pub mod wide;
 
 pub(crate) use gpu::subgroups_usable;
 pub use gpu::{ReducePlan, Reducer, for_each_spec, upload_chunks};

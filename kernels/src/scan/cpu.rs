@@ -53,6 +53,43 @@ fn scan_into<T: Element>(data: &[T], out: &mut [T], carry: T, kind: ScanKind) {
     }
 }
 
+/// The prefix sum along axis `axis` of the C-order array of `shape` in `data`, each lane along
+/// that axis on its own (inclusive: NumPy's `cumsum(x, axis)`), summed in order lane by lane.
+/// Integer sums wrap.
+pub fn scan_axis<T: Element>(data: &[T], shape: &[usize], axis: usize, kind: ScanKind) -> Vec<T> {
+    assert_eq!(
+        shape.iter().product::<usize>(),
+        data.len(),
+        "shape {shape:?}"
+    );
+    let len = shape[axis];
+    let inner: usize = shape[axis + 1..].iter().product();
+    let mut out = vec![T::ZERO; data.len()];
+    let block = len * inner;
+    if block == 0 {
+        return out;
+    }
+    for (o, d) in out.chunks_mut(block).zip(data.chunks(block)) {
+        for i in 0..inner {
+            let mut acc = T::ZERO;
+            for k in 0..len {
+                let j = k * inner + i;
+                match kind {
+                    ScanKind::Exclusive => {
+                        o[j] = acc;
+                        acc = acc.gpu_add(d[j]);
+                    }
+                    ScanKind::Inclusive => {
+                        acc = acc.gpu_add(d[j]);
+                        o[j] = acc;
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
 /// The indices of the non-zero flags, ascending.
 pub fn compact(flags: &[u32]) -> Vec<u32> {
     flags

@@ -16,6 +16,20 @@ gpgpu_core::host_struct! {
         max_dim: u32,
         groups: u32,
         n4: u32,
+        row_len: u32,
+        row_tiles: u32,
+    }
+}
+
+gpgpu_core::host_struct! {
+    /// The shape of a batched transpose (`Dims` in transpose.wgsl).
+    struct Dims {
+        rows: u32,
+        cols: u32,
+        tiles_r: u32,
+        tiles_c: u32,
+        groups: u32,
+        pad0: u32,
         pad1: u32,
         pad2: u32,
     }
@@ -47,6 +61,17 @@ const SCAN: KernelSpec<'static> = KernelSpec::new(
 // after SPINS polls (the fallback that cannot deadlock).
 .options(unsafe { KernelOptions::DEFAULT.unchecked() });
 
+/// The batched transpose that takes a scan along any axis to one along the last and back.
+const TRANSPOSE: KernelSpec<'static> = KernelSpec::new(
+    "kernels/scan/transpose.wgsl",
+    include_str!("wgsl/transpose.wgsl"),
+    "transpose",
+)
+.lib(&crate::SHADERS);
+
+/// The transpose's side of a tile (`SIDE` in transpose.wgsl).
+const SIDE: u64 = 16;
+
 /// Compiles and caches the scan kernels of one Gpu.
 pub struct Scanner {
     gpu: Gpu,
@@ -71,6 +96,53 @@ struct Pass {
     kernel: Kernel,
     bind: gpgpu_core::wgpu::BindGroup,
     groups: u64,
+    // A uniform the bind group uses, where the plan does not hold it otherwise.
+    _params: Option<gpgpu_core::wgpu::Buffer>,
+}
+
+impl Pass {
+    fn record(&self, rec: &mut Recorder) -> Result<()> {
+        let wg = self.kernel.workgroup_len() as u64;
+        rec.dispatch_1d(&self.kernel, &[&self.bind], self.groups * wg)
+    }
+}
+
+/// A prepared scan along one axis of an N-D array ([`Scanner::plan_axis`]); record it into any
+/// number of submits.
+pub struct AxisScanPlan {
+    plan: ScanPlan,
+    // Into (outer, inner, len) before the scan and back after it; none along the last axis.
+    transposes: Vec<Pass>,
+    // The transposed input and its scan.
+    _tmp: Vec<gpgpu_core::wgpu::Buffer>,
+}
+
+impl std::fmt::Debug for AxisScanPlan {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("AxisScanPlan")
+            .field("scan", &self.plan)
+            .field("transposed", &!self.transposes.is_empty())
+            .finish()
+    }
+}
+
+impl AxisScanPlan {
+    /// Records the transposes (where there are any) and the scan into `rec`.
+    pub fn record(&self, rec: &mut Recorder) -> Result<()> {
+        match &self.transposes[..] {
+            [there, back] => {
+                there.record(rec)?;
+                self.plan.record(rec)?;
+                back.record(rec)
+            }
+            _ => self.plan.record(rec),
+        }
+    }
+
+    /// Dispatches per record.
+    pub fn pass_count(&self) -> usize {
+        self.plan.pass_count() + self.transposes.len()
+    }
 }
 
 /// A prepared scan; record it into any number of submits.
@@ -100,7 +172,7 @@ impl ScanPlan {
             rec.clear(s);
         }
         for p in &self.passes {
-            rec.dispatch_1d(&p.kernel, &[&p.bind], p.groups * WG as u64)?;
+            p.record(rec)?;
         }
         Ok(())
     }
@@ -198,7 +270,139 @@ impl Scanner {
         output: &Buffer<T>,
         kind: ScanKind,
     ) -> Result<ScanPlan> {
-        self.build_plan(input, output, kind, None)
+        self.build_plan(input, output, kind, None, input.len())
+    }
+
+    /// Prepares a scan of each row of `row_len` consecutive elements on its own (a segmented
+    /// scan of fixed-length rows: NumPy's `cumsum` along the last axis of a C-order array of
+    /// `input.len() / row_len` rows). No carry crosses from a row into the next; every element
+    /// is still read twice and written once, and a row longer than a tile is cut into tiles
+    /// as a whole input is. The plan's totals are not written for more than one row.
+    pub fn plan_rows<T: Element>(
+        &self,
+        input: &Buffer<T>,
+        output: &Buffer<T>,
+        kind: ScanKind,
+        row_len: usize,
+    ) -> Result<ScanPlan> {
+        if row_len == 0 || input.len() % row_len != 0 {
+            return Err(Error::invalid(format!(
+                "a scan of rows of {row_len} elements over {} elements: the length must be a \
+                 positive divisor of the input's",
+                input.len()
+            )));
+        }
+        self.build_plan(input, output, kind, None, row_len)
+    }
+
+    /// Prepares a scan along axis `axis` of the C-order array of shape `shape` in `input`
+    /// (NumPy's `cumsum(x, axis)`, or its exclusive twin): each lane along that axis is scanned
+    /// on its own. Along the last axis it is [`Scanner::plan_rows`]; along another, the array
+    /// is viewed as `(outer, len, inner)`, transposed to `(outer, inner, len)` (coalesced
+    /// 16 x 16 tiles in workgroup memory), scanned as rows of `len`, and transposed back, all
+    /// in one record: two more reads and writes of the array than a scan along the last axis,
+    /// every pass coalesced and spread over the whole GPU whatever the shape.
+    pub fn plan_axis<T: Element>(
+        &self,
+        input: &Buffer<T>,
+        output: &Buffer<T>,
+        shape: &[usize],
+        axis: usize,
+        kind: ScanKind,
+    ) -> Result<AxisScanPlan> {
+        let n: usize = shape.iter().product();
+        if n != input.len() {
+            return Err(Error::invalid(format!(
+                "a scan of shape {shape:?} ({n} elements) over a buffer of {}",
+                input.len()
+            )));
+        }
+        if axis >= shape.len() {
+            return Err(Error::invalid(format!(
+                "a scan along axis {axis} of a {}D array",
+                shape.len()
+            )));
+        }
+        let len = shape[axis];
+        let inner: usize = shape[axis + 1..].iter().product();
+        if inner <= 1 || n == 0 {
+            let plan = self.build_plan(input, output, kind, None, len.max(1))?;
+            return Ok(AxisScanPlan {
+                plan,
+                transposes: Vec::new(),
+                _tmp: Vec::new(),
+            });
+        }
+        let outer = n / (len * inner);
+        let gpu = &self.gpu;
+        let a = Buffer::<T>::zeroed(gpu, n)?;
+        let b = Buffer::<T>::zeroed(gpu, n)?;
+        let file = elem_file(T::KIND);
+        let there = self.transpose_pass(file, input, &a, outer, len, inner)?;
+        let plan = self.build_plan(&a, &b, kind, None, len)?;
+        let back = self.transpose_pass(file, &b, output, outer, inner, len)?;
+        Ok(AxisScanPlan {
+            plan,
+            transposes: vec![there, back],
+            _tmp: vec![a.raw().clone(), b.raw().clone()],
+        })
+    }
+
+    /// Uploads `data` (C order, of `shape`), scans it along `axis` and reads the result back.
+    pub fn scan_axis_slice<T: Element>(
+        &self,
+        data: &[T],
+        shape: &[usize],
+        axis: usize,
+        kind: ScanKind,
+    ) -> Result<Vec<T>> {
+        let input = Buffer::from_slice(&self.gpu, data)?;
+        let output = Buffer::<T>::zeroed(&self.gpu, data.len())?;
+        let plan = self.plan_axis(&input, &output, shape, axis, kind)?;
+        let mut rec = self.gpu.recorder();
+        plan.record(&mut rec)?;
+        rec.run()?;
+        output.read_blocking()
+    }
+
+    /// The pass that writes each of the `batch` matrices of `rows x cols` in `src` transposed
+    /// into `dst`, elements of `T` as the WGSL file `elem` declares `E`.
+    fn transpose_pass<T: gpgpu_core::GpuType>(
+        &self,
+        elem: &str,
+        src: &Buffer<T>,
+        dst: &Buffer<T>,
+        batch: usize,
+        rows: usize,
+        cols: usize,
+    ) -> Result<Pass> {
+        let kernel = with_transpose_spec::<T, _>(elem, |spec| self.gpu.kernel(spec))?;
+        let (tiles_r, tiles_c) = ((rows as u64).div_ceil(SIDE), (cols as u64).div_ceil(SIDE));
+        let groups = batch as u64 * tiles_r * tiles_c;
+        let dims = Buffer::from_slice(
+            &self.gpu,
+            &[Dims {
+                rows: rows as u32,
+                cols: cols as u32,
+                tiles_r: tiles_r as u32,
+                tiles_c: tiles_c as u32,
+                groups: u32::try_from(groups).map_err(|_| {
+                    Error::invalid(format!(
+                        "a transpose of {batch} matrices of {rows} x {cols} takes {groups} workgroups, past 32-bit indices"
+                    ))
+                })?,
+                pad0: 0,
+                pad1: 0,
+                pad2: 0,
+            }],
+        )?;
+        let bind = kernel.bind(&[src.binding(), dst.binding(), dims.binding()])?;
+        Ok(Pass {
+            kernel,
+            bind,
+            groups,
+            _params: Some(dims.raw().clone()),
+        })
     }
 
     /// Scans `input` into `output`, blocking until done.
@@ -230,7 +434,8 @@ impl Scanner {
             return Err(Error::invalid("compaction: group_size must be at least 1"));
         }
         let indices = Buffer::<u32>::zeroed(&self.gpu, flags.len())?;
-        let plan = self.build_plan(flags, &indices, ScanKind::Exclusive, Some(group_size))?;
+        let n = flags.len();
+        let plan = self.build_plan(flags, &indices, ScanKind::Exclusive, Some(group_size), n)?;
         Ok(Compaction {
             plan,
             indices,
@@ -253,6 +458,7 @@ impl Scanner {
         output: &Buffer<T>,
         kind: ScanKind,
         compact: Option<u32>,
+        row_len: usize,
     ) -> Result<ScanPlan> {
         let n = input.len();
         if output.len() != n {
@@ -293,18 +499,29 @@ impl Scanner {
             } else {
                 0
             };
+        if row_len == 0 || n % row_len != 0 {
+            return Err(Error::invalid(format!(
+                "scan of rows of {row_len} elements over {n} elements"
+            )));
+        }
+        let rows = (n / row_len) as u64;
+        // The grand total means something for one row only (and one workgroup writes it).
+        let total = if rows == 1 { TOTAL } else { 0 };
         let groups = (n as u64).div_ceil(tile);
-        let chained = self.tuning.lookback && T::KIND != ElemKind::F32 && groups > 1;
+        let chained = self.tuning.lookback && T::KIND != ElemKind::F32 && groups > 1 && rows == 1;
         let status = if chained {
             Some(Buffer::<u32>::zeroed(gpu, 1 + 2 * groups as usize)?)
         } else {
             None
         };
 
-        let mut lens = vec![n as u64];
-        while let Some(&last) = lens.last().filter(|&&l| l > tile) {
-            lens.push(last.div_ceil(tile));
+        // The row length at each level: level l + 1 has a tile sum per tile of level l, row by
+        // row, so its rows are as many, each as long as a row of level l has tiles.
+        let mut row_lens = vec![row_len as u64];
+        while let Some(&last) = row_lens.last().filter(|&&l| l > tile) {
+            row_lens.push(last.div_ceil(tile));
         }
+        let lens: Vec<u64> = row_lens.iter().map(|&l| rows * l).collect();
         let top = if chained { 0 } else { lens.len() - 1 };
         // Level l >= 1 holds the tile sums of level l - 1 (sums[l - 1]) and their exclusive scan
         // (prefix[l - 1]).
@@ -321,9 +538,11 @@ impl Scanner {
                         dst: &Buffer<T>,
                         carry: Option<&Buffer<T>>,
                         flags: u32,
-                        n: u64|
+                        level: usize|
          -> Result<()> {
-            let groups = n.div_ceil(tile).max(1);
+            let (n, row_len) = (lens[level], row_lens[level]);
+            let row_tiles = row_len.div_ceil(tile).max(1);
+            let groups = rows * row_tiles;
             // Whole vec4s of src; the vec4 view covers those only (a binding of fewer than 16
             // bytes would not validate).
             let n4 = n / 4;
@@ -340,8 +559,8 @@ impl Scanner {
                     max_dim,
                     groups: groups as u32,
                     n4: n4 as u32,
-                    pad1: 0,
-                    pad2: 0,
+                    row_len: row_len as u32,
+                    row_tiles: row_tiles as u32,
                 }],
             )?;
             let carry = carry
@@ -370,6 +589,7 @@ impl Scanner {
                 kernel: kernel.clone(),
                 bind,
                 groups,
+                _params: None,
             });
             keep.push(params.raw().clone());
             Ok(())
@@ -377,7 +597,7 @@ impl Scanner {
 
         if chained {
             let k = self.kernel(T::KIND, "chained")?;
-            push(&k, input, output, None, last_flags | TOTAL, lens[0])?;
+            push(&k, input, output, None, last_flags | TOTAL, 0)?;
         } else {
             let reduce = self.kernel(T::KIND, "reduce_blocks")?;
             let down = self.kernel(T::KIND, "downsweep")?;
@@ -389,20 +609,13 @@ impl Scanner {
                     &sums[l],
                     None,
                     if l == 0 { pred } else { 0 },
-                    lens[l],
+                    l,
                 )?;
             }
             if top == 0 {
-                push(&down, input, output, None, last_flags | TOTAL, lens[0])?;
+                push(&down, input, output, None, last_flags | total, 0)?;
             } else {
-                push(
-                    &down,
-                    &sums[top - 1],
-                    &prefix[top - 1],
-                    None,
-                    TOTAL,
-                    lens[top],
-                )?;
+                push(&down, &sums[top - 1], &prefix[top - 1], None, total, top)?;
                 for l in (1..top).rev() {
                     push(
                         &down,
@@ -410,7 +623,7 @@ impl Scanner {
                         &prefix[l - 1],
                         Some(&prefix[l]),
                         CARRY,
-                        lens[l],
+                        l,
                     )?;
                 }
                 push(
@@ -419,7 +632,7 @@ impl Scanner {
                     output,
                     Some(&prefix[0]),
                     last_flags | CARRY,
-                    lens[0],
+                    0,
                 )?;
             }
         }
@@ -444,9 +657,9 @@ fn with_spec<R>(
     f: impl FnOnce(&KernelSpec<'_>) -> R,
 ) -> R {
     let (e, b) = match elem {
-        ElemKind::F32 => ("kernels/scan/elem_f32.wgsl", bindings::<f32>()),
-        ElemKind::I32 => ("kernels/scan/elem_i32.wgsl", bindings::<i32>()),
-        ElemKind::U32 => ("kernels/scan/elem_u32.wgsl", bindings::<u32>()),
+        ElemKind::F32 => (elem_file(elem), bindings::<f32>()),
+        ElemKind::I32 => (elem_file(elem), bindings::<i32>()),
+        ElemKind::U32 => (elem_file(elem), bindings::<u32>()),
     };
     // src4 is src's vec4 view.
     let b = b.map(|s| match (s.name, elem) {
@@ -488,7 +701,38 @@ pub fn for_each_spec(
             with_spec(subgroups, tuning, elem, entry, &mut f)?;
         }
     }
+    with_transpose_spec::<f32, _>(elem_file(ElemKind::F32), &mut f)?;
+    with_transpose_spec::<i32, _>(elem_file(ElemKind::I32), &mut f)?;
+    with_transpose_spec::<u32, _>(elem_file(ElemKind::U32), &mut f)?;
     Ok(())
+}
+
+/// The WGSL file declaring the element type `E` as `elem`.
+fn elem_file(elem: ElemKind) -> &'static str {
+    match elem {
+        ElemKind::F32 => "kernels/scan/elem_f32.wgsl",
+        ElemKind::I32 => "kernels/scan/elem_i32.wgsl",
+        ElemKind::U32 => "kernels/scan/elem_u32.wgsl",
+    }
+}
+
+/// Calls `f` with the spec of the batched transpose over elements of `T`, which the WGSL file
+/// `elem` declares as `E`.
+fn with_transpose_spec<T: gpgpu_core::GpuType, R>(
+    elem: &str,
+    f: impl FnOnce(&KernelSpec<'_>) -> R,
+) -> R {
+    let b = transpose_bindings::<T>();
+    f(&TRANSPOSE.bindings(&b).includes(&[elem]))
+}
+
+/// The transpose's bindings over elements of `T`.
+const fn transpose_bindings<T: gpgpu_core::GpuType>() -> [BindingSpec<'static>; 3] {
+    [
+        BindingSpec::read::<T>("src"),
+        BindingSpec::read_write::<T>("dst"),
+        BindingSpec::uniform::<Dims>("d"),
+    ]
 }
 
 /// A prepared compaction: the indices of the set flags, their count, and indirect arguments.

@@ -20,6 +20,18 @@
 //!
 //! Integer sums wrap (as `wrapping_add`).
 //!
+//! **Along an axis** ([`Scanner::plan_axis`], NumPy's `cumsum(x, axis)`): every lane along the
+//! axis of a C-order N-D array is scanned on its own, no carry from one into the next. Along
+//! the last axis the lanes are rows of consecutive elements, and the scan is the same
+//! reduce-then-scan made segmented ([`Scanner::plan_rows`]): each row is cut into its own tiles
+//! (the last one short), so no tile straddles two rows, and the tile sums form rows of the next
+//! level. Along any other axis the array, viewed as `(outer, len, inner)`, is transposed to
+//! `(outer, inner, len)` (16 x 16 tiles through workgroup memory, coalesced both ways), scanned as
+//! rows, and transposed back, in the same record. That costs two more reads and writes of the
+//! array than a scan along the last axis, and no shape is slow: a strided scan of each lane in
+//! place would read a column with one element per cache line, and one invocation per lane would
+//! leave the GPU idle for the few long lanes of a tall, narrow array.
+//!
 //! Special values (f32): each output is the sum of its prefix, so it is NaN from the first NaN
 //! on, and from the first point where the prefix holds infinities of both signs; an infinity
 //! stays from where it enters (exclusive scans: from the element after it). A finite prefix
@@ -51,8 +63,9 @@ pub mod cpu;
 mod gpu;
 #[cfg(test)]
 mod tests;
+pub mod wide;
 
-pub use gpu::{Compaction, ScanPlan, Scanner, for_each_spec};
+pub use gpu::{AxisScanPlan, Compaction, ScanPlan, Scanner, for_each_spec};
 
 pub(crate) const WG: u32 = 256;
 

@@ -410,3 +410,90 @@ fn compaction_result_can_be_bound_by_a_kernel_of_the_wrong_size_only_with_an_err
             .contains("128")
     );
 }
+
+/// Every axis of 2D and 3D arrays whose lanes are not multiples of a workgroup or a tile: rows
+/// of one element, rows of one tile and a bit, columns of a transpose's tile and a bit, lanes of
+/// several levels of tile sums, and empty arrays. Integer-valued f32 keeps every sum exact, so
+/// all three types compare bit for bit with the twin.
+#[test]
+fn scans_along_every_axis_match_the_twin() {
+    let shapes: &[&[usize]] = &[
+        &[3, 2049],
+        &[2049, 3],
+        &[1, 5000],
+        &[5000, 1],
+        &[7, 1],
+        &[33, 257],
+        &[3, 5, 700],
+        &[4, 2100, 3],
+        &[17, 2, 19],
+        &[1, 1, 1],
+        &[2, 0, 3],
+    ];
+    let mut rg = rng(21);
+    for s in scanners() {
+        for &shape in shapes {
+            let n: usize = shape.iter().product();
+            let ints: Vec<i32> = (0..n).map(|_| rg.random_range(-9..=9)).collect();
+            let floats: Vec<f32> = ints.iter().map(|&v| v as f32).collect();
+            let uints: Vec<u32> = (0..n).map(|_| rg.random()).collect();
+            for axis in 0..shape.len() {
+                for kind in [ScanKind::Exclusive, ScanKind::Inclusive] {
+                    let what = format!(
+                        "{shape:?} axis {axis} {kind:?} subgroups={} {:?}",
+                        s.uses_subgroups(),
+                        s.tuning()
+                    );
+                    let got = s.scan_axis_slice(&ints, shape, axis, kind).unwrap();
+                    assert_eq!(got, cpu::scan_axis(&ints, shape, axis, kind), "i32 {what}");
+                    let got = s.scan_axis_slice(&floats, shape, axis, kind).unwrap();
+                    assert_eq!(
+                        got,
+                        cpu::scan_axis(&floats, shape, axis, kind),
+                        "f32 {what}"
+                    );
+                    let got = s.scan_axis_slice(&uints, shape, axis, kind).unwrap();
+                    assert_eq!(got, cpu::scan_axis(&uints, shape, axis, kind), "u32 {what}");
+                }
+            }
+        }
+    }
+    // Rows long enough for three levels of tile sums with the smallest tiles (items=3: 768).
+    let s = Scanner::with_tuning(gpu(), Tuning::parse("items=3").unwrap()).unwrap();
+    let shape = [2, 600_001];
+    let data: Vec<i32> = (0..2 * 600_001).map(|_| rg.random_range(-9..=9)).collect();
+    let got = s
+        .scan_axis_slice(&data, &shape, 1, ScanKind::Inclusive)
+        .unwrap();
+    assert_eq!(got, cpu::scan_axis(&data, &shape, 1, ScanKind::Inclusive));
+}
+
+/// A scan along the last axis is a segmented scan: each row starts from zero, however the rows
+/// fall on the tiles; a bad row length is refused.
+#[test]
+fn row_scans_carry_nothing_across_rows() {
+    let g = gpu();
+    let s = Scanner::new(g).unwrap();
+    let data = vec![1u32; 3 * 2049];
+    let input = Buffer::from_slice(g, &data).unwrap();
+    let output = Buffer::<u32>::zeroed(g, data.len()).unwrap();
+    let plan = s
+        .plan_rows(&input, &output, ScanKind::Inclusive, 2049)
+        .unwrap();
+    let mut rec = g.recorder();
+    plan.record(&mut rec).unwrap();
+    rec.run().unwrap();
+    let got = output.read_blocking().unwrap();
+    let want: Vec<u32> = (0..3).flat_map(|_| 1..=2049u32).collect();
+    assert_eq!(got, want);
+    for bad in [0, 2050] {
+        let e = s
+            .plan_rows(&input, &output, ScanKind::Inclusive, bad)
+            .unwrap_err();
+        assert!(e.to_string().contains("rows of"), "{e}");
+    }
+    let e = s
+        .plan_axis(&input, &output, &[3, 2048], 1, ScanKind::Inclusive)
+        .unwrap_err();
+    assert!(e.to_string().contains("shape"), "{e}");
+}

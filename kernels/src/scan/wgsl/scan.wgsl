@@ -1,5 +1,10 @@
 // Prefix sums and stream compaction, two ways over tiles of TILE = WG * ITEMS elements:
 //
+// The input is `n / row_len` rows of `row_len` elements, each scanned on its own (one row: the
+// whole input; several: NumPy's cumsum along the last axis). A row is cut into `row_tiles`
+// tiles, the last one short, so no tile straddles two rows: workgroup g scans tile g % row_tiles
+// of row g / row_tiles, and the tile sums form the next level's rows, of row_tiles elements.
+//
 // - Reduce-then-scan (any element type): `reduce_blocks` writes each tile's sum; those sums are
 //   scanned (recursively, the top level in one workgroup) into per-tile carries; `downsweep`
 //   scans each tile and adds its carry. No communication between the workgroups of a dispatch,
@@ -30,8 +35,9 @@ struct Params {
     groups: u32,
     // Whole vec4s in src (src4 covers those).
     n4: u32,
-    pad1: u32,
-    pad2: u32,
+    // Elements per row (n for one row), and tiles per row (row_len / TILE rounded up).
+    row_len: u32,
+    row_tiles: u32,
 }
 
 // Write the inclusive scan (else exclusive).
@@ -69,6 +75,20 @@ override TILE: u32 = WG * ITEMS;
 override TILE_PADDED: u32 = TILE + TILE / 32u;
 var<workgroup> tile: array<E, TILE_PADDED>;
 
+// One past the last element the current tile may touch: the end of its row (set by each entry
+// point before any load).
+var<private> lim: u32;
+
+// The first element of tile t.
+fn tile_base(t: u32) -> u32 {
+    return (t / p.row_tiles) * p.row_len + (t % p.row_tiles) * TILE;
+}
+
+// One past the last element of tile t's row.
+fn row_end(t: u32) -> u32 {
+    return (t / p.row_tiles + 1u) * p.row_len;
+}
+
 fn slot(i: u32) -> u32 {
     return i + (i >> 5u);
 }
@@ -81,14 +101,15 @@ fn load(i: u32) -> E {
     return v;
 }
 
-// The four elements from i (a multiple of 4), zeros past the end.
+// The four elements from i, zeros past the row's end: one vec4 load where i is a multiple of 4
+// and all four are in the row (always, for one row), else four scalar ones.
 fn load4(i: u32) -> vec4<E> {
     var v = vec4<E>(E(0));
-    if i / 4u < p.n4 {
+    if (i & 3u) == 0u && i + 4u <= lim && i / 4u < p.n4 {
         v = src4[i / 4u];
     } else {
         for (var j = 0u; j < 4u; j++) {
-            if i + j < p.n {
+            if i + j < lim {
                 v[j] = src[i + j];
             }
         }
@@ -99,9 +120,9 @@ fn load4(i: u32) -> vec4<E> {
     return v;
 }
 
-// Element i, zero past the end.
+// Element i, zero past the row's end.
 fn load_or_zero(i: u32) -> E {
-    if i < p.n {
+    if i < lim {
         return load(i);
     }
     return E(0);
@@ -114,7 +135,7 @@ fn ceil_div(a: u32, b: u32) -> u32 {
 // The sum of tile t's elements, by the whole workgroup (`reduce_blocks`, and the look-back's
 // fallback).
 fn tile_sum(t: u32, l: Lane) -> E {
-    let first = t * TILE + l.lid * ITEMS;
+    let first = tile_base(t) + l.lid * ITEMS;
     var s = E(0);
     if ITEMS % 4u == 0u {
         for (var k = 0u; k < ITEMS; k += 4u) {
@@ -135,6 +156,7 @@ fn reduce_blocks(l: Lane) {
     if g >= p.groups {
         return;
     }
+    lim = row_end(g);
     let t = tile_sum(g, l);
     if l.lid == 0u {
         dst[g] = t;
@@ -202,7 +224,7 @@ fn finish(base: u32, last: bool, off: E, t: E, l: Lane) {
     if (p.flags & COMPACT) != 0u {
         for (var j = 0u; j < ITEMS; j++) {
             let i = base + first + j;
-            if i < p.n && own[j] != E(0) {
+            if i < lim && own[j] != E(0) {
                 dst[u32(off + run[j])] = E(i);
             }
         }
@@ -214,7 +236,7 @@ fn finish(base: u32, last: bool, off: E, t: E, l: Lane) {
         workgroupBarrier();
         for (var k = 0u; k < ITEMS; k++) {
             let j = k * WG + l.lid;
-            if base + j < p.n {
+            if base + j < lim {
                 dst[base + j] = tile[slot(j)];
             }
         }
@@ -245,7 +267,8 @@ fn downsweep(l: Lane) {
     if g >= p.groups {
         return;
     }
-    let base = g * TILE;
+    let base = tile_base(g);
+    lim = row_end(g);
     let own = scan_tile(base, l);
     let t = own.sum;
     let before = own.before;
@@ -294,7 +317,9 @@ fn chained(l: Lane) {
     if g >= p.groups {
         return;
     }
+    // One row: the tiles are numbered as they start, and every tile's bound is the input's end.
     let base = g * TILE;
+    lim = p.n;
     let own = scan_tile(base, l);
     let t = own.sum;
     let before = own.before;
