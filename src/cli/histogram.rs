@@ -92,6 +92,13 @@ pub fn run(a: HistogramArgs) -> CliResult {
             }
             h.histogram_u32(&v.iter().map(|&x| x as u32).collect::<Vec<_>>(), a.bins)?
         }
+        (other, None) => {
+            return Err(format!(
+                "{path}: unsupported dtype {} for a histogram (supported: float32, int32, uint32)",
+                other.dtype()
+            )
+            .into());
+        }
     };
     let out = ArrayD::from_shape_vec(
         IxDyn(&[counts.bins.len()]),

@@ -57,6 +57,7 @@ fn values_bits(path: &Path, n: usize) -> CliResult<(Vec<u32>, NpyArray)> {
         NpyArray::F32(a) => npy::flat(a).iter().map(|x| x.to_bits()).collect(),
         NpyArray::I32(a) => npy::flat(a).iter().map(|x| *x as u32).collect(),
         NpyArray::U32(a) => npy::flat(a),
+        other => return Err(unsupported(path, other)),
     };
     Ok((bits, v))
 }
@@ -77,7 +78,18 @@ fn write_like(out: &Path, bits: Vec<u32>, like: &NpyArray, force: bool) -> CliRe
             let a = ArrayD::from_shape_vec(shape, bits)?;
             npy::write_atomic(out, a.view(), force)
         }
+        other => Err(unsupported(out, other)),
     }
+}
+
+/// The refusal of a dtype the sort does not take (its kernels move 32-bit keys and values).
+fn unsupported(path: &Path, a: &NpyArray) -> Box<dyn std::error::Error> {
+    format!(
+        "{}: unsupported dtype {} for a sort (supported: float32, int32, uint32)",
+        path.display(),
+        a.dtype()
+    )
+    .into()
 }
 
 fn sort_keys<K: Element + ndarray_npy::WritableElement>(
@@ -154,6 +166,7 @@ pub fn run(a: SortArgs) -> CliResult {
         NpyArray::F32(k) => sort_keys(&sorter, k, &a, &opts)?,
         NpyArray::I32(k) => sort_keys(&sorter, k, &a, &opts)?,
         NpyArray::U32(k) => sort_keys(&sorter, k, &a, &opts)?,
+        other => return Err(unsupported(&a.input, other)),
     }
     println!(
         "{} {n} {} keys{}{} ({}) -> {}",
