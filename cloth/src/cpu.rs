@@ -305,7 +305,8 @@ pub(crate) fn likely_cause(scene: &Scene) -> String {
     }
     if let Some(w) = &scene.wind {
         let n = (scene.cloth.width * scene.cloth.height) as f64;
-        let area = (scene.cloth.spacing as f64).powi(2);
+        let [sx, sy] = scene.cloth.spacing_xy();
+        let area = sx as f64 * sy as f64;
         let m = scene.cloth.mass as f64 / n;
         let v = w
             .velocity

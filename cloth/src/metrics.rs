@@ -14,7 +14,7 @@
 use rayon::prelude::*;
 
 use crate::geometry::{collider_sdf, neighbour, v3};
-use crate::model::{Cloth, DIRS, GpuCollider, dir_type};
+use crate::model::{Cloth, DIRS, GpuCollider, dir_type, rest_length};
 
 /// Strain of one constraint type.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -94,11 +94,7 @@ struct RowAcc {
 /// the current time (as from [`Cloth::colliders_at`]).
 pub fn measure(cloth: &Cloth, colliders: &[GpuCollider], h: f64) -> FrameMetrics {
     let (w, hh) = (cloth.width as usize, cloth.height as usize);
-    let rest = [
-        cloth.spacing,
-        cloth.spacing * std::f32::consts::SQRT_2,
-        cloth.spacing * 2.0,
-    ];
+    let spacing = cloth.spacing4();
     let inv_h = 1.0 / h;
     let row = |y: usize| {
         let mut a = RowAcc::default();
@@ -118,14 +114,15 @@ pub fn measure(cloth: &Cloth, colliders: &[GpuCollider], h: f64) -> FrameMetrics
                     continue;
                 }
                 let t = dir_type(d);
-                if rest[t] <= 0.0 {
+                let rest = rest_length(spacing, d);
+                if rest <= 0.0 {
                     continue;
                 }
                 let Some(j) = neighbour(x, y, d, w, hh) else {
                     continue;
                 };
                 let len = (v3(cloth.pos[j]) - xi).length();
-                let strain = (len - rest[t]).max(0.0) / rest[t];
+                let strain = (len - rest).max(0.0) / rest;
                 a.max[t] = a.max[t].max(strain);
                 a.sum[t] += strain as f64;
                 a.count[t] += 1;

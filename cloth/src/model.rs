@@ -2,8 +2,9 @@
 //! (paths, colliders in f64 world space) from which each substep's small inputs are made.
 //!
 //! The topology is a fixed 12-neighbour stencil, so there is no constraint list: a constraint is
-//! a (particle, direction) pair whose `alive` bit is set, its rest length is the spacing times the
-//! offset's length, and both ends hold the bit (the mask is kept symmetric).
+//! a (particle, direction) pair whose `alive` bit is set, its rest length is the length of the
+//! offset scaled by the spacing of each axis ([`rest_length`]), and both ends hold the bit (the
+//! mask is kept symmetric).
 
 use crate::error::{Error, Result};
 use crate::scene::{self, Keyframe, PinSelect, Plane, Scene, ShapeKind, SolverMethod};
@@ -33,6 +34,21 @@ pub const OFFSETS: [[i32; 2]; DIRS] = [
 #[inline]
 pub const fn dir_type(d: usize) -> usize {
     d / 4
+}
+
+/// Rest length of the constraint in direction `d` on a grid of spacings
+/// `[dx, dy, diagonal, -]` ([`SimParams::spacing`]): the offset's length in metres, so `dx` or
+/// `dy` for a structural link, the diagonal for a shear one, twice `dx` or `dy` for bending.
+#[inline]
+pub fn rest_length(spacing: [f32; 4], d: usize) -> f32 {
+    let [dx, dy, diagonal, _] = spacing;
+    match d >> 1 {
+        0 => dx,
+        1 => dy,
+        2 | 3 => diagonal,
+        4 => 2.0 * dx,
+        _ => 2.0 * dy,
+    }
 }
 
 /// "No index" marker in u32 index buffers (`pin_group`, `tether_anchor`).
@@ -85,8 +101,9 @@ gpgpu_core::host_struct! {
         pub stiffness: [f32; 4],
         /// XPBD `compliance / h^2` per type; negative: that type uses `stiffness` (PBD).
         pub alpha: [f32; 4],
-        /// Rest length per type: spacing * (1, sqrt 2, 2); w: spacing.
-        pub rest_length: [f32; 4],
+        /// Rest spacing along grid x and grid y and the cell's diagonal, m; w: 0. Rest lengths
+        /// per direction come from it ([`rest_length`]).
+        pub spacing: [f32; 4],
         /// xyz: mean wind velocity, m/s.
         pub wind: [f32; 4],
         /// drag, lift, turbulence amplitude, -.
@@ -190,7 +207,8 @@ pub(crate) struct Wind {
 pub struct Cloth {
     pub width: u32,
     pub height: u32,
-    pub spacing: f32,
+    /// Rest spacing along grid x and grid y, m.
+    pub spacing: [f32; 2],
     /// World position of the local origin, f64. World = origin + local.
     pub origin: [f64; 3],
     pub pos: Vec<[f32; 4]>,
@@ -215,7 +233,7 @@ impl Cloth {
         let c = &scene.cloth;
         let (w, h) = (c.width as usize, c.height as usize);
         let n = w * h;
-        let s = c.spacing;
+        let [sx, sy] = c.spacing_xy();
         let hw = (w as f32 - 1.0) * 0.5;
         let hh = (h as f32 - 1.0) * 0.5;
 
@@ -233,8 +251,8 @@ impl Cloth {
         let mut rest = Vec::with_capacity(n);
         for y in 0..h {
             for x in 0..w {
-                let u = (x as f32 - hw) * s;
-                let v = (y as f32 - hh) * s;
+                let u = (x as f32 - hw) * sx;
+                let v = (y as f32 - hh) * sy;
                 let p = match c.plane {
                     Plane::Horizontal => [u, 0.0, v],
                     Plane::Vertical => [u, -v, 0.0],
@@ -334,7 +352,7 @@ impl Cloth {
                             .is_some_and(|p| p.release_time.is_none())
                 })
                 .collect();
-            nearest_seed(w, h, &seeds, s)
+            nearest_seed(w, h, &seeds, [sx, sy])
         } else {
             (vec![NONE; n], vec![0.0; n])
         };
@@ -345,7 +363,7 @@ impl Cloth {
         let mut cloth = Cloth {
             width: c.width,
             height: c.height,
-            spacing: s,
+            spacing: [sx, sy],
             origin: c.origin,
             pos: rest.clone(),
             prev: vec![[0.0; 4]; n],
@@ -439,6 +457,12 @@ impl Cloth {
             }
         }
         Ok(())
+    }
+
+    /// [`SimParams::spacing`]: the spacing along grid x and y and the cell's diagonal.
+    pub fn spacing4(&self) -> [f32; 4] {
+        let [dx, dy] = self.spacing;
+        [dx, dy, (dx as f64).hypot(dy as f64) as f32, 0.0]
     }
 
     /// Number of particles.
@@ -619,12 +643,7 @@ impl Cloth {
                 0.0,
             ],
             alpha: [-1.0; 4],
-            rest_length: [
-                self.spacing,
-                self.spacing * std::f32::consts::SQRT_2,
-                self.spacing * 2.0,
-                self.spacing,
-            ],
+            spacing: self.spacing4(),
             limits: [
                 cs.stretch_limit.unwrap_or(-1.0),
                 sc.tearing.as_ref().map_or(-1.0, |t| t.threshold),
@@ -783,13 +802,23 @@ fn host_collider(c: &scene::ColliderSpec) -> HostCollider {
     }
 }
 
-/// Exact nearest seed by straight-line grid distance (Felzenszwalb-Huttenlocher separable
-/// distance transform, tracking the argmin). O(N), so tethers are affordable at 2048^2.
-/// Returns (anchor index or NONE, distance in metres); seeds themselves get NONE.
-fn nearest_seed(w: usize, h: usize, seed: &[bool], spacing: f32) -> (Vec<u32>, Vec<f32>) {
+/// Exact nearest seed by straight-line rest distance (Felzenszwalb-Huttenlocher separable
+/// distance transform, tracking the argmin), with the spacing `[dx, dy]` of each axis. O(N), so
+/// tethers are affordable at 2048^2. Returns (anchor index or NONE, distance in metres); seeds
+/// themselves get NONE.
+fn nearest_seed(w: usize, h: usize, seed: &[bool], spacing: [f32; 2]) -> (Vec<u32>, Vec<f32>) {
     let n = w * h;
     const INF: f64 = 1e30;
-    // Pass 1, columns: squared vertical distance to the nearest seed in the same column.
+    let [sx, sy] = spacing.map(|s| s as f64);
+    // Squared weights of the axes in the search. A zero spacing makes every distance along its
+    // axis zero and the envelope degenerate: then the grid distance picks the anchor (any seed is
+    // a valid anchor; its distance below is the true one).
+    let (ax, ay) = if sx > 0.0 && sy > 0.0 {
+        (sx * sx, sy * sy)
+    } else {
+        (1.0, 1.0)
+    };
+    // Pass 1, columns: weighted squared vertical distance to the nearest seed in the column.
     let mut g = vec![INF; n];
     let mut gy = vec![usize::MAX; n];
     for x in 0..w {
@@ -799,7 +828,7 @@ fn nearest_seed(w: usize, h: usize, seed: &[bool], spacing: f32) -> (Vec<u32>, V
                 last = Some(y);
             }
             if let Some(l) = last {
-                g[y * w + x] = ((y - l) * (y - l)) as f64;
+                g[y * w + x] = ((y - l) * (y - l)) as f64 * ay;
                 gy[y * w + x] = l;
             }
         }
@@ -809,7 +838,7 @@ fn nearest_seed(w: usize, h: usize, seed: &[bool], spacing: f32) -> (Vec<u32>, V
                 next = Some(y);
             }
             if let Some(nx) = next {
-                let d = ((nx - y) * (nx - y)) as f64;
+                let d = ((nx - y) * (nx - y)) as f64 * ay;
                 if d < g[y * w + x] {
                     g[y * w + x] = d;
                     gy[y * w + x] = nx;
@@ -817,7 +846,7 @@ fn nearest_seed(w: usize, h: usize, seed: &[bool], spacing: f32) -> (Vec<u32>, V
             }
         }
     }
-    // Pass 2, rows: lower envelope of parabolas (x - q)^2 + g(q).
+    // Pass 2, rows: lower envelope of parabolas ax (x - q)^2 + g(q).
     let mut anchor = vec![NONE; n];
     let mut dist = vec![0.0f32; n];
     let mut v = vec![0usize; w];
@@ -838,8 +867,8 @@ fn nearest_seed(w: usize, h: usize, seed: &[bool], spacing: f32) -> (Vec<u32>, V
                     break;
                 }
                 let p = v[k as usize];
-                let s = ((f(q) + (q * q) as f64) - (f(p) + (p * p) as f64))
-                    / (2.0 * (q as f64 - p as f64));
+                let s = ((f(q) + ax * (q * q) as f64) - (f(p) + ax * (p * p) as f64))
+                    / (2.0 * ax * (q as f64 - p as f64));
                 if s <= z[k as usize] {
                     k -= 1;
                     continue;
@@ -864,10 +893,10 @@ fn nearest_seed(w: usize, h: usize, seed: &[bool], spacing: f32) -> (Vec<u32>, V
             if seed[i] {
                 continue;
             }
-            let d2 = (x as f64 - q as f64).powi(2) + f(q);
-            let ay = gy[y * w + q];
-            anchor[i] = (ay * w + q) as u32;
-            dist[i] = (d2.sqrt() * spacing as f64) as f32;
+            let qy = gy[y * w + q];
+            anchor[i] = (qy * w + q) as u32;
+            let (ex, ey) = ((x as f64 - q as f64) * sx, (y as f64 - qy as f64) * sy);
+            dist[i] = (ex * ex + ey * ey).sqrt() as f32;
         }
     }
     (anchor, dist)
@@ -932,24 +961,63 @@ mod tests {
         for &(x, y) in &[(0, 0), (12, 0), (6, 5), (3, 8)] {
             seed[y * w + x] = true;
         }
-        let (a, d) = nearest_seed(w, h, &seed, 0.5);
-        for y in 0..h {
-            for x in 0..w {
-                let i = y * w + x;
-                if seed[i] {
-                    assert_eq!(a[i], NONE);
+        // Square cells, and cells 4 times taller than wide (where the nearest seed in metres is
+        // not the nearest in grid steps).
+        for spacing in [[0.5, 0.5], [0.1, 0.4]] {
+            let (a, d) = nearest_seed(w, h, &seed, spacing);
+            let metres = |j: usize, x: usize, y: usize| {
+                let ex = ((j % w) as f64 - x as f64) * spacing[0] as f64;
+                let ey = ((j / w) as f64 - y as f64) * spacing[1] as f64;
+                (ex * ex + ey * ey).sqrt()
+            };
+            for y in 0..h {
+                for x in 0..w {
+                    let i = y * w + x;
+                    if seed[i] {
+                        assert_eq!(a[i], NONE);
+                        continue;
+                    }
+                    let best = (0..w * h)
+                        .filter(|&j| seed[j])
+                        .map(|j| metres(j, x, y))
+                        .fold(f64::INFINITY, f64::min);
+                    let at = format!("at ({x},{y}), spacing {spacing:?}");
+                    assert!((d[i] as f64 - best).abs() < 1e-5, "{at}");
+                    let j = a[i] as usize;
+                    assert!(seed[j], "{at}");
+                    assert!((metres(j, x, y) - best).abs() < 1e-5, "{at}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn rest_lengths_are_the_rest_distances_with_a_spacing_per_axis() {
+        let mut s = Scene::minimal(5, 4);
+        s.cloth.spacing = 0.1;
+        s.cloth.spacing_y = Some(0.25);
+        let c = Cloth::build(&s).unwrap();
+        // The extent in metres: 4 x 0.1 across, 3 x 0.25 down.
+        let (a, b) = (c.rest[0], c.rest[c.len() - 1]);
+        assert!((b[0] - a[0] - 0.4).abs() < 1e-6 && (b[2] - a[2] - 0.75).abs() < 1e-6);
+        let (w, h) = (c.width as usize, c.height as usize);
+        for i in 0..c.len() {
+            for (d, o) in OFFSETS.iter().enumerate() {
+                if c.alive[i] & (1 << d) == 0 {
                     continue;
                 }
-                let best = (0..w * h)
-                    .filter(|&j| seed[j])
-                    .map(|j| {
-                        let (sx, sy) = ((j % w) as f64, (j / w) as f64);
-                        ((sx - x as f64).powi(2) + (sy - y as f64).powi(2)).sqrt()
-                    })
-                    .fold(f64::INFINITY, f64::min);
-                assert!((d[i] as f64 - best * 0.5).abs() < 1e-5, "at ({x},{y})");
-                let j = a[i] as usize;
-                assert!(seed[j]);
+                let (x, y) = ((i % w) as i32 + o[0], (i / w) as i32 + o[1]);
+                assert!(x >= 0 && y >= 0 && (x as usize) < w && (y as usize) < h);
+                let j = y as usize * w + x as usize;
+                let r = (0..3)
+                    .map(|k| (c.rest[j][k] - c.rest[i][k]).powi(2))
+                    .sum::<f32>()
+                    .sqrt();
+                let want = rest_length(c.spacing4(), d);
+                assert!(
+                    (r - want).abs() < 1e-6,
+                    "particle {i} dir {d}: {r} vs {want}"
+                );
             }
         }
     }

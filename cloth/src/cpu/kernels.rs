@@ -16,7 +16,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use crate::geometry::{EPS_LEN, EPS_LEN2, collider_sdf, neighbour, v3};
-use crate::model::{DIRS, GpuCollider, NONE, OFFSETS, PinOffset, SimParams, dir_type};
+use crate::model::{DIRS, GpuCollider, NONE, OFFSETS, PinOffset, SimParams, dir_type, rest_length};
 
 /// Below this many items a pass runs on one thread: rayon's fork-join costs more than it saves.
 const PAR_MIN: usize = 1 << 14;
@@ -175,7 +175,7 @@ pub fn wind_cells(
     let inv_h = 1.0 / p.h;
     let wind = v3(p.wind);
     let (drag, lift, amp) = (p.aero[0], p.aero[1], p.aero[2]);
-    let spacing = p.rest_length[3];
+    let [sx, sy, _, _] = p.spacing;
     let turbulent = p.flags & crate::model::flags::TURBULENCE != 0;
     rows(out, cw * 4, |cy, row| {
         for cx in 0..cw {
@@ -187,8 +187,8 @@ pub fn wind_cells(
             let t2 = diag && alive[i11] & (1 << 1) != 0 && alive[i01] & (1 << 3) != 0;
             let mut wv = wind;
             if turbulent {
-                let u = (cx as f32 + 0.5) * spacing;
-                let v = (cy as f32 + 0.5) * spacing;
+                let u = (cx as f32 + 0.5) * sx;
+                let v = (cy as f32 + 0.5) * sy;
                 wv += Vec3::new(
                     amp * (p.turb_phase[0] + p.turb_kx[0] * u + p.turb_ky[0] * v).sin(),
                     amp * (p.turb_phase[1] + p.turb_kx[1] * u + p.turb_ky[1] * v).sin(),
@@ -392,7 +392,7 @@ pub fn jacobi(
                     v3(pj),
                     pj[3],
                     split[j],
-                    p.rest_length[t],
+                    rest_length(p.spacing, d),
                     p.stiffness[t],
                     p.alpha[t],
                     lam,
@@ -441,7 +441,7 @@ pub fn stretch_clamp(p: &SimParams, alive: &[u32], input: &[[f32; 4]], out: &mut
                 let wsum = wi + pj[3];
                 let dv = v3(pj) - xi;
                 let len = dv.length();
-                let max_len = p.rest_length[dir_type(d)] * (1.0 + limit);
+                let max_len = rest_length(p.spacing, d) * (1.0 + limit);
                 if wsum > 0.0 && len > max_len && len > EPS_LEN {
                     sum += dv * (wi * (len - max_len) / (wsum * len));
                     count += 1;
@@ -549,7 +549,7 @@ pub fn colored_batch(
                 v3(pj),
                 pj[3],
                 1.0,
-                p.rest_length[t],
+                rest_length(p.spacing, d),
                 p.stiffness[t],
                 p.alpha[t],
                 lam,
@@ -658,7 +658,7 @@ pub fn tear_mark(p: &SimParams, pos: &[[f32; 4]], alive: &[u32], marks: &mut [u3
                 let Some(j) = neighbour(x, y, d, w, h) else {
                     continue;
                 };
-                let rest = p.rest_length[dir_type(d)];
+                let rest = rest_length(p.spacing, d);
                 if rest <= 0.0 {
                     continue;
                 }
@@ -824,7 +824,7 @@ mod tests {
                                 v3(bb),
                                 bb[3],
                                 1.0,
-                                p.rest_length[t],
+                                rest_length(p.spacing, d),
                                 p.stiffness[t],
                                 p.alpha[t],
                                 li,

@@ -78,7 +78,6 @@ pub struct GpuSolver {
     last: FrameMetrics,
 }
 
-
 impl GpuSolver {
     /// Validates the scene, builds the cloth and uploads it (knobs from `GPGPU_CLOTH_TUNING`).
     pub fn new(gpu: &Gpu, scene: &Scene) -> Result<GpuSolver> {

@@ -54,10 +54,15 @@ pub struct ClothSpec {
     pub width: u32,
     /// Particles along grid y, `1..=2048`.
     pub height: u32,
-    /// Rest distance between neighbouring particles, metres. 0 is allowed (all constraints have
-    /// zero rest length) and must not produce NaN.
+    /// Rest distance between neighbouring particles along grid x (and along grid y too unless
+    /// `spacing_y` is given), metres. 0 is allowed (all constraints have zero rest length) and
+    /// must not produce NaN.
     #[serde(default = "default_spacing")]
     pub spacing: f32,
+    /// Rest distance between neighbouring rows (along grid y), metres; absent: `spacing`.
+    /// [`Scene::resize`] sets it when a new grid has another aspect ratio than the old.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub spacing_y: Option<f32>,
     /// Total mass of the cloth in kg, shared equally by the particles (before `particle_mass`).
     #[serde(default = "default_mass")]
     pub mass: f32,
@@ -376,6 +381,7 @@ impl Scene {
                 width,
                 height,
                 spacing: default_spacing(),
+                spacing_y: None,
                 mass: default_mass(),
                 plane: Plane::default(),
                 origin: [0.0; 3],
@@ -393,19 +399,40 @@ impl Scene {
         }
     }
 
-    /// Change the grid size, keeping the cloth's physical width (its height when `width` is 1)
-    /// and total mass, so a scene can be run at several resolutions.
+    /// Change the grid size, keeping the cloth's physical extent along each axis and its total
+    /// mass (so its mass per area too), so a scene can be run at several resolutions: the
+    /// spacing follows per axis. An axis of one particle has no extent; its spacing stays.
     pub fn resize(&mut self, width: u32, height: u32) {
-        let (old, new) = if self.cloth.width > 1 && width > 1 {
-            (self.cloth.width, width)
-        } else {
-            (self.cloth.height, height)
+        let [dx, dy] = self.cloth.spacing_xy();
+        let keep = |d: f32, old: u32, new: u32| {
+            if old > 1 && new > 1 {
+                // In f64, so that a round trip to the old size gives back the old spacing.
+                (d as f64 * (old - 1) as f64 / (new - 1) as f64) as f32
+            } else {
+                d
+            }
         };
-        if old > 1 && new > 1 {
-            self.cloth.spacing *= (old - 1) as f32 / (new - 1) as f32;
-        }
+        let (dx, dy) = (
+            keep(dx, self.cloth.width, width),
+            keep(dy, self.cloth.height, height),
+        );
         self.cloth.width = width;
         self.cloth.height = height;
+        // A rope has the spacing of its one axis only, which `spacing` then holds.
+        if width == 1 || height == 1 {
+            self.cloth.spacing = if width == 1 { dy } else { dx };
+            self.cloth.spacing_y = None;
+        } else {
+            self.cloth.spacing = dx;
+            self.cloth.spacing_y = (dy != dx).then_some(dy);
+        }
+    }
+}
+
+impl ClothSpec {
+    /// Rest spacing along grid x and grid y, metres.
+    pub fn spacing_xy(&self) -> [f32; 2] {
+        [self.spacing, self.spacing_y.unwrap_or(self.spacing)]
     }
 }
 

@@ -172,11 +172,45 @@ fn paths_interpolate_and_hold() {
 }
 
 #[test]
-fn resize_keeps_the_width_in_metres() {
-    let mut s = Scene::builtin("drape").unwrap();
-    let before = s.cloth.spacing * (s.cloth.width - 1) as f32;
-    s.resize(16, 16);
-    s.validate().unwrap();
-    let after = s.cloth.spacing * 15.0;
-    assert!((before - after).abs() < 1e-5);
+fn resize_keeps_the_extent_of_each_axis_and_the_mass() {
+    let extent = |c: &ClothSpec| {
+        let [dx, dy] = c.spacing_xy();
+        [dx * (c.width - 1) as f32, dy * (c.height - 1) as f32]
+    };
+    // A square grid for the 3:2 flag, a tall one for the square drape, a rope.
+    for (name, w, h) in [("flag", 64, 64), ("drape", 16, 40), ("hang", 9, 30)] {
+        let mut s = Scene::builtin(name).unwrap();
+        let (before, mass) = (extent(&s.cloth), s.cloth.mass);
+        s.resize(w, h);
+        s.validate().unwrap();
+        let after = extent(&s.cloth);
+        for k in 0..2 {
+            assert!(
+                (before[k] - after[k]).abs() < 1e-5,
+                "{name}: {before:?} -> {after:?}"
+            );
+        }
+        assert_eq!(s.cloth.mass, mass, "{name}");
+        // The spacing per axis survives a round trip through TOML, and back at the old size the
+        // old spacing comes back (to f32 rounding).
+        let again = Scene::from_toml_str(&s.to_toml().unwrap()).unwrap();
+        assert_eq!(again.cloth.spacing_xy(), s.cloth.spacing_xy(), "{name}");
+        let old = Scene::builtin(name).unwrap();
+        s.resize(old.cloth.width, old.cloth.height);
+        let (a, b) = (s.cloth.spacing_xy(), old.cloth.spacing_xy());
+        assert!(
+            (0..2).all(|k| (a[k] - b[k]).abs() <= 1e-6 * b[k]),
+            "{name}: {a:?} {b:?}"
+        );
+    }
+    let mut rope = Scene::minimal(1, 41);
+    rope.cloth.spacing = 0.025;
+    rope.resize(1, 81);
+    assert_eq!(rope.cloth.spacing_xy(), [0.0125, 0.0125]);
+}
+
+#[test]
+fn spacing_y_is_checked() {
+    let (line, key, msg) = scene_err(&format!("{GRID}spacing_y = -1.0\n"));
+    assert_eq!((line, key.as_str()), (Some(4), "cloth.spacing_y"), "{msg}");
 }

@@ -72,6 +72,9 @@ impl Scene {
             });
         }
         range_f32(&[K("cloth"), K("spacing")], c.spacing, 0.0, 1e3)?;
+        if let Some(v) = c.spacing_y {
+            range_f32(&[K("cloth"), K("spacing_y")], v, 0.0, 1e3)?;
+        }
         pos_f32(&[K("cloth"), K("mass")], c.mass, 1e9)?;
         vec_f64(&[K("cloth"), K("origin")], &c.origin, 1e9)?;
         for (i, m) in c.particle_mass.iter().enumerate() {

@@ -82,7 +82,7 @@ fn metrics_partial(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroup
             if (m & (1u << d)) == 0u { continue; }
             a[15] += 1.0;
             let t = d >> 2u;
-            let r = p.rest_length[t];
+            let r = rest_len(p.spacing, d);
             if r <= 0.0 { continue; }
             let j = neighbour(x, y, d, w, hh);
             if j == NONE { continue; }

@@ -63,9 +63,8 @@ fn wind_cells(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nw
     let t2 = diag && (alive[i11] & (1u << 1u)) != 0u && (alive[i01] & (1u << 3u)) != 0u;
     var wv = p.wind.xyz;
     if TURBULENCE {
-        let sp = p.rest_length.w;
-        let u = (f32(cx) + 0.5) * sp;
-        let v = (f32(cy) + 0.5) * sp;
+        let u = (f32(cx) + 0.5) * p.spacing.x;
+        let v = (f32(cy) + 0.5) * p.spacing.y;
         let amp = p.aero.z;
         wv += amp * sin(p.turb_phase.xyz + p.turb_kx.xyz * u + p.turb_ky.xyz * v);
     }
@@ -274,11 +273,11 @@ fn tile_correction(d: u32, ox: i32, oy: i32, m: u32, c: u32, i: u32, pi: vec4<f3
     if !XPBD && !STRETCH {
         // No branch: a dead constraint's slot may hold anything (workgroup memory is not
         // zeroed), and the one select drops it.
-        return pbd_correction(pi.xyz, pi.w, kwi, pj.xyz, pj.w, p.rest_length[t], p.stiffness[t],
+        return pbd_correction(pi.xyz, pi.w, kwi, pj.xyz, pj.w, rest_len(p.spacing, d), p.stiffness[t],
                               p.omega, (m & (1u << d)) != 0u);
     }
     if (m & (1u << d)) == 0u { return vec3<f32>(0.0); }
-    let cr = correction(pi.xyz, pi.w, kwi, pj.xyz, pj.w, p.rest_length[t], p.stiffness[t],
+    let cr = correction(pi.xyz, pi.w, kwi, pj.xyz, pj.w, rest_len(p.spacing, d), p.stiffness[t],
                         p.alpha[t], 0.0, p.limits.x, p.omega);
     if XPBD && p.alpha[t] >= 0.0 { lambda[i * DIRS + d] = cr.w; }
     return cr.xyz;
@@ -365,7 +364,7 @@ fn jacobi_sum(i: u32, pi: vec4<f32>) -> vec3<f32> {
         let t = d >> 2u;
         var lam = 0.0;
         if XPBD { lam = lambda[i * DIRS + d]; }
-        let c = correction(pi.xyz, pi.w, ki * pi.w, pj.xyz, split[j] * pj.w, p.rest_length[t],
+        let c = correction(pi.xyz, pi.w, ki * pi.w, pj.xyz, split[j] * pj.w, rest_len(p.spacing, d),
                            p.stiffness[t], p.alpha[t], lam, p.limits.x, p.omega);
         if XPBD && p.alpha[t] >= 0.0 { lambda[i * DIRS + d] = lam + c.w; }
         sum += c.xyz;
@@ -431,7 +430,7 @@ fn colored(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: 
     let t = d >> 2u;
     var lam = 0.0;
     if XPBD { lam = lambda[i * DIRS + dir]; }
-    let c = correction(pi.xyz, wi, wi, pj.xyz, pj.w, p.rest_length[t], p.stiffness[t], p.alpha[t],
+    let c = correction(pi.xyz, wi, wi, pj.xyz, pj.w, rest_len(p.spacing, d), p.stiffness[t], p.alpha[t],
                        lam, p.limits.x, 1.0);
     if XPBD && p.alpha[t] >= 0.0 { lambda[i * DIRS + dir] = lam + c.w; }
     pos_out[i] = vec4<f32>(pi.xyz + c.xyz, wi);
@@ -461,7 +460,7 @@ fn stretch_clamp(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups)
         let wsum = wi + pj.w;
         let dv = pj.xyz - pi.xyz;
         let len = length(dv);
-        let max_len = p.rest_length[d >> 2u] * (1.0 + limit);
+        let max_len = rest_len(p.spacing, d) * (1.0 + limit);
         if wsum > 0.0 && len > max_len && len > EPS_LEN {
             sum += dv * (wi * (len - max_len) / (wsum * len));
             count += 1u;
@@ -537,7 +536,7 @@ fn tear_mark(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg
         if (m & (1u << d)) == 0u { continue; }
         let j = neighbour(x, y, d, w, p.height);
         if j == NONE { continue; }
-        let r = p.rest_length[d >> 2u];
+        let r = rest_len(p.spacing, d);
         if r <= 0.0 { continue; }
         let strain = (length(pos_in[j].xyz - xi) - r) / r;
         if strain > best_strain {

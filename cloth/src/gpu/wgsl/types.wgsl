@@ -7,7 +7,7 @@ struct SimParams {
     gravity: vec4<f32>,
     stiffness: vec4<f32>,
     alpha: vec4<f32>,
-    rest_length: vec4<f32>,
+    spacing: vec4<f32>,
     wind: vec4<f32>,
     aero: vec4<f32>,
     turb_phase: vec4<f32>,
@@ -42,6 +42,15 @@ fn dir_offset(d: u32) -> vec2<i32> {
     let m = select(1, 2, t == 2u) * s;
     if k < 2u { return vec2<i32>(m, 0); }
     return vec2<i32>(0, m);
+}
+
+// Rest length of the constraint in direction d on a grid of spacings s = (dx, dy, diagonal, -):
+// dx or dy structural, the diagonal shear, twice dx or dy bending.
+fn rest_len(s: vec4<f32>, d: u32) -> f32 {
+    let t = d >> 2u;
+    if t == 1u { return s.z; }
+    let a = select(s.x, s.y, (d & 2u) != 0u);
+    return select(a, 2.0 * a, t == 2u);
 }
 
 // Neighbour index in direction d, or NONE outside the grid.
