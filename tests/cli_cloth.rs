@@ -72,6 +72,62 @@ fn a_run_writes_meshes_stats_images_and_a_summary() {
 }
 
 #[test]
+fn the_summary_says_plainly_when_the_cloth_ends_over_its_stretch_limit() {
+    let d = TempDir::new("limit");
+    // A sheet hanging from its top corners stretches more than 0.1% at once, and less than 50%.
+    for (limit, says) in [
+        ("0.001", "limit        OVER: the cloth ends stretched by"),
+        (
+            "0.5",
+            "limit        within its stretch limit 0.5 in every frame",
+        ),
+    ] {
+        let scene = d.path(&format!("limit {limit}.toml"));
+        std::fs::write(
+            &scene,
+            format!(
+                "[cloth]\nwidth = 6\nheight = 6\nplane = \"vertical\"\n\n[constraints]\n\
+                 stretch_limit = {limit}\n\n[[pins]]\nselect = \"top_corners\"\n"
+            ),
+        )
+        .unwrap();
+        let out = d.path(&format!("out {limit}"));
+        let args = [
+            "cloth",
+            p(&scene),
+            "--frames",
+            "5",
+            "--cpu",
+            "--out",
+            p(&out),
+        ];
+        let summary = ok(&gpgpu(&args));
+        assert!(summary.contains(says), "{says:?} not in {summary}");
+        if limit == "0.001" {
+            assert!(
+                summary.contains("over its stretch limit 0.001 (over it in 5 of 5 frames)"),
+                "{summary}"
+            );
+        }
+    }
+    // A scene without a stretch limit has no such line.
+    let out = d.path("out none");
+    let summary = ok(&gpgpu(&[
+        "cloth",
+        "--scene",
+        "hang",
+        "--size",
+        "6x6",
+        "--frames",
+        "2",
+        "--cpu",
+        "--out",
+        p(&out),
+    ]));
+    assert!(!summary.contains("limit "), "{summary}");
+}
+
+#[test]
 fn the_default_path_runs_the_gpu_solver() {
     let d = TempDir::new("gpu");
     let out = d.path("out");

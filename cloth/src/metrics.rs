@@ -45,10 +45,20 @@ pub struct FrameMetrics {
     pub sleeping: bool,
 }
 
+/// Strain within this of a stretch limit counts as at it: the clamp projects a link onto the
+/// limit, up to rounding.
+pub const LIMIT_TOLERANCE: f32 = 1e-4;
+
 impl FrameMetrics {
     /// The largest strain over all types.
     pub fn max_strain(&self) -> f32 {
         self.strain.iter().map(|s| s.max).fold(0.0, f32::max)
+    }
+
+    /// Whether some constraint ends this frame stretched past `limit` (by more than
+    /// [`LIMIT_TOLERANCE`]).
+    pub fn over_stretch_limit(&self, limit: f32) -> bool {
+        self.max_strain() > limit + LIMIT_TOLERANCE
     }
 
     /// Column names of [`FrameMetrics::csv_row`].

@@ -223,6 +223,8 @@ fn sleeping_is_decided_on_the_gpu_like_the_cpu() {
     // hang comes to rest and sleeps; both solvers must skip exactly the same frames.
     let mut s = small("hang", 8, 8);
     s.physics.damping = 4.0;
+    // Hung from the start rather than swinging down, so it comes to rest within the frames.
+    s.cloth.plane = cloth::scene::Plane::Vertical;
     let frames = 240;
     let mut c = CpuSolver::new(&s).unwrap();
     let mut g = GpuSolver::new(gpu(), &s).unwrap();

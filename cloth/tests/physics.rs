@@ -275,10 +275,12 @@ fn stiffness_zero_is_free_fall_and_one_holds() {
         assert!((x0[i][1] - x1[i][1] - expect).abs() < 5e-4, "particle {i}");
     }
 
-    // Stiffness 1, coloured: a hanging sheet stretches by under 2%.
+    // Stiffness 1, coloured: a hanging sheet stretches by under 2% (hung from the start, not
+    // swinging down as the scene does).
     let mut scene = Scene::builtin("hang").unwrap();
     scene.resize(12, 12);
     scene.sleep = None;
+    scene.cloth.plane = Plane::Vertical;
     scene.solver.method = SolverMethod::Colored;
     let mut s = CpuSolver::new(&scene).unwrap();
     let m = run(&mut s, 120);
@@ -435,10 +437,12 @@ fn hanging_rope_matches_the_catenary() {
 
 #[test]
 fn ten_thousand_steps_of_hang_keep_energy_bounded() {
+    // Hung from the start: the settling time below is that of a sheet hanging at rest.
     let mut scene = Scene::builtin("hang").unwrap();
     scene.resize(8, 8);
     scene.sleep = None;
     scene.solver.substeps = 8;
+    scene.cloth.plane = Plane::Vertical;
     let mut s = CpuSolver::new(&scene).unwrap();
     let e0 = energy(&s);
     let mut e_max = e0;

@@ -127,6 +127,9 @@ impl Images {
 struct Totals {
     peak_strain: (f32, u64),
     peak_penetration: f32,
+    /// The scene's stretch limit, and the frames that ended over it.
+    stretch_limit: Option<f32>,
+    frames_over: u64,
     last: Option<FrameMetrics>,
 }
 
@@ -136,7 +139,30 @@ impl Totals {
             self.peak_strain = (m.max_strain(), m.frame);
         }
         self.peak_penetration = self.peak_penetration.max(m.max_penetration);
+        if self.stretch_limit.is_some_and(|l| m.over_stretch_limit(l)) {
+            self.frames_over += 1;
+        }
         self.last = Some(m.clone());
+    }
+
+    /// What the summary says of the stretch limit: plainly when the run ends over it.
+    fn limit_line(&self, frames: u64) -> Option<String> {
+        let (limit, m) = (self.stretch_limit?, self.last.as_ref()?);
+        let over = self.frames_over;
+        Some(if m.over_stretch_limit(limit) {
+            format!(
+                "OVER: the cloth ends stretched by {:.4}, over its stretch limit {limit} (over it \
+                 in {over} of {frames} frames); raise solver.substeps or solver.iterations, or \
+                 set constraints.tethers",
+                m.max_strain()
+            )
+        } else if over > 0 {
+            format!(
+                "within its stretch limit {limit} at the end; over it in {over} of {frames} frames"
+            )
+        } else {
+            format!("within its stretch limit {limit} in every frame")
+        })
     }
 }
 
@@ -201,7 +227,10 @@ pub fn run(a: RunArgs) -> CliResult {
     }
 
     let mut stats = StatsWriter::create(out.join("stats.csv"), overwrite)?;
-    let mut totals = Totals::default();
+    let mut totals = Totals {
+        stretch_limit: scene.constraints.stretch_limit,
+        ..Totals::default()
+    };
     let mut meshes = 0u64;
     let mut last_mesh = None;
     let mut stepping = Duration::ZERO;
@@ -369,6 +398,9 @@ stopped at frame {f} of {frames}; stats.csv and {meshes} mesh frames written so 
                 m.strain[2].max
             ),
         );
+        if let Some(l) = totals.limit_line(f) {
+            line("limit", l);
+        }
         line(
             "energy",
             format!("{:.4e} J kinetic at the end", m.kinetic_energy),
