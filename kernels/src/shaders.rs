@@ -75,6 +75,33 @@ pub static SHADERS: ShaderLib = ShaderLib {
             "stencil/stencil4.wgsl",
             include_str!("stencil/wgsl/stencil4.wgsl"),
         ),
+        (
+            "histogram/histogram.wgsl",
+            include_str!("histogram/wgsl/histogram.wgsl"),
+        ),
+        (
+            "segmented/runs.wgsl",
+            include_str!("segmented/wgsl/runs.wgsl"),
+        ),
+        (
+            "segmented/reduce_by_key.wgsl",
+            include_str!("segmented/wgsl/reduce_by_key.wgsl"),
+        ),
+        ("hash/grid.wgsl", include_str!("hash/wgsl/grid.wgsl")),
+        (
+            "hash/neighbors.wgsl",
+            include_str!("hash/wgsl/neighbors.wgsl"),
+        ),
+        ("sort/keys.wgsl", include_str!("sort/wgsl/keys.wgsl")),
+        ("sort/sort.wgsl", include_str!("sort/wgsl/sort.wgsl")),
+        (
+            "sort/rank_subgroup.wgsl",
+            include_str!("sort/wgsl/rank_subgroup.wgsl"),
+        ),
+        (
+            "sort/rank_tree.wgsl",
+            include_str!("sort/wgsl/rank_tree.wgsl"),
+        ),
         ("edt/common.wgsl", include_str!("edt/wgsl/common.wgsl")),
         (
             "edt/nearest1d.wgsl",
