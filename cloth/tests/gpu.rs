@@ -138,9 +138,9 @@ fn every_pass_plan_matches_the_cpu_twin() {
     s.solver.method = cloth::SolverMethod::Colored;
     s.solver.substeps = 3;
     s.constraints.stretch_limit = Some(0.1);
-    // Square cells: with the resized grid's tall ones the sheet folds on the sphere within these
-    // frames, where contact amplifies rounding past the tolerance (cells of two shapes are
-    // checked in `every_builtin_scene_matches_the_cpu_twin`).
+    // Square cells: on the resized grid's tall ones this case's contact with the sphere takes
+    // the two solvers' rounding differences to about the tolerance within these frames (cells of
+    // two shapes are checked in `every_builtin_scene_matches_the_cpu_twin`).
     s.cloth.spacing_y = None;
     check("drape coloured, 3 substeps, stretch limit", &s);
     let mut s = small("curtain", 8, 7);
