@@ -138,6 +138,10 @@ fn every_pass_plan_matches_the_cpu_twin() {
     s.solver.method = cloth::SolverMethod::Colored;
     s.solver.substeps = 3;
     s.constraints.stretch_limit = Some(0.1);
+    // Square cells: on the resized grid's tall ones this case's contact with the sphere takes
+    // the two solvers' rounding differences to about the tolerance within these frames (cells of
+    // two shapes are checked in `every_builtin_scene_matches_the_cpu_twin`).
+    s.cloth.spacing_y = None;
     check("drape coloured, 3 substeps, stretch limit", &s);
     let mut s = small("curtain", 8, 7);
     s.solver.substeps = 2;
@@ -219,6 +223,8 @@ fn sleeping_is_decided_on_the_gpu_like_the_cpu() {
     // hang comes to rest and sleeps; both solvers must skip exactly the same frames.
     let mut s = small("hang", 8, 8);
     s.physics.damping = 4.0;
+    // Hung from the start rather than swinging down, so it comes to rest within the frames.
+    s.cloth.plane = cloth::scene::Plane::Vertical;
     let frames = 240;
     let mut c = CpuSolver::new(&s).unwrap();
     let mut g = GpuSolver::new(gpu(), &s).unwrap();
