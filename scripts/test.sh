@@ -45,6 +45,7 @@ gl tests/core.rs .
 gl kernels/src/lib.rs kernels --skip edt
 gl cloth/tests/gpu.rs cloth
 gl distmap/tests/render.rs distmap
+gl distmap/tests/sdf.rs distmap
 
 # The docs of every crate of the workspace; a link to an item that does not exist fails.
 echo "+ cargo doc --workspace --no-deps (broken intra-doc links denied)"

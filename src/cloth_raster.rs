@@ -14,7 +14,7 @@
 use std::io;
 use std::path::Path;
 
-use cloth::model::{GpuCollider, NONE, collider_kind};
+use cloth::model::{GpuCollider, collider_kind};
 use cloth::{Cloth, Mesh};
 use glam::{DVec3, Vec3};
 use gpgpu_core::fsutil::Overwrite;
@@ -79,8 +79,6 @@ fn v3(p: [f32; 4]) -> DVec3 {
 struct Bounds {
     lo: DVec3,
     hi: DVec3,
-    /// Height of the highest floor (a plane facing up), if any.
-    floor: f64,
 }
 
 impl Bounds {
@@ -88,7 +86,6 @@ impl Bounds {
         Bounds {
             lo: DVec3::splat(f64::INFINITY),
             hi: DVec3::splat(f64::NEG_INFINITY),
-            floor: f64::NEG_INFINITY,
         }
     }
 
@@ -99,7 +96,7 @@ impl Bounds {
         }
     }
 
-    /// The colliders at time `t`; planes only set the floor, as walls would not bound a view.
+    /// The colliders at time `t`; planes are unbounded and left out.
     fn add_colliders(&mut self, cloth: &Cloth, t: f64) {
         for c in cloth.colliders_at(t, cloth.substep_len()) {
             let center = v3(c.center);
@@ -113,12 +110,7 @@ impl Bounds {
                 }
                 collider_kind::BOX => v3(c.axis),
                 collider_kind::ORIENTED_BOX => DVec3::splat(v3(c.axis).length()),
-                _ => {
-                    if c.axis[1] > 0.7 {
-                        self.floor = self.floor.max(center.y);
-                    }
-                    continue;
-                }
+                _ => continue,
             };
             self.add(center - reach);
             self.add(center + reach);
@@ -132,46 +124,6 @@ impl Bounds {
             (DVec3::splat(-1.0), DVec3::splat(1.0))
         }
     }
-}
-
-/// The local-frame box a run's camera should frame: the cloth at rest and now, its pins along
-/// their paths and the colliders along theirs over `duration` seconds, extended downwards for
-/// the cloth to sag, or to the floor when no pin holds it at the end.
-pub fn scene_bounds(cloth: &Cloth, duration: f64) -> (DVec3, DVec3) {
-    let mut b = Bounds::new();
-    for (r, p) in cloth.rest.iter().zip(&cloth.pos) {
-        b.add(v3(*r));
-        b.add(v3(*p));
-    }
-    let pinned: Vec<(usize, usize)> = (cloth.pin_group.iter().enumerate())
-        .filter(|(_, g)| **g != NONE)
-        .map(|(i, g)| (i, *g as usize))
-        .collect();
-    const SAMPLES: u32 = 16;
-    for k in 0..=SAMPLES {
-        let t = duration.max(0.0) * k as f64 / SAMPLES as f64;
-        let offsets = cloth.pin_offsets_at(t);
-        for &(i, g) in &pinned {
-            if let Some(o) = offsets.get(g) {
-                b.add(v3(cloth.rest[i]) + v3(*o));
-            }
-        }
-        b.add_colliders(cloth, t);
-    }
-    let floor = b.floor;
-    let (mut lo, hi) = b.finish();
-    let held = cloth.pin_offsets_at(duration).iter().any(|o| o[3] > 0.0);
-    if !held && floor.is_finite() {
-        // Nothing holds it at the end: it falls to the floor.
-        lo.y = lo.y.min(floor);
-    } else {
-        let lowest = lo.y;
-        lo.y -= 0.1 * (hi - lo).max_element();
-        if floor.is_finite() && floor < hi.y {
-            lo.y = lo.y.max(floor).min(lowest);
-        }
-    }
-    (lo, hi)
 }
 
 /// The local-frame box of the cloth as it is and the colliders at time `t`.
@@ -625,7 +577,7 @@ mod tests {
     }
 
     fn cam_for(cloth: &Cloth) -> Camera {
-        let (lo, hi) = scene_bounds(cloth, 0.0);
+        let (lo, hi) = state_bounds(cloth, 0.0);
         Camera::framing(lo, hi, 4.0 / 3.0)
     }
 
@@ -771,23 +723,17 @@ mod tests {
     }
 
     #[test]
-    fn bounds_reach_down_to_the_floor_and_cover_colliders() {
+    fn bounds_cover_the_cloth_and_colliders() {
+        // drape: cloth at world y 1.5 (local 0), sphere r 0.5 at world y 0.6 (local -0.9).
         let cloth = Cloth::build(&Scene::builtin("drape").unwrap()).unwrap();
-        let (lo, hi) = scene_bounds(&cloth, 4.0);
-        // drape: cloth at world y 1.5 (local 0), floor at world 0, sphere r 0.5 at y 0.6.
-        assert!((lo.y - -1.5).abs() < 1e-6, "{lo}");
-        assert!(hi.y >= 0.0 && lo.x <= -0.98 && hi.x >= 0.98);
-        let hang = Cloth::build(&Scene::builtin("hang").unwrap()).unwrap();
-        let (lo, hi) = scene_bounds(&hang, 4.0);
-        assert!(lo.y < -0.775 - 0.1 && hi.y >= 0.775, "{lo} {hi}");
-        // Pins let go before the end: the view reaches down to the floor (world 0, local -2).
+        let (lo, hi) = state_bounds(&cloth, 0.0);
+        assert!((lo.y - -1.4).abs() < 1e-6, "{lo}");
+        assert!(hi.y >= 0.0 && lo.x <= -0.98 && hi.x >= 0.98, "{lo} {hi}");
+        // A floor plane is unbounded and does not widen the box.
         let src = "[cloth]\nwidth = 8\nheight = 8\nplane = \"vertical\"\norigin = [0.0, 2.0, 0.0]\n\
-                   [[pins]]\nselect = \"top_row\"\nrelease_time = 1.0\n\
                    [[colliders]]\nshape = \"plane\"\npoint = [0.0, 0.0, 0.0]\nnormal = [0.0, 1.0, 0.0]\n";
-        let released = Cloth::build(&Scene::from_toml_str(src).unwrap()).unwrap();
-        assert_eq!(scene_bounds(&released, 2.0).0.y, -2.0);
-        assert!(scene_bounds(&released, 0.5).0.y > -1.0);
-        let (lo, hi) = state_bounds(&released, 0.0);
+        let c = Cloth::build(&Scene::from_toml_str(src).unwrap()).unwrap();
+        let (lo, hi) = state_bounds(&c, 0.0);
         assert!(lo.y > -0.2 && hi.y < 0.2 && lo.x < -0.17, "{lo} {hi}");
     }
 }

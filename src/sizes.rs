@@ -354,8 +354,8 @@ mod tests {
             ("x=64,x=3", &["twice"]),
             ("x=64,w=3", &["\"w\" is not an axis"]),
             ("x=64,32", &["names no axis"]),
-            ("32,0", &["WIDTH", "1..=2048"]),
-            ("x=4096,y=1", &["WIDTH", "1..=2048"]),
+            ("32,0", &["WIDTH", "from 1 to 2048"]),
+            ("x=4096,y=1", &["WIDTH", "from 1 to 2048"]),
             ("a,b", &["not a size", "HEIGHT,WIDTH"]),
             ("16by9", &["WIDTHxHEIGHT, HEIGHT,WIDTH", "x=WIDTH,y=HEIGHT"]),
         ] {

@@ -220,9 +220,16 @@ fn bad_inputs_fail_with_a_message() {
         "no such file",
     );
 
+    // A float mask is a mask, nonzero the foreground (as SciPy reads one).
     let f = d.join("float.npy");
-    write_npy(&f, &Array2::<f32>::zeros((3, 3)));
-    fails_with(&gpgpu(&["edt", s(&f), "--out", o]), "bool or uint8");
+    let mut fm = Array2::<f64>::zeros((3, 3));
+    fm[[1, 1]] = 0.5;
+    write_npy(&f, &fm);
+    let fout = d.join("float-out.npy");
+    ok(&gpgpu(&["edt", s(&f), "--out", s(&fout)]));
+    let dist = read_f32(&fout);
+    assert_eq!(dist.as_slice().unwrap()[4], 1.0);
+    assert_eq!(dist.iter().filter(|&&v| v == 0.0).count(), 8);
 
     let junk = d.join("junk.npy");
     std::fs::write(&junk, b"not an npy file at all").unwrap();

@@ -718,6 +718,8 @@ fn sleeping_stops_stepping_and_a_moving_collider_wakes_it() {
         frames: 10,
     });
     scene.physics.damping = 3.0;
+    // Hung from the start, so that it comes to rest long before the collider moves.
+    scene.cloth.plane = Plane::Vertical;
     // A sphere far away that starts moving at t = 8 s.
     let mut ball = collider(ShapeKind::Sphere);
     ball.center = Some([0.0, 10.0, 5.0]);
@@ -779,6 +781,7 @@ fn sleeping_stops_stepping_and_a_moving_collider_wakes_it() {
         frames: 10,
     });
     scene.physics.damping = 3.0;
+    scene.cloth.plane = Plane::Vertical;
     let mut s = CpuSolver::new(&scene).unwrap();
     while !s.is_sleeping() && s.frame() < 400 {
         s.step_frame().unwrap();

@@ -184,6 +184,8 @@ fn sleep_row(gpu: &Gpu, n: u32) -> BoxResult<Row> {
     let mut s = Scene::builtin("hang")?;
     s.resize(n, n);
     s.physics.damping = 4.0;
+    // Hung from the start rather than swinging down, so that it comes to rest.
+    s.cloth.plane = cloth::scene::Plane::Vertical;
     let mut g = GpuSolver::new(gpu, &s)?;
     let mut m = Vec::new();
     let mut frames = 0;

@@ -107,7 +107,9 @@ pub fn run(a: SdfArgs) -> CliResult {
     let weld = match a.weld {
         Some(t) if t.is_finite() && t >= 0.0 => Weld::Absolute(t),
         Some(t) => {
-            return Err(format!("--weld {t}: the tolerance must be a distance of 0 or more").into());
+            return Err(
+                format!("--weld {t}: the tolerance must be a distance of 0 or more").into(),
+            );
         }
         None => RepairOptions::default().weld,
     };

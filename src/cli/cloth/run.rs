@@ -8,6 +8,7 @@ use std::time::{Duration, Instant};
 
 use clap::{Args, ValueEnum};
 use cloth::{Cloth, FrameMetrics, Mesh, MeshFormat, Scene, SolverMethod, StatsWriter};
+use glam::DVec3;
 use gpgpu::cloth_raster::{self as raster, Camera, Shot};
 use gpgpu_core::fsutil::{self, Overwrite};
 
@@ -87,9 +88,18 @@ fn is_mesh_frame(name: &str) -> bool {
 }
 
 /// The contact sheet: one fixed camera for all its frames, and the tiles rendered so far.
+/// The contact sheet's frames, kept until the run ends so that one camera frames them all.
 struct Images {
-    camera: Camera,
-    tiles: Vec<(image::RgbImage, String)>,
+    lo: DVec3,
+    hi: DVec3,
+    frames: Vec<SheetFrame>,
+}
+
+struct SheetFrame {
+    mesh: Mesh,
+    colliders: Vec<cloth::model::GpuCollider>,
+    origin: [f64; 3],
+    label: String,
 }
 
 const IMAGE: (u32, u32) = (960, 720);
@@ -109,16 +119,41 @@ fn shot_of<'a>(
 }
 
 impl Images {
+    fn new() -> Self {
+        Images {
+            lo: DVec3::splat(f64::INFINITY),
+            hi: DVec3::splat(f64::NEG_INFINITY),
+            frames: Vec::new(),
+        }
+    }
+
     fn tile(&mut self, cloth: &Cloth, mesh: &Mesh, frame: u64, time: f64) {
-        let colliders = cloth.colliders_at(time, cloth.substep_len());
-        let img = raster::render(
-            &shot_of(cloth, mesh, &colliders),
-            &self.camera,
-            TILE.0,
-            TILE.1,
-            SUPERSAMPLE,
-        );
-        self.tiles.push((img, format!("f{frame} t={time:.2}s")));
+        let (lo, hi) = raster::state_bounds(cloth, time);
+        self.lo = self.lo.min(lo);
+        self.hi = self.hi.max(hi);
+        self.frames.push(SheetFrame {
+            mesh: mesh.clone(),
+            colliders: cloth.colliders_at(time, cloth.substep_len()),
+            origin: cloth.origin,
+            label: format!("f{frame} t={time:.2}s"),
+        });
+    }
+
+    /// The frames drawn from one camera that frames every one of them.
+    fn sheet(&self, aspect: f64) -> image::RgbImage {
+        let camera = Camera::framing(self.lo, self.hi, aspect);
+        let tiles: Vec<(image::RgbImage, String)> = (self.frames.iter())
+            .map(|f| {
+                let shot = Shot {
+                    mesh: &f.mesh,
+                    origin: f.origin,
+                    colliders: &f.colliders,
+                };
+                let img = raster::render(&shot, &camera, TILE.0, TILE.1, SUPERSAMPLE);
+                (img, f.label.clone())
+            })
+            .collect();
+        raster::contact_sheet(&tiles, 3)
     }
 }
 
@@ -213,15 +248,10 @@ pub fn run(a: RunArgs) -> CliResult {
     let interrupted = on_ctrl_c();
 
     let frames = a.frames;
-    let dt = scene.solver.dt;
     let contact = evenly_spaced(frames, 6);
     let cloth0 = solver.sync()?;
-    let bounds = raster::scene_bounds(cloth0, frames as f64 * dt);
     let aspect = IMAGE.0 as f64 / IMAGE.1 as f64;
-    let mut images = Images {
-        camera: Camera::framing(bounds.0, bounds.1, aspect),
-        tiles: Vec::new(),
-    };
+    let mut images = Images::new();
     if contact.first() == Some(&0) {
         images.tile(cloth0, &Mesh::from_cloth(cloth0), 0, 0.0);
     }
@@ -330,7 +360,7 @@ stopped at frame {f} of {frames}; stats.csv and {meshes} mesh frames written so 
     raster::write_png(&out.join("last.png"), &last, overwrite)?;
     raster::write_png(
         &out.join("contact_sheet.png"),
-        &raster::contact_sheet(&images.tiles, 3),
+        &images.sheet(aspect),
         overwrite,
     )?;
     stats.finish()?;

@@ -54,8 +54,8 @@ fn combine(a: u32, b: u32) -> u32 {
         }
         return a + b;
     }
-    let ka = radix_of(a, KIND, false);
-    let kb = radix_of(b, KIND, false);
+    let ka = total_order_of(a, KIND);
+    let kb = total_order_of(b, KIND);
     if OP == 1u {
         return select(a, b, kb < ka);
     }

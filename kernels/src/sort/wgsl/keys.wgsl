@@ -12,14 +12,21 @@ const RADIX_F32: u32 = 2u;
 // The total-order image of -inf: the negative NaNs' images lie below it.
 const F32_ROTATE: u32 = 0x007fffffu;
 
+// The image of the key with bits `k` of type `kind` in its total order (f32 as
+// f32::total_cmp, negative NaNs first), without NumPy's NaN rotation.
+fn total_order_of(k: u32, kind: u32) -> u32 {
+    if kind == RADIX_I32 {
+        return k ^ 0x80000000u;
+    }
+    if kind == RADIX_F32 {
+        return select(k ^ 0x80000000u, ~k, (k >> 31u) == 1u);
+    }
+    return k;
+}
+
 // The image of the key with bits `k` of type `kind`, inverted when `desc`.
 fn radix_of(k: u32, kind: u32, desc: bool) -> u32 {
-    var r = k;
-    if kind == RADIX_I32 {
-        r = k ^ 0x80000000u;
-    } else if kind == RADIX_F32 {
-        r = select(k ^ 0x80000000u, ~k, (k >> 31u) == 1u) - F32_ROTATE;
-    }
+    let r = total_order_of(k, kind) - select(0u, F32_ROTATE, kind == RADIX_F32);
     return select(r, ~r, desc);
 }
 
