@@ -675,7 +675,8 @@ fn edt_masks_of_any_dtype_follow_scipy() {
             }
         })
         .collect();
-    let cases: Vec<(&str, Box<dyn Fn(&std::path::Path)>)> = vec![
+    type Writer<'a> = Box<dyn Fn(&std::path::Path) + 'a>;
+    let cases: Vec<(&str, Writer)> = vec![
         (
             "f64",
             Box::new(|f| {

@@ -1,5 +1,5 @@
 //! Triangle meshes as cloth and distance fields take them: loaded from OBJ, glTF/GLB, PLY and
-//! STL ([`load`]), welded, checked and repaired ([`clean`]), or made by code ([`shapes`]).
+//! STL ([`load()`]), welded, checked and repaired ([`clean`]), or made by code ([`shapes`]).
 //!
 //! A [`Mesh`] is an indexed triangle list in the file's own units. Loading keeps the file's
 //! vertices as they are (a vertex with two UVs on a seam is two vertices) and splits polygons

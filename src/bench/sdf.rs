@@ -5,7 +5,7 @@
 //!
 //! Sizes: voxels along the box's longest side. The mesh of a case is named in its label.
 
-use distmap::sdf::{Domain, Prepared, SdfBaker, SdfOptions, Sign, sdf_cpu};
+use distmap::sdf::{Domain, Prepared, SdfBaker, SdfOptions, Sign, sdf_cpu_voxels};
 use gpgpu_core::{Gpu, Recorder};
 use indicatif::ProgressBar;
 use mesh::Mesh;
@@ -18,6 +18,9 @@ type BoxResult<T> = Result<T, Box<dyn std::error::Error>>;
 
 /// The largest side `--sizes` takes.
 pub const MAX_SIDE: usize = 1024;
+
+/// The most voxels the CPU twin computes for one row.
+const TWIN_VOXELS: usize = 1 << 22;
 
 /// The meshes of a mode, by triangle count: torus knots of `2 * segments * sides` triangles.
 fn meshes(s: &Settings) -> Vec<(u32, u32)> {
@@ -76,11 +79,16 @@ pub fn rows(gpu: &Gpu, s: &Settings, pb: &ProgressBar) -> BoxResult<Vec<Row>> {
             plan.record(rec)
         })?;
         let got = plan.read()?;
+        // Past TWIN_VOXELS the twin checks every k-th voxel, and its time is scaled up to the
+        // whole field: the exact field of a 512^3 box takes minutes on the CPU.
+        let every = domain.len().div_ceil(TWIN_VOXELS);
+        let sample: Vec<usize> = (0..domain.len()).step_by(every).collect();
         let (cpu_t, twin) = time_cpu(s.cpu_reps.min(3), s.cpu_budget, || {
-            sdf_cpu(&prep, &domain, Sign::Pseudonormal)
+            sdf_cpu_voxels(&prep, &domain, Sign::Pseudonormal, &sample)
         });
+        let cpu_t = cpu_t.scaled(domain.len() as f64 / sample.len() as f64);
         let (mut band, mut over, mut signs) = (0f64, 0f64, 0usize);
-        for (&g, &c) in got.values.iter().zip(&twin.values) {
+        for (&g, &c) in sample.iter().map(|&v| &got.values[v]).zip(&twin) {
             let e = (g.abs() - c.abs()) as f64;
             if c.abs() <= got.band {
                 band = band.max(e.abs());
@@ -97,9 +105,14 @@ pub fn rows(gpu: &Gpu, s: &Settings, pb: &ProgressBar) -> BoxResult<Vec<Row>> {
         row.error = Some(band);
         row.error_kind = "largest band error, mesh units".into();
         row.max_over = Some(over);
-        row.cpu_error = Some(signs as f64 / domain.len() as f64);
+        row.cpu_error = Some(signs as f64 / sample.len() as f64);
+        let checked = if every > 1 {
+            format!("; the twin on one voxel in {every}, its time scaled to the whole box")
+        } else {
+            String::new()
+        };
         row.note = format!(
-            "{} x {} x {} voxels; band {:.4} exact, far field within {:.4} (largest {over:.4}); share of signs unlike the twin's in the CPU error column",
+            "{} x {} x {} voxels; band {:.4} exact, far field within {:.4} (largest {over:.4}); share of signs unlike the twin's in the CPU error column{checked}",
             domain.dims[0], domain.dims[1], domain.dims[2], got.band, got.far_bound
         );
         rows.push(row);

@@ -27,6 +27,16 @@ impl Stats {
             n: samples.len(),
         }
     }
+
+    /// The same timings times `k` (a time measured on a part of the work, scaled to all of it).
+    pub fn scaled(self, k: f64) -> Self {
+        Self {
+            median: self.median * k,
+            min: self.min * k,
+            max: self.max * k,
+            n: self.n,
+        }
+    }
 }
 
 #[cfg(test)]

@@ -120,31 +120,43 @@ fn box_gap(n: &Node, p: Vec3) -> f32 {
 /// The exact field of `mesh` on `domain` (see the module docs for the sign), on every core.
 pub fn sdf_cpu(mesh: &Prepared, domain: &Domain, sign: Sign) -> Sdf {
     let bvh = Bvh::new(&mesh.corners);
-    let [nx, ny, _] = domain.dims;
-    let values: Vec<f32> = (0..domain.len())
+    let values = (0..domain.len())
         .into_par_iter()
-        .map(|v| {
-            let (i, j, k) = (v % nx, (v / nx) % ny, v / (nx * ny));
-            let p = domain.centre(i, j, k);
-            let (t, d, f) = bvh.nearest(&mesh.corners, p);
-            match sign {
-                Sign::None => d,
-                Sign::Pseudonormal => {
-                    let [a, b, c] = mesh.corners[t as usize];
-                    let (q, _) = closest_point(p, a, b, c);
-                    if (p - q).dot(mesh.normals[t as usize][f as usize]) < 0.0 {
-                        -d
-                    } else {
-                        d
-                    }
-                }
-            }
-        })
+        .map(|v| value(&bvh, mesh, domain, sign, v))
         .collect();
     Sdf {
         domain: *domain,
         values,
         band: f32::INFINITY,
         far_bound: 0.0,
+    }
+}
+
+/// The exact values of the voxels `voxels` (linear indices, x fastest) alone, on every core: a
+/// sample of a field too large to check whole.
+pub fn sdf_cpu_voxels(mesh: &Prepared, domain: &Domain, sign: Sign, voxels: &[usize]) -> Vec<f32> {
+    let bvh = Bvh::new(&mesh.corners);
+    (voxels.par_iter())
+        .map(|&v| value(&bvh, mesh, domain, sign, v))
+        .collect()
+}
+
+/// The exact value of voxel `v`.
+fn value(bvh: &Bvh, mesh: &Prepared, domain: &Domain, sign: Sign, v: usize) -> f32 {
+    let [nx, ny, _] = domain.dims;
+    let (i, j, k) = (v % nx, (v / nx) % ny, v / (nx * ny));
+    let p = domain.centre(i, j, k);
+    let (t, d, f) = bvh.nearest(&mesh.corners, p);
+    match sign {
+        Sign::None => d,
+        Sign::Pseudonormal => {
+            let [a, b, c] = mesh.corners[t as usize];
+            let (q, _) = closest_point(p, a, b, c);
+            if (p - q).dot(mesh.normals[t as usize][f as usize]) < 0.0 {
+                -d
+            } else {
+                d
+            }
+        }
     }
 }

@@ -164,14 +164,18 @@ pub struct SdfPlan {
     kernels: [Kernel; 6],
     groups: [wgpu::BindGroup; 6],
     splat_groups: u64,
-    _buffers: (
-        Buffer<Params>,
-        Buffer<f32>,
-        Buffer<[f32; 4]>,
-        Buffer<u32>,
-        Buffer<u32>,
-    ),
+    _buffers: Held,
 }
+
+/// Buffers the bind groups use and the plan only keeps alive: the parameters, the corners,
+/// the normals, the row counts and their scan.
+type Held = (
+    Buffer<Params>,
+    Buffer<f32>,
+    Buffer<[f32; 4]>,
+    Buffer<u32>,
+    Buffer<u32>,
+);
 
 impl SdfPlan {
     fn new(b: &SdfBaker, mesh: &Prepared, domain: &Domain, opts: &SdfOptions) -> Result<Self> {
@@ -206,6 +210,13 @@ impl SdfPlan {
             ));
         }
         let v = domain.voxel();
+        // The splat takes a voxel a few ulps of the box beyond the band too: f32 distances
+        // computed with other rounding (another GPU's fused multiply-adds, the twin) put a voxel
+        // the exact arithmetic has on the band's edge on either side of it.
+        let scale = (0..3)
+            .map(|k| domain.hi[k].abs().max(domain.lo[k].abs()))
+            .fold(0f32, f32::max);
+        let splat_band = band + 8.0 * f32::EPSILON * scale;
         let params = Buffer::from_slice(
             gpu,
             &[Params {
@@ -216,7 +227,7 @@ impl SdfPlan {
                 vox_x: v.x,
                 vox_y: v.y,
                 vox_z: v.z,
-                band,
+                band: splat_band,
                 nx: domain.dims[0] as u32,
                 ny: domain.dims[1] as u32,
                 nz: domain.dims[2] as u32,
@@ -332,7 +343,7 @@ impl SdfPlan {
             r.dispatch(&k[2], &[&g[2]], [self.splat_groups as u32, 1, 1])?;
             r.dispatch_1d(&k[3], &[&g[3]], voxels.div_ceil(4))
         })?;
-        rec.scope("edt", |r| Ok(self.edt.record(r)?))?;
+        rec.scope("edt", |r| self.edt.record(r))?;
         rec.scope("finish", |r| {
             r.dispatch_1d(&k[4], &[&g[4]], voxels)?;
             r.dispatch_1d(&k[5], &[&g[5]], voxels)

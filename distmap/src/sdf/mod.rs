@@ -33,7 +33,7 @@ mod gpu;
 use glam::Vec3;
 use mesh::Mesh;
 
-pub use cpu::{Bvh, sdf_cpu};
+pub use cpu::{Bvh, sdf_cpu, sdf_cpu_voxels};
 pub use geom::{Feature, closest_point, distance};
 pub use gpu::{SdfBaker, SdfPlan, for_each_spec};
 
