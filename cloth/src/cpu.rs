@@ -7,6 +7,7 @@ use crate::error::{Error, Result};
 use crate::metrics::{FrameMetrics, measure};
 use crate::model::{Cloth, SubstepInputs, Wind, flags};
 use crate::scene::{Scene, SolverMethod};
+use crate::topology::Links;
 
 /// Steps a [`Cloth`] on the CPU.
 #[derive(Clone, Debug)]
@@ -16,6 +17,8 @@ pub struct CpuSolver {
     /// Second ping-pong position buffer.
     pos_b: Vec<[f32; 4]>,
     alive_b: Vec<u32>,
+    /// The particles and their constraints, remade whenever `alive` changes.
+    links: Links,
     /// Jacobi mass-splitting counts, remade each substep.
     split: Vec<f32>,
     cell_force: Vec<[f32; 4]>,
@@ -31,6 +34,7 @@ pub struct CpuSolver {
 struct Backup {
     pos: Vec<[f32; 4]>,
     prev: Vec<[f32; 4]>,
+    rest: Vec<[f32; 4]>,
     alive: Vec<u32>,
 }
 
@@ -54,10 +58,11 @@ impl CpuSolver {
         let initial_constraints = cloth.alive_count().iter().sum();
         let h_sub = cloth.substep_len();
         let colliders = cloth.colliders_at(0.0, h_sub);
-        let last = measure(&cloth, &colliders, h_sub);
+        let last = measure(&cloth, &cloth.links(), &colliders, h_sub);
         Ok(CpuSolver {
             pos_b: cloth.pos.clone(),
-            alive_b: vec![0; n],
+            alive_b: vec![0; cloth.alive.len()],
+            links: cloth.links(),
             split: vec![1.0; n],
             cell_force: vec![[0.0; 4]; cells],
             cloth,
@@ -164,6 +169,7 @@ impl CpuSolver {
         let backup = Backup {
             pos: self.cloth.pos.clone(),
             prev: self.cloth.prev.clone(),
+            rest: self.cloth.rest.clone(),
             alive: self.cloth.alive.clone(),
         };
         for s in 0..self.cloth.scene().solver.substeps {
@@ -173,7 +179,7 @@ impl CpuSolver {
 
         let h = self.cloth.substep_len();
         let colliders = self.cloth.colliders_at(t1, h);
-        let mut m = measure(&self.cloth, &colliders, h);
+        let mut m = measure(&self.cloth, &self.links, &colliders, h);
         let frame = self.frame + 1;
         m.frame = frame;
         m.time = t1;
@@ -183,7 +189,9 @@ impl CpuSolver {
         if m.nan_count > 0 {
             self.cloth.pos = backup.pos;
             self.cloth.prev = backup.prev;
+            self.cloth.rest = backup.rest;
             self.cloth.alive = backup.alive;
+            self.links = self.cloth.links();
             return Err(Error::NonFinite {
                 frame,
                 time: t1,
@@ -212,8 +220,9 @@ impl CpuSolver {
     fn substep(&mut self, inp: &SubstepInputs) {
         let p = &inp.params;
         let c = &mut self.cloth;
+        let links = &self.links;
         if p.flags & flags::WIND != 0 && !self.cell_force.is_empty() {
-            kernels::wind_cells(p, &c.pos, &c.prev, &c.alive, &mut self.cell_force);
+            kernels::wind_cells(p, &c.pos, &c.prev, links, &mut self.cell_force);
         }
         let cell_force: &[[f32; 4]] = if p.flags & flags::WIND != 0 {
             &self.cell_force
@@ -222,6 +231,7 @@ impl CpuSolver {
         };
         kernels::integrate(
             p,
+            links,
             &inp.pin_offsets,
             &c.rest,
             &c.pin_group,
@@ -233,11 +243,11 @@ impl CpuSolver {
         let iterations = c.scene.solver.iterations;
         match c.scene.solver.method {
             SolverMethod::Jacobi => {
-                kernels::split_counts(p, &c.alive, &mut self.split);
+                kernels::split_counts(p, links, &mut self.split);
                 for _ in 0..iterations {
                     kernels::jacobi(
                         p,
-                        &c.alive,
+                        links,
                         &self.split,
                         &c.pos,
                         &mut self.pos_b,
@@ -249,21 +259,14 @@ impl CpuSolver {
             SolverMethod::Colored => {
                 for _ in 0..iterations {
                     for b in 0..kernels::BATCHES.len() {
-                        kernels::colored_batch(
-                            p,
-                            b,
-                            &c.alive,
-                            &c.pos,
-                            &mut self.pos_b,
-                            &mut c.lambda,
-                        );
+                        kernels::colored_batch(p, b, links, &c.pos, &mut self.pos_b, &mut c.lambda);
                         std::mem::swap(&mut c.pos, &mut self.pos_b);
                     }
                 }
             }
         }
         if p.flags & flags::STRETCH_LIMIT != 0 {
-            kernels::stretch_clamp(p, &c.alive, &c.pos, &mut self.pos_b);
+            kernels::stretch_clamp(p, links, &c.pos, &mut self.pos_b);
             std::mem::swap(&mut c.pos, &mut self.pos_b);
         }
         if p.flags & (flags::TETHERS | flags::COLLIDERS) != 0 {
@@ -279,8 +282,20 @@ impl CpuSolver {
             std::mem::swap(&mut c.pos, &mut self.pos_b);
         }
         if p.flags & flags::TEARING != 0 {
-            kernels::tear_mark(p, &c.pos, &c.alive, &mut self.alive_b);
+            kernels::tear_mark(p, links, &c.pos, &c.alive, &mut self.alive_b);
             kernels::tear_apply(p, &self.alive_b, &mut c.alive);
+            if self
+                .alive_b
+                .iter()
+                .zip(&c.alive)
+                .any(|(m, a)| m & 0xFFF != *a)
+            {
+                self.links = if c.splits() {
+                    kernels::split(links, &mut c.alive, &mut c.pos, &mut c.prev, &mut c.rest)
+                } else {
+                    c.links()
+                };
+            }
         }
     }
 }

@@ -21,13 +21,14 @@ use crate::model::Cloth;
 /// A triangle mesh of the cloth in world space.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Mesh {
-    /// World positions (local + origin, f64).
+    /// World positions (local + origin, f64) of the particles in use: the nodes, then the
+    /// particles split off them where the cloth tore.
     pub positions: Vec<[f64; 3]>,
-    /// Unit per-vertex normals: area-weighted sums of the surviving triangles' normals.
+    /// Unit per-vertex normals: area-weighted sums of the triangles' normals.
     pub normals: Vec<[f32; 3]>,
     /// `(x / (W - 1), y / (H - 1))`; 0 along a side of one particle.
     pub uvs: Vec<[f32; 2]>,
-    /// Counter-clockwise seen from the normal; two per grid cell, dropped when torn.
+    /// Counter-clockwise seen from the normal; two per grid cell, torn or not.
     pub triangles: Vec<[u32; 3]>,
     /// Polyline segments for ropes (W or H = 1), which have no triangles.
     pub lines: Vec<[u32; 2]>,
@@ -51,43 +52,52 @@ impl MeshFormat {
 
 impl Mesh {
     /// Triangulate the grid: cell (x, y) gives (00, 10, 11) and (00, 11, 01), the same split the
-    /// wind pass uses. A triangle is dropped when any of its three edges is broken.
+    /// wind pass uses, every cell always. Each corner is the particle that holds it, so where a
+    /// torn cloth split a node the cells on each side of the crack reference their own copy
+    /// and the mesh opens along the crack. Vertices are the particles in use, in slot order
+    /// (the grid's nodes first, `y * W + x`).
     pub fn from_cloth(cloth: &Cloth) -> Mesh {
         let (w, h) = (cloth.width as usize, cloth.height as usize);
-        let positions = cloth.positions_world();
-        let uvs = (0..h)
-            .flat_map(|y| {
-                (0..w).map(move |x| {
-                    [
-                        if w > 1 {
-                            x as f32 / (w - 1) as f32
-                        } else {
-                            0.0
-                        },
-                        if h > 1 {
-                            y as f32 / (h - 1) as f32
-                        } else {
-                            0.0
-                        },
-                    ]
-                })
-            })
-            .collect();
+        let links = cloth.links();
+        // vertex[slot]: the slot's vertex, for the slots in use.
+        let mut vertex = vec![u32::MAX; cloth.len()];
+        let mut used = Vec::new();
+        for (i, v) in vertex.iter_mut().enumerate() {
+            if links.used(i) {
+                *v = used.len() as u32;
+                used.push(i);
+            }
+        }
+        let positions = used.iter().map(|&i| cloth.world(i)).collect();
+        let uv = |n: usize| {
+            let (x, y) = (n % w, n / w);
+            [
+                if w > 1 {
+                    x as f32 / (w - 1) as f32
+                } else {
+                    0.0
+                },
+                if h > 1 {
+                    y as f32 / (h - 1) as f32
+                } else {
+                    0.0
+                },
+            ]
+        };
+        let uvs = used.iter().map(|&i| uv(links.node(i))).collect();
         let alive = &cloth.alive;
         let mut triangles = Vec::new();
         let mut lines = Vec::new();
         if w >= 2 && h >= 2 {
+            use crate::topology::{NE, NW, SE, SW};
             for y in 0..h - 1 {
                 for x in 0..w - 1 {
-                    let i00 = y * w + x;
-                    let (i10, i01, i11) = (i00 + 1, i00 + w, i00 + w + 1);
-                    let diag = alive[i00] & (1 << 4) != 0;
-                    if diag && alive[i00] & 1 != 0 && alive[i10] & (1 << 2) != 0 {
-                        triangles.push([i00 as u32, i10 as u32, i11 as u32]);
-                    }
-                    if diag && alive[i11] & (1 << 1) != 0 && alive[i01] & (1 << 3) != 0 {
-                        triangles.push([i00 as u32, i11 as u32, i01 as u32]);
-                    }
+                    let n = y * w + x;
+                    let c = |n: usize, q: u32| vertex[links.corner(n, q)];
+                    let (i00, i10) = (c(n, SE), c(n + 1, SW));
+                    let (i01, i11) = (c(n + w, NE), c(n + w + 1, NW));
+                    triangles.push([i00, i10, i11]);
+                    triangles.push([i00, i11, i01]);
                 }
             }
         } else {
@@ -100,12 +110,14 @@ impl Mesh {
         }
         // Normals from local positions (f32 precision is plenty for a direction, and local
         // coordinates keep it at 1e4 m too).
-        let local: Vec<DVec3> = cloth
-            .pos
+        let local: Vec<DVec3> = used
             .iter()
-            .map(|p| DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64))
+            .map(|&i| {
+                let p = cloth.pos[i];
+                DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64)
+            })
             .collect();
-        let mut acc = vec![DVec3::ZERO; w * h];
+        let mut acc = vec![DVec3::ZERO; used.len()];
         for t in &triangles {
             let [a, b, c] = t.map(|i| i as usize);
             let n = (local[b] - local[a]).cross(local[c] - local[a]);

@@ -85,6 +85,7 @@ pub mod metrics;
 pub mod model;
 pub mod scene;
 pub mod solver;
+pub mod topology;
 
 pub use cpu::CpuSolver;
 pub use error::{Error, Result};

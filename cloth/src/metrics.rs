@@ -13,8 +13,9 @@
 
 use rayon::prelude::*;
 
-use crate::geometry::{collider_sdf, neighbour, v3};
+use crate::geometry::{collider_sdf, v3};
 use crate::model::{Cloth, DIRS, GpuCollider, dir_type, rest_length};
+use crate::topology::Links;
 
 /// Strain of one constraint type.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -100,16 +101,21 @@ struct RowAcc {
     nan: u64,
 }
 
-/// Measure the cloth's current state. `h` is the substep length, `colliders` the colliders at
-/// the current time (as from [`Cloth::colliders_at`]).
-pub fn measure(cloth: &Cloth, colliders: &[GpuCollider], h: f64) -> FrameMetrics {
-    let (w, hh) = (cloth.width as usize, cloth.height as usize);
+/// Measure the cloth's current state over the particles in use. `links` are the cloth's
+/// ([`Cloth::links`]), `h` is the substep length, `colliders` the colliders at the current time
+/// (as from [`Cloth::colliders_at`]).
+pub fn measure(cloth: &Cloth, links: &Links, colliders: &[GpuCollider], h: f64) -> FrameMetrics {
+    let w = cloth.width as usize;
+    let rows = cloth.len() / w;
     let spacing = cloth.spacing4();
     let inv_h = 1.0 / h;
     let row = |y: usize| {
         let mut a = RowAcc::default();
         for x in 0..w {
             let i = y * w + x;
+            if !links.used(i) {
+                continue;
+            }
             let p = cloth.pos[i];
             let q = cloth.prev[i];
             a.nan += p[..3]
@@ -118,7 +124,7 @@ pub fn measure(cloth: &Cloth, colliders: &[GpuCollider], h: f64) -> FrameMetrics
                 .filter(|v| !v.is_finite())
                 .count() as u64;
             let xi = v3(p);
-            let m = cloth.alive[i];
+            let m = links.mask[i];
             for d in (0..DIRS).step_by(2) {
                 if m & (1 << d) == 0 {
                     continue;
@@ -128,7 +134,7 @@ pub fn measure(cloth: &Cloth, colliders: &[GpuCollider], h: f64) -> FrameMetrics
                 if rest <= 0.0 {
                     continue;
                 }
-                let Some(j) = neighbour(x, y, d, w, hh) else {
+                let Some(j) = links.partner(i, d) else {
                     continue;
                 };
                 let len = (v3(cloth.pos[j]) - xi).length();
@@ -153,9 +159,9 @@ pub fn measure(cloth: &Cloth, colliders: &[GpuCollider], h: f64) -> FrameMetrics
     };
     // Per-row partials, summed in row order: the result does not depend on the thread count.
     let parts: Vec<RowAcc> = if cloth.len() >= 1 << 14 {
-        (0..hh).into_par_iter().map(row).collect()
+        (0..rows).into_par_iter().map(row).collect()
     } else {
-        (0..hh).map(row).collect()
+        (0..rows).map(row).collect()
     };
     let mut tot = RowAcc::default();
     for a in &parts {

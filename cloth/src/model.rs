@@ -8,6 +8,7 @@
 
 use crate::error::{Error, Result};
 use crate::scene::{self, Keyframe, PinSelect, Plane, Scene, ShapeKind, SolverMethod};
+use crate::topology::{self, Links};
 
 /// Directions per particle.
 pub const DIRS: usize = 12;
@@ -407,28 +408,73 @@ impl Cloth {
                 cloth.prev[i] = [p[0] + g[0] * k, p[1] + g[1] * k, p[2] + g[2] * k, 0.0];
             }
         }
+        if cloth.splits() {
+            // Three spare slots per node, unused (no mass, no pin) until a crack splits the
+            // node; they keep the node's tether, which a split-off particle shares.
+            let spare = |v: &[[f32; 4]]| -> Vec<[f32; 4]> {
+                (0..3 * n)
+                    .map(|s| {
+                        let r = v[s / 3];
+                        [r[0], r[1], r[2], 0.0]
+                    })
+                    .collect()
+            };
+            let (rs, ps, qs) = (spare(&cloth.rest), spare(&cloth.pos), spare(&cloth.prev));
+            cloth.rest.extend(rs);
+            cloth.pos.extend(ps);
+            cloth.prev.extend(qs);
+            cloth.pin_group.extend(std::iter::repeat_n(NONE, 3 * n));
+            let anchors: Vec<u32> = (0..3 * n).map(|s| cloth.tether_anchor[s / 3]).collect();
+            let lengths: Vec<f32> = (0..3 * n).map(|s| cloth.tether_length[s / 3]).collect();
+            cloth.tether_anchor.extend(anchors);
+            cloth.tether_length.extend(lengths);
+            if !cloth.lambda.is_empty() {
+                cloth.lambda.resize(4 * n * DIRS, 0.0);
+            }
+        }
         Ok(cloth)
+    }
+
+    /// Whether nodes split where the cloth tears: a tearing scene with cells. Its particle
+    /// buffers then have four slots per node ([`topology`](crate::topology)).
+    pub fn splits(&self) -> bool {
+        self.flags & flags::TEARING != 0 && self.width >= 2 && self.height >= 2
+    }
+
+    /// The particles and the constraints each holds, from the current `alive` masks.
+    pub fn links(&self) -> Links {
+        Links::new(
+            self.width as usize,
+            self.height as usize,
+            self.splits(),
+            &self.alive,
+        )
     }
 
     /// Check that every buffer has the length the grid needs (they are public, so an edited
     /// cloth may not).
     pub fn check_buffers(&self) -> Result<()> {
         let n = self.width as usize * self.height as usize;
+        let slots = topology::slots(self.width as usize, self.height as usize, self.splits());
         let xpbd = self.flags & flags::XPBD != 0;
         let lens = [
-            ("pos", self.pos.len(), n),
-            ("prev", self.prev.len(), n),
-            ("rest", self.rest.len(), n),
+            ("pos", self.pos.len(), slots),
+            ("prev", self.prev.len(), slots),
+            ("rest", self.rest.len(), slots),
             ("alive", self.alive.len(), n),
-            ("pin_group", self.pin_group.len(), n),
-            ("tether_anchor", self.tether_anchor.len(), n),
-            ("tether_length", self.tether_length.len(), n),
-            ("lambda", self.lambda.len(), if xpbd { n * DIRS } else { 0 }),
+            ("pin_group", self.pin_group.len(), slots),
+            ("tether_anchor", self.tether_anchor.len(), slots),
+            ("tether_length", self.tether_length.len(), slots),
+            (
+                "lambda",
+                self.lambda.len(),
+                if xpbd { slots * DIRS } else { 0 },
+            ),
         ];
         for (name, got, want) in lens {
             if got != want {
                 return Err(Error::InvalidArgument(format!(
-                    "buffer `{name}` has {got} elements, the {} x {} grid needs {want}",
+                    "buffer `{name}` has {got} elements, the {} x {} cloth needs {want}",
                     self.width, self.height
                 )));
             }
@@ -465,7 +511,8 @@ impl Cloth {
         [dx, dy, (dx as f64).hypot(dy as f64) as f32, 0.0]
     }
 
-    /// Number of particles.
+    /// Number of particle slots: one per node, four per node where the cloth splits (see
+    /// [`Cloth::links`] for the slots in use).
     pub fn len(&self) -> usize {
         self.pos.len()
     }

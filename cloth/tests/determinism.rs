@@ -24,7 +24,9 @@ fn small(name: &str) -> Scene {
 #[test]
 fn gpu_cloth_runs_repeat_bit_for_bit() {
     for name in ["drape", "tear", "flag"] {
-        let scene = small(name);
+        let mut scene = small(name);
+        // The GPU solver runs `tear`'s moving pins, not its tearing (only the CPU splits).
+        scene.tearing = None;
         let a = run_bits(&mut GpuSolver::new(gpu(), &scene).unwrap(), 12);
         let b = run_bits(&mut GpuSolver::new(gpu(), &scene).unwrap(), 12);
         assert!(a.0 == b.0, "{name}: GPU positions differ between two runs");

@@ -89,13 +89,55 @@ fn check(name: &str, s: &Scene) {
     }
 }
 
+/// A built-in scene the GPU solver runs: `tear` without its tearing (the GPU does not split a
+/// torn cloth; [`a_tearing_sheet_is_refused_and_a_tearing_rope_matches`]).
+fn on_gpu(name: &str, w: u32, h: u32) -> Scene {
+    let mut s = small(name, w, h);
+    s.tearing = None;
+    s
+}
+
 #[test]
 fn every_builtin_scene_matches_the_cpu_twin() {
     // drape: sphere and plane colliders with friction; hang: pins; curtain: wind; flag: turbulent
-    // wind, coloured Gauss-Seidel, stretch limit; tear: moving pins and tearing.
+    // wind, coloured Gauss-Seidel, stretch limit; tear: moving pins (its tearing is the CPU's).
     for name in Scene::builtin_names() {
-        check(name, &small(name, 13, 11));
+        check(name, &on_gpu(name, 13, 11));
     }
+}
+
+#[test]
+fn a_tearing_sheet_is_refused_and_a_tearing_rope_matches() {
+    // Only the CPU twin splits the particles along a crack: the GPU says so rather than
+    // give another answer.
+    let e = GpuSolver::new(gpu(), &small("tear", 13, 11))
+        .err()
+        .expect("a tearing sheet is refused")
+        .to_string();
+    assert!(
+        e.contains("tear") && e.contains("CPU twin splits the particles"),
+        "{e}"
+    );
+    // A rope has no cells and never splits; its tearing runs on the GPU as on the CPU.
+    let mut rope = small("hang", 1, 40);
+    rope.pins.truncate(1);
+    // Its pin jerks up, so the rope tears near the top.
+    rope.pins[0].path = vec![
+        cloth::scene::Keyframe {
+            t: 0.0,
+            offset: [0.0; 3],
+        },
+        cloth::scene::Keyframe {
+            t: 0.05,
+            offset: [0.0, 0.5, 0.0],
+        },
+    ];
+    rope.tearing = Some(cloth::scene::TearingSpec { threshold: 0.05 });
+    check("tearing rope 1x40", &rope);
+    let mut c = CpuSolver::new(&rope).unwrap();
+    c.step_frames(frames_for(&rope, 100), &mut Vec::new())
+        .unwrap();
+    assert!(c.last_metrics().broken > 0, "the rope must tear");
 }
 
 #[test]
@@ -189,7 +231,7 @@ fn every_tile_of_the_fused_pass_gives_the_same_bits() {
     // the cloth must all give the default tile's positions bit for bit.
     let tilings = [(4, 4), (5, 3), (1, 1), (32, 16), (64, 2)];
     for (name, w, h) in [("drape", 23, 17), ("curtain", 19, 9), ("tear", 21, 13)] {
-        let s = small(name, w, h);
+        let s = on_gpu(name, w, h);
         let frames = frames_for(&s, 60);
         let run = |t: cloth::Tuning| {
             let mut g = GpuSolver::with_tuning(gpu(), cloth::Cloth::build(&s).unwrap(), t).unwrap();
@@ -299,7 +341,7 @@ fn a_non_finite_frame_is_an_error_and_the_last_good_state_is_kept() {
 #[test]
 fn divergence_is_rounding_then_chaos() {
     for name in Scene::builtin_names() {
-        let s = small(name, 13, 11);
+        let s = on_gpu(name, 13, 11);
         let early = compare(&s, 1).max_diff;
         eprintln!("{name}: max |gpu - cpu| after 1 frame {early:.1e} m");
         assert!(

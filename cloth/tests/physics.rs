@@ -651,7 +651,8 @@ fn tearing_breaks_past_the_threshold_and_stays_symmetric() {
             first_break = Some(m.frame);
         }
         if first_break.is_none() {
-            max_before = max_before.max(m.strain[0].max.max(m.strain[1].max));
+            // Structural links are the ones that tear.
+            max_before = max_before.max(m.strain[0].max);
         }
     }
     let broken = total - s.cloth().alive_count().iter().sum::<u64>();
@@ -663,9 +664,10 @@ fn tearing_breaks_past_the_threshold_and_stays_symmetric() {
         "{max_before} before the first break"
     );
     let mesh = cloth::Mesh::from_cloth(s.cloth());
-    assert!(
-        mesh.triangles.len() < 2 * 15 * 11,
-        "torn triangles are dropped"
+    assert_eq!(
+        mesh.triangles.len(),
+        2 * 15 * 11,
+        "a torn cloth keeps its cells"
     );
 }
 

@@ -108,7 +108,10 @@ fn every_builtin_scene_moves_and_stays_within_its_limits_for_a_whole_run() {
         let scene = Scene::builtin(name).unwrap();
         let r = run(&mut CpuSolver::new(&scene).unwrap(), FULL_FRAMES);
         check(name, &scene, &r, "CPU");
-        let r = run(&mut GpuSolver::new(gpu, &scene).unwrap(), FULL_FRAMES);
-        check(name, &scene, &r, "GPU");
+        // Only the CPU twin splits a torn cloth; the GPU refuses tearing sheets.
+        if scene.tearing.is_none() {
+            let r = run(&mut GpuSolver::new(gpu, &scene).unwrap(), FULL_FRAMES);
+            check(name, &scene, &r, "GPU");
+        }
     }
 }

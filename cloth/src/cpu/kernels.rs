@@ -16,7 +16,8 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use crate::geometry::{EPS_LEN, EPS_LEN2, collider_sdf, neighbour, v3};
-use crate::model::{DIRS, GpuCollider, NONE, OFFSETS, PinOffset, SimParams, dir_type, rest_length};
+use crate::model::{DIRS, GpuCollider, NONE, PinOffset, SimParams, dir_type, rest_length};
+use crate::topology::{self, Links, NE, NW, SE, SW};
 
 /// Below this many items a pass runs on one thread: rayon's fork-join costs more than it saves.
 const PAR_MIN: usize = 1 << 14;
@@ -159,12 +160,13 @@ pub fn split_count(p: &SimParams, mask: u32) -> f32 {
 
 /// Pass "wind": per grid cell, aerodynamic forces of its two triangles, split in thirds to the
 /// cell's corners. `out[cell * 4 + k]` for corners k = 0: (x, y), 1: (x+1, y), 2: (x, y+1),
-/// 3: (x+1, y+1); cell = cy * (W - 1) + cx. Torn triangles get no force.
+/// 3: (x+1, y+1); cell = cy * (W - 1) + cx. The corners are the particles holding them
+/// ([`Links::corner`]), so a torn cloth's cells keep their force on each side of a crack.
 pub fn wind_cells(
     p: &SimParams,
     pos: &[[f32; 4]],
     prev: &[[f32; 4]],
-    alive: &[u32],
+    links: &Links,
     out: &mut [[f32; 4]],
 ) {
     let (w, h) = (p.width as usize, p.height as usize);
@@ -179,12 +181,11 @@ pub fn wind_cells(
     let turbulent = p.flags & crate::model::flags::TURBULENCE != 0;
     rows(out, cw * 4, |cy, row| {
         for cx in 0..cw {
-            let i00 = cy * w + cx;
-            let (i10, i01, i11) = (i00 + 1, i00 + w, i00 + w + 1);
-            let m00 = alive[i00];
-            let diag = m00 & (1 << 4) != 0;
-            let t1 = diag && m00 & 1 != 0 && alive[i10] & (1 << 2) != 0;
-            let t2 = diag && alive[i11] & (1 << 1) != 0 && alive[i01] & (1 << 3) != 0;
+            let n00 = cy * w + cx;
+            let i00 = links.corner(n00, SE);
+            let i10 = links.corner(n00 + 1, SW);
+            let i01 = links.corner(n00 + w, NE);
+            let i11 = links.corner(n00 + w + 1, NW);
             let mut wv = wind;
             if turbulent {
                 let u = (cx as f32 + 0.5) * sx;
@@ -197,32 +198,24 @@ pub fn wind_cells(
             }
             let x = |i: usize| v3(pos[i]);
             let vel = |i: usize| (v3(pos[i]) - v3(prev[i])) * inv_h;
-            let f1 = if t1 {
-                aero(
-                    x(i00),
-                    x(i10),
-                    x(i11),
-                    (vel(i00) + vel(i10) + vel(i11)) / 3.0,
-                    wv,
-                    drag,
-                    lift,
-                )
-            } else {
-                Vec3::ZERO
-            };
-            let f2 = if t2 {
-                aero(
-                    x(i00),
-                    x(i11),
-                    x(i01),
-                    (vel(i00) + vel(i11) + vel(i01)) / 3.0,
-                    wv,
-                    drag,
-                    lift,
-                )
-            } else {
-                Vec3::ZERO
-            };
+            let f1 = aero(
+                x(i00),
+                x(i10),
+                x(i11),
+                (vel(i00) + vel(i10) + vel(i11)) / 3.0,
+                wv,
+                drag,
+                lift,
+            );
+            let f2 = aero(
+                x(i00),
+                x(i11),
+                x(i01),
+                (vel(i00) + vel(i11) + vel(i01)) / 3.0,
+                wv,
+                drag,
+                lift,
+            );
             let third = 1.0 / 3.0;
             let o = &mut row[cx * 4..cx * 4 + 4];
             o[0] = v4((f1 + f2) * third, 0.0);
@@ -262,11 +255,13 @@ pub fn aero(a: Vec3, b: Vec3, c: Vec3, vel: Vec3, wind: Vec3, drag: f32, lift: f
 /// Pass "integrate" (per particle, in place): position Verlet with gravity and wind, or follow
 /// the pin path. `x' = x + (x - x_prev)(1 - damping) + a h^2`, then `x_prev = x`.
 /// A pinned particle moves to `rest + offset` with `w = 0`; a released one gets `rest.w` back.
-/// `cell_force` is empty when the scene has no wind.
+/// `cell_force` is empty when the scene has no wind; a particle gathers the force of the cells
+/// whose corner it holds. Unused slots stay where they are.
 // One slice per buffer the GPU pass binds, so the twin and the shader take the same inputs.
 #[allow(clippy::too_many_arguments)]
 pub fn integrate(
     p: &SimParams,
+    links: &Links,
     pin_offsets: &[PinOffset],
     rest: &[[f32; 4]],
     pin_group: &[u32],
@@ -280,55 +275,62 @@ pub fn integrate(
     let keep = 1.0 - p.damping;
     let cw = w.saturating_sub(1);
     let wind = !cell_force.is_empty() && w >= 2 && h >= 2;
-    rows2(pos, w, prev, w, |y, prow, qrow| {
-        for x in 0..w {
-            let i = y * w + x;
+    rows2(pos, w, prev, w, |row, prow, qrow| {
+        for col in 0..w {
+            let i = row * w + col;
+            let held = links.held[i];
+            if held == 0 {
+                continue;
+            }
+            let n = links.node(i);
+            let (x, y) = (n % w, n / w);
             let r = rest[i];
-            let old = v3(prow[x]);
+            let old = v3(prow[col]);
             let pin = match pin_group[i] {
                 NONE => None,
                 grp => pin_offsets.get(grp as usize).filter(|o| o[3] > 0.0),
             };
             if let Some(o) = pin {
-                prow[x] = [r[0] + o[0], r[1] + o[1], r[2] + o[2], 0.0];
-                qrow[x] = v4(old, 0.0);
+                prow[col] = [r[0] + o[0], r[1] + o[1], r[2] + o[2], 0.0];
+                qrow[col] = v4(old, 0.0);
                 continue;
             }
             let wi = r[3];
             let mut f = Vec3::ZERO;
             if wind {
                 // Fixed gather order: the cells right-below, left-below, right-above, left-above.
-                if x < cw && y < h - 1 {
+                let has = |q: u32| held & (1 << q) != 0;
+                if x < cw && y < h - 1 && has(SE) {
                     f += v3(cell_force[(y * cw + x) * 4]);
                 }
-                if x > 0 && y < h - 1 {
+                if x > 0 && y < h - 1 && has(SW) {
                     f += v3(cell_force[(y * cw + x - 1) * 4 + 1]);
                 }
-                if x < cw && y > 0 {
+                if x < cw && y > 0 && has(NE) {
                     f += v3(cell_force[((y - 1) * cw + x) * 4 + 2]);
                 }
-                if x > 0 && y > 0 {
+                if x > 0 && y > 0 && has(NW) {
                     f += v3(cell_force[((y - 1) * cw + x - 1) * 4 + 3]);
                 }
             }
             let a = g + f * wi;
-            let v = old - v3(qrow[x]);
+            let v = old - v3(qrow[col]);
             // Small terms first: one rounding at the magnitude of the position, not two.
             let new = old + (v * keep + a * h2);
-            prow[x] = v4(new, wi);
-            qrow[x] = v4(old, 0.0);
+            prow[col] = v4(new, wi);
+            qrow[col] = v4(old, 0.0);
         }
     });
 }
 
-/// Pass "split" (per particle, `alive -> split`; Jacobi only, once per substep before the
-/// iterations): [`split_count`] of every particle, so the iterations read one float per
+/// Pass "split counts" (per particle, `alive -> split`; Jacobi only, once per substep before
+/// the iterations): [`split_count`] of every particle, so the iterations read one float per
 /// neighbour instead of re-deriving it from the neighbour's mask.
-pub fn split_counts(p: &SimParams, alive: &[u32], split: &mut [f32]) {
+pub fn split_counts(p: &SimParams, links: &Links, split: &mut [f32]) {
     let w = p.width as usize;
     rows(split, w, |y, row| {
         for (x, k) in row.iter_mut().enumerate() {
-            *k = split_count(p, alive[y * w + x]);
+            *k = split_count(p, links.mask[y * w + x]);
         }
     });
 }
@@ -354,13 +356,13 @@ pub fn split_counts(p: &SimParams, alive: &[u32], split: &mut [f32]) {
 /// against 1.0 (measured on `hang`) while leaving a margin below 2 for the nonlinearity.
 pub fn jacobi(
     p: &SimParams,
-    alive: &[u32],
+    links: &Links,
     split: &[f32],
     input: &[[f32; 4]],
     out: &mut [[f32; 4]],
     lambda: &mut [f32],
 ) {
-    let (w, h) = (p.width as usize, p.height as usize);
+    let w = p.width as usize;
     let xpbd = !lambda.is_empty();
     rows2(out, w, lambda, w * DIRS, |y, orow, lrow| {
         for x in 0..w {
@@ -372,14 +374,14 @@ pub fn jacobi(
                 continue;
             }
             let xi = v3(pi);
-            let m = alive[i];
+            let m = links.mask[i];
             let ki = split[i];
             let mut sum = Vec3::ZERO;
             for d in 0..DIRS {
                 if m & (1 << d) == 0 {
                     continue;
                 }
-                let Some(j) = neighbour(x, y, d, w, h) else {
+                let Some(j) = links.partner(i, d) else {
                     continue;
                 };
                 let pj = input[j];
@@ -414,8 +416,8 @@ pub fn jacobi(
 /// that length, averaging only over the *violated* constraints of the particle. Inside the
 /// iterations the limit already acts through [`correction`], but there its push is averaged with
 /// all the particle's constraints; here one violated constraint is corrected in full.
-pub fn stretch_clamp(p: &SimParams, alive: &[u32], input: &[[f32; 4]], out: &mut [[f32; 4]]) {
-    let (w, h) = (p.width as usize, p.height as usize);
+pub fn stretch_clamp(p: &SimParams, links: &Links, input: &[[f32; 4]], out: &mut [[f32; 4]]) {
+    let w = p.width as usize;
     let limit = p.limits[0];
     rows(out, w, |y, orow| {
         for x in 0..w {
@@ -427,14 +429,14 @@ pub fn stretch_clamp(p: &SimParams, alive: &[u32], input: &[[f32; 4]], out: &mut
                 continue;
             }
             let xi = v3(pi);
-            let m = alive[i];
+            let m = links.mask[i];
             let mut sum = Vec3::ZERO;
             let mut count = 0u32;
             for d in 0..DIRS {
                 if m & (1 << d) == 0 {
                     continue;
                 }
-                let Some(j) = neighbour(x, y, d, w, h) else {
+                let Some(j) = links.partner(i, d) else {
                     continue;
                 };
                 let pj = input[j];
@@ -494,12 +496,12 @@ pub fn batch_class(x: usize, y: usize, d: usize) -> u32 {
 pub fn colored_batch(
     p: &SimParams,
     batch: usize,
-    alive: &[u32],
+    links: &Links,
     input: &[[f32; 4]],
     out: &mut [[f32; 4]],
     lambda: &mut [f32],
 ) {
-    let (w, h) = (p.width as usize, p.height as usize);
+    let w = p.width as usize;
     let Some(&(d, class)) = BATCHES.get(batch) else {
         out.copy_from_slice(input);
         return;
@@ -515,26 +517,25 @@ pub fn colored_batch(
             if wi == 0.0 {
                 continue;
             }
-            let m = alive[i];
+            let m = links.mask[i];
+            let node = links.node(i);
+            let (nx, ny) = (node % w, node / w);
             // Owner end: our own constraint in direction d, if it is in this batch.
             let mut found = None;
             if m & (1 << d) != 0
-                && batch_class(x, y, d) == class
-                && let Some(j) = neighbour(x, y, d, w, h)
+                && batch_class(nx, ny, d) == class
+                && let Some(j) = links.partner(i, d)
             {
                 found = Some((j, d));
             }
-            // Partner end: the constraint owned by (x, y) - offset(d).
-            if found.is_none() && m & (1 << (d ^ 1)) != 0 {
-                let o = OFFSETS[d];
-                let (ox, oy) = (x as i64 - o[0] as i64, y as i64 - o[1] as i64);
-                if ox >= 0
-                    && oy >= 0
-                    && (ox as usize) < w
-                    && (oy as usize) < h
-                    && batch_class(ox as usize, oy as usize, d) == class
-                {
-                    found = Some((oy as usize * w + ox as usize, d ^ 1));
+            // Partner end: the constraint owned by the node at (x, y) - offset(d).
+            if found.is_none()
+                && m & (1 << (d ^ 1)) != 0
+                && let Some(j) = links.partner(i, d ^ 1)
+            {
+                let o = links.node(j);
+                if batch_class(o % w, o / w, d) == class {
+                    found = Some((j, d ^ 1));
                 }
             }
             let Some((j, dir)) = found else {
@@ -638,34 +639,35 @@ pub fn tethers_and_collisions(
 /// No tearable constraint of the particle is past the threshold (in [`tear_mark`]'s output).
 pub const NO_DIR: u32 = 0xF;
 
-/// Pass "tear mark" (per particle, `alive -> marks`): find the particle's most strained
-/// structural or shear constraint, if its strain exceeds the threshold. `marks[i]` is
-/// `alive[i] | dir << 16` with `dir = NO_DIR` when none; ties go to the lower direction.
-/// Zero rest lengths never tear (they have no strain).
-pub fn tear_mark(p: &SimParams, pos: &[[f32; 4]], alive: &[u32], marks: &mut [u32]) {
-    let (w, h) = (p.width as usize, p.height as usize);
+/// Pass "tear mark" (per node, `alive -> marks`): find the node's most strained structural
+/// constraint, if its strain exceeds the threshold. `marks[n]` is `alive[n] | dir << 16` with
+/// `dir = NO_DIR` when none; ties go to the lower direction. Zero rest lengths never tear (they
+/// have no strain). Shear diagonals lie inside a cell, which a crack never cuts
+/// ([`topology`]), so they do not tear.
+pub fn tear_mark(p: &SimParams, links: &Links, pos: &[[f32; 4]], alive: &[u32], marks: &mut [u32]) {
+    let w = p.width as usize;
     let threshold = p.limits[1];
     rows(marks, w, |y, orow| {
         for x in 0..w {
-            let i = y * w + x;
-            let m = alive[i] & 0xFFF;
+            let n = y * w + x;
+            let m = alive[n] & 0xFFF;
             let mut best = NO_DIR;
             let mut best_strain = threshold;
-            for d in 0..8 {
+            for d in 0..4 {
                 if m & (1 << d) == 0 {
                     continue;
                 }
-                let Some(j) = neighbour(x, y, d, w, h) else {
-                    continue;
-                };
                 let rest = rest_length(p.spacing, d);
                 if rest <= 0.0 {
                     continue;
                 }
-                let strain = ((v3(pos[j]) - v3(pos[i])).length() - rest) / rest;
-                if strain > best_strain {
-                    best_strain = strain;
-                    best = d as u32;
+                // A link along a crack has a copy on each side: the more strained one counts.
+                for (i, j) in links.ends(n, d) {
+                    let strain = ((v3(pos[j]) - v3(pos[i])).length() - rest) / rest;
+                    if strain > best_strain {
+                        best_strain = strain;
+                        best = d as u32;
+                    }
                 }
             }
             orow[x] = m | (best << 16);
@@ -713,6 +715,92 @@ pub fn tear_apply(p: &SimParams, marks: &[u32], alive_out: &mut [u32]) {
             orow[x] = m;
         }
     });
+}
+
+/// Pass "split" (after [`tear_apply`], where the cloth splits; on the host): the nodes that a
+/// crack now runs through become several particles.
+///
+/// First a bending constraint whose middle node the crack separates (its two halves leave the
+/// middle through different particles) is cleared, at both ends. Then each new particle, a
+/// spare slot that `before` did not use, starts as a copy of the particle that held its
+/// quadrants (position and previous position, so its velocity too) but free of any pin, which
+/// stays with the node's own slot; and every node that split shares its mass among its
+/// particles by the number of cells each holds, so the total mass and momentum are kept.
+/// Returns the links of the new state.
+pub fn split(
+    before: &Links,
+    alive: &mut [u32],
+    pos: &mut [[f32; 4]],
+    prev: &mut [[f32; 4]],
+    rest: &mut [[f32; 4]],
+) -> Links {
+    let (w, h) = (before.w, before.h);
+    let mut links = Links::new(w, h, true, alive);
+    let mut cleared = false;
+    for y in 0..h {
+        for x in 0..w {
+            let mid = y * w + x;
+            let quads = topology::quadrants(x, y, w, h);
+            // s: the structural step along the bending constraint (0: +x, 2: +y).
+            for s in [0usize, 2] {
+                let (Some(a), Some(b)) = (neighbour(x, y, s ^ 1, w, h), neighbour(x, y, s, w, h))
+                else {
+                    continue;
+                };
+                let bend = s + 8;
+                if alive[a] & (1 << bend) == 0 {
+                    continue;
+                }
+                let back = links.corner(mid, topology::end_quadrant(s ^ 1, quads));
+                let on = links.corner(mid, topology::end_quadrant(s, quads));
+                if back != on {
+                    alive[a] &= !(1 << bend);
+                    alive[b] &= !(1 << (bend ^ 1));
+                    cleared = true;
+                }
+            }
+        }
+    }
+    if cleared {
+        links = Links::new(w, h, true, alive);
+    }
+    let nodes = w * h;
+    let node_slots = |n: usize| [n, nodes + 3 * n, nodes + 3 * n + 1, nodes + 3 * n + 2];
+    for n in 0..nodes {
+        let ss = node_slots(n);
+        if ss.iter().all(|&s| links.held[s] == before.held[s]) {
+            continue;
+        }
+        let mut mass = 0.0f64;
+        for &s in &ss {
+            if before.used(s) && rest[s][3] > 0.0 {
+                mass += 1.0 / rest[s][3] as f64;
+            }
+        }
+        let cells = ss.iter().map(|&s| links.held[s].count_ones()).sum::<u32>() as f64;
+        for &s in &ss {
+            let g = links.held[s];
+            if g == 0 {
+                continue;
+            }
+            let was_free = if before.used(s) {
+                pos[s][3] != 0.0
+            } else {
+                let from = before.corner(n, g.trailing_zeros());
+                pos[s] = pos[from];
+                prev[s] = prev[from];
+                true
+            };
+            let inv = if mass > 0.0 {
+                (cells / (mass * g.count_ones() as f64)) as f32
+            } else {
+                0.0
+            };
+            rest[s][3] = inv;
+            pos[s][3] = if was_free { inv } else { 0.0 };
+        }
+    }
+    links
 }
 
 #[cfg(test)]
@@ -802,7 +890,7 @@ mod tests {
             let mut centric = c.pos.clone();
             for b in 0..BATCHES.len() {
                 let mut out = vec![[0.0; 4]; c.len()];
-                colored_batch(&p, b, &c.alive, &gather, &mut out, &mut lam_g);
+                colored_batch(&p, b, &c.links(), &gather, &mut out, &mut lam_g);
                 gather = out;
 
                 let (d, class) = BATCHES[b];
@@ -862,12 +950,13 @@ mod tests {
         let (c, p) = jumbled(true);
         let (w, h) = (c.width as usize, c.height as usize);
         let mut split = vec![0.0; c.len()];
-        split_counts(&p, &c.alive, &mut split);
+        let links = c.links();
+        split_counts(&p, &links, &mut split);
         let mut lam = vec![0.0; c.len() * DIRS];
         let mut a = c.pos.clone();
         let mut b = vec![[0.0; 4]; c.len()];
         for _ in 0..5 {
-            jacobi(&p, &c.alive, &split, &a, &mut b, &mut lam);
+            jacobi(&p, &links, &split, &a, &mut b, &mut lam);
             std::mem::swap(&mut a, &mut b);
         }
         assert_eq!(a[3], c.pos[3], "pinned particle moved");

@@ -95,6 +95,13 @@ impl GpuSolver {
     }
 
     fn build(gpu: &Gpu, cloth: Cloth, tuning: Tuning) -> gpgpu_core::Result<GpuSolver> {
+        if cloth.splits() {
+            return Err(gpgpu_core::Error::invalid(format!(
+                "scene `{}` tears a cloth with cells, and only the CPU twin splits the particles \
+                 along a crack: the GPU solver does not run tearing scenes (run it on the CPU)",
+                cloth.scene().name
+            )));
+        }
         tuning.check(gpu)?;
         cloth
             .check_buffers()
@@ -108,7 +115,12 @@ impl GpuSolver {
 
         // The initial metrics seed the slot a sleeping frame repeats.
         let h_sub = cloth.substep_len();
-        let last = measure(&cloth, &cloth.colliders_at(0.0, h_sub), h_sub);
+        let last = measure(
+            &cloth,
+            &cloth.links(),
+            &cloth.colliders_at(0.0, h_sub),
+            h_sub,
+        );
         let initial_constraints = cloth.alive_count().iter().sum();
         b.frame.ring.write(
             cap as usize * SLOT,

@@ -38,9 +38,19 @@ impl Backend {
         })
     }
 
-    /// The one place the runner and the sweep make a solver.
+    /// The one place the runner and the sweep make a solver. A tearing sheet runs on the CPU
+    /// twin, the only solver that splits a torn cloth, and says so.
     pub fn solver(&self, scene: &Scene) -> CliResult<Box<dyn Solver>> {
+        let splits = scene.tearing.is_some() && scene.cloth.width >= 2 && scene.cloth.height >= 2;
         Ok(match &self.gpu {
+            Some(_) if splits => {
+                eprintln!(
+                    "note: scene `{}` tears, and only the CPU twin splits a torn cloth: running \
+                     it on the CPU",
+                    scene.name
+                );
+                Box::new(CpuSolver::new(scene)?)
+            }
             Some(gpu) => Box::new(cloth::GpuSolver::new(gpu, scene)?),
             None => Box::new(CpuSolver::new(scene)?),
         })
