@@ -46,8 +46,16 @@ impl CpuSolver {
 
     /// Step an already built (possibly edited) cloth, e.g. one also uploaded to the GPU. Fails
     /// when its buffers do not have the lengths the grid needs.
-    pub fn from_cloth(cloth: Cloth) -> Result<CpuSolver> {
+    pub fn from_cloth(mut cloth: Cloth) -> Result<CpuSolver> {
         cloth.check_buffers()?;
+        let links = cloth.links();
+        if cloth.splits() && (0..cloth.len()).any(|i| links.used(i) && cloth.rest[i][3] <= 0.0) {
+            // An edited mask splits nodes the buffers hold as one particle: its new particles
+            // start as copies of their node, as after a tear.
+            let whole = Links::whole(cloth.width as usize, cloth.height as usize);
+            let c = &mut cloth;
+            kernels::split(&whole, &mut c.alive, &mut c.pos, &mut c.prev, &mut c.rest);
+        }
         let n = cloth.len();
         let (w, h) = (cloth.width as usize, cloth.height as usize);
         let cells = if cloth.flags() & flags::WIND != 0 && w >= 2 && h >= 2 {

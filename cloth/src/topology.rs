@@ -222,6 +222,22 @@ impl Links {
         }
     }
 
+    /// The particles of an untorn `w x h` cloth that splits: one per node, in its own slot.
+    pub fn whole(w: usize, h: usize) -> Links {
+        let alive: Vec<u32> = (0..w * h)
+            .map(|i| {
+                let (x, y) = ((i % w) as i64, (i / w) as i64);
+                (0..DIRS)
+                    .filter(|&d| {
+                        let (nx, ny) = (x + OFFSETS[d][0] as i64, y + OFFSETS[d][1] as i64);
+                        nx >= 0 && ny >= 0 && nx < w as i64 && ny < h as i64
+                    })
+                    .fold(0, |m, d| m | 1 << d)
+            })
+            .collect();
+        Links::new(w, h, true, &alive)
+    }
+
     /// Number of particle slots.
     #[inline]
     pub fn len(&self) -> usize {

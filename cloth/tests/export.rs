@@ -98,23 +98,76 @@ fn ply_is_binary_with_the_declared_sizes() {
 }
 
 #[test]
-fn torn_edges_drop_their_triangles() {
-    let scene = Scene::minimal(3, 3);
-    let mut solver = CpuSolver::new(&scene).unwrap();
+fn a_torn_edge_splits_the_mesh_and_keeps_its_triangles() {
+    // 3x3 grid with no stiffness; pull the centre left so only its link to (2, 1) is past the
+    // 30% threshold, and let one substep tear it.
+    let mut scene = Scene::minimal(3, 3);
+    scene.cloth.spacing = 1.0;
+    scene.physics.gravity = [0.0; 3];
+    scene.physics.damping = 0.0;
+    scene.tearing = Some(cloth::scene::TearingSpec { threshold: 0.3 });
+    scene.solver.substeps = 1;
+    for t in [
+        &mut scene.constraints.structural,
+        &mut scene.constraints.shear,
+        &mut scene.constraints.bending,
+    ] {
+        t.stiffness = 0.0;
+    }
+    let mut cloth = cloth::Cloth::build(&scene).unwrap();
+    let (a, b) = (cloth.index(1, 1), cloth.index(2, 1));
+    cloth.pos[a][0] -= 0.45;
+    cloth.prev[a] = cloth.pos[a];
+    let mut solver = CpuSolver::from_cloth(cloth).unwrap();
     solver.step_frame().unwrap();
-    let mut cloth = solver.cloth().clone();
+    let mesh = Mesh::from_cloth(solver.cloth());
+    // The crack runs up and down through (1, 1), across the torn link, to both borders: the
+    // three nodes on it are two particles each, and every cell keeps its two triangles.
+    assert_eq!(mesh.positions.len(), 9 + 3);
+    assert_eq!(mesh.triangles.len(), 8);
+    // The cells beside the torn link hold (1, 1)'s right-hand copy; (1, 1) itself, on the
+    // left, shares no triangle with (2, 1) any more.
+    for t in &mesh.triangles {
+        let has = |i: usize| t.contains(&(i as u32));
+        assert!(!(has(a) && has(b)), "triangle {t:?} spans the crack");
+    }
+    let copy = 9 + (0..3).find(|&k| mesh.uvs[9 + k] == mesh.uvs[a]).unwrap();
+    assert_eq!(
+        mesh.triangles
+            .iter()
+            .filter(|t| t.contains(&(copy as u32)))
+            .count(),
+        3,
+        "the right-hand copy of (1, 1) is a corner of its cells' triangles"
+    );
+}
+
+#[test]
+fn an_edited_mask_of_a_tearing_cloth_splits_when_stepped() {
+    let mut scene = Scene::minimal(3, 3);
+    scene.tearing = Some(cloth::scene::TearingSpec { threshold: 0.5 });
+    let mut cloth = cloth::Cloth::build(&scene).unwrap();
     // Break the structural link (1,1)-(2,1) on both ends: bit 0 of (1,1), bit 1 of (2,1).
     let (a, b) = (cloth.index(1, 1), cloth.index(2, 1));
     cloth.alive[a] &= !1;
     cloth.alive[b] &= !(1 << 1);
-    assert!(cloth.topology_is_symmetric());
-    let mesh = Mesh::from_cloth(&cloth);
-    // That edge belongs to triangle (10,11 | cell (1,0)) second half and cell (1,1) first half.
-    assert_eq!(mesh.triangles.len(), 8 - 2);
-    for t in &mesh.triangles {
-        let has = |i: usize| t.contains(&(i as u32));
-        assert!(!(has(a) && has(b)), "triangle {t:?} uses the broken edge");
+    let solver = CpuSolver::from_cloth(cloth).unwrap();
+    let c = solver.cloth();
+    let mesh = Mesh::from_cloth(c);
+    assert_eq!(mesh.triangles.len(), 8);
+    assert_eq!(mesh.positions.len(), 9 + 3);
+    // The new particles start where their node is, sharing its mass.
+    for v in 9..12 {
+        let node = (0..9).find(|&n| mesh.uvs[n] == mesh.uvs[v]).unwrap();
+        assert_eq!(mesh.positions[v], mesh.positions[node]);
     }
+    let mass: f64 = c
+        .rest
+        .iter()
+        .filter(|r| r[3] > 0.0)
+        .map(|r| 1.0 / r[3] as f64)
+        .sum();
+    assert!((mass - scene.cloth.mass as f64).abs() < 1e-6, "{mass}");
 }
 
 #[test]
