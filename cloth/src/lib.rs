@@ -16,7 +16,9 @@
 //!
 //! # Buffers
 //!
-//! N = W x H particles, particle `i = y * W + x`, row `y = 0` on top. All positions are f32
+//! N = W x H nodes, particle `i = y * W + x`, row `y = 0` on top; a tearing sheet has four
+//! particle slots per node, the nodes first and three spare ones per node after them, which a
+//! crack fills as it splits nodes ([`topology`]). All positions are f32
 //! *relative to* `Cloth::origin` (f64, world): f32 has ~1 mm resolution at 1e4 m, less than one
 //! substep's fall under gravity, so world-space f32 Verlet would stall or jitter far from the
 //! origin; relative coordinates keep the same precision anywhere. Colliders and pin paths are
@@ -27,7 +29,7 @@
 //! | `pos`           | `vec4<f32>`  | xyz local position; w inverse mass now (0 = pinned)         |
 //! | `prev`          | `vec4<f32>`  | xyz position at the start of the substep; w reserved (0)    |
 //! | `rest`          | `vec4<f32>`  | xyz local rest position; w inverse mass when free           |
-//! | `alive`         | `u32`        | bit d: constraint to `OFFSETS[d]` alive (12 bits, symmetric) |
+//! | `alive`         | `u32` per node | bit d: constraint to `OFFSETS[d]` alive (12 bits, symmetric) |
 //! | `pin_group`     | `u32`        | pin group index or `NONE` (`u32::MAX`)                      |
 //! | `tether_anchor` | `u32`        | nearest permanent pin or `NONE`                             |
 //! | `tether_length` | `f32`        | rest distance to that pin, m                                |
@@ -62,8 +64,11 @@
 //! 5. `tethers_and_collisions` (only with tethers or colliders, `pos -> pos_b`, swap): tether
 //!    clamp, then each collider in order: push out to `thickness`, Coulomb friction.
 //! 6. `tear_mark` then `tear_apply` (only with tearing, `alive -> marks -> alive`): a
-//!    structural or shear constraint past the threshold breaks when it is the most strained one
-//!    at both its ends; bending constraints go with the links they span.
+//!    structural constraint past the threshold breaks when it is the most strained one at both
+//!    its ends; bending constraints go with the links they span. Then, on a sheet (CPU twin
+//!    only; the GPU solver refuses tearing sheets), `split` ([`cpu::kernels::split`]): the
+//!    nodes the crack runs through become several particles, and the written mesh keeps every
+//!    triangle, split along the crack.
 //!
 //! After the last substep of a frame: metrics ([`metrics`]), the non-finite check (roll back and
 //! fail), and the sleep counter.

@@ -192,7 +192,8 @@ pub(crate) struct Wind {
     pub turbulence: Option<Turbulence>,
 }
 
-/// The built cloth. Buffer layout (N = width * height, particle `i = y * width + x`):
+/// The built cloth. Buffer layout (N = width * height, particle `i = y * width + x`; a tearing
+/// sheet has 4N particle slots, [`topology`], while `alive` stays one mask per node):
 ///
 /// | buffer          | type         | contents                                                |
 /// |-----------------|--------------|---------------------------------------------------------|
@@ -436,7 +437,7 @@ impl Cloth {
     }
 
     /// Whether nodes split where the cloth tears: a tearing scene with cells. Its particle
-    /// buffers then have four slots per node ([`topology`](crate::topology)).
+    /// buffers then have four slots per node ([`topology`]).
     pub fn splits(&self) -> bool {
         self.flags & flags::TEARING != 0 && self.width >= 2 && self.height >= 2
     }
