@@ -129,8 +129,8 @@ impl Bounds {
 /// The local-frame box of the cloth as it is and the colliders at time `t`.
 pub fn state_bounds(cloth: &Cloth, t: f64) -> (DVec3, DVec3) {
     let mut b = Bounds::new();
-    for p in &cloth.pos {
-        b.add(v3(*p));
+    for i in cloth.particles() {
+        b.add(v3(cloth.pos[i]));
     }
     b.add_colliders(cloth, t);
     b.finish()

@@ -112,7 +112,7 @@ impl CpuSolver {
         &self.last
     }
 
-    /// Positions in world space (local + origin, in f64).
+    /// Positions of the particles in use in world space (local + origin, in f64).
     pub fn positions_world(&self) -> Vec<[f64; 3]> {
         self.cloth.positions_world()
     }

@@ -59,16 +59,13 @@ impl Mesh {
     pub fn from_cloth(cloth: &Cloth) -> Mesh {
         let (w, h) = (cloth.width as usize, cloth.height as usize);
         let links = cloth.links();
+        let used = cloth.particles();
         // vertex[slot]: the slot's vertex, for the slots in use.
         let mut vertex = vec![u32::MAX; cloth.len()];
-        let mut used = Vec::new();
-        for (i, v) in vertex.iter_mut().enumerate() {
-            if links.used(i) {
-                *v = used.len() as u32;
-                used.push(i);
-            }
+        for (k, &i) in used.iter().enumerate() {
+            vertex[i] = k as u32;
         }
-        let positions = used.iter().map(|&i| cloth.world(i)).collect();
+        let positions = cloth.positions_world();
         let uv = |n: usize| {
             let (x, y) = (n % w, n / w);
             [

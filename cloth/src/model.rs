@@ -558,9 +558,23 @@ impl Cloth {
         ]
     }
 
-    /// All positions in world space.
+    /// The particle slots in use, in order: every node, then the particles a crack split off
+    /// (spare slots no crack has used hold no particle).
+    pub fn particles(&self) -> Vec<usize> {
+        if !self.splits() {
+            return (0..self.len()).collect();
+        }
+        let links = self.links();
+        (0..self.len()).filter(|&i| links.used(i)).collect()
+    }
+
+    /// The positions of the particles in use ([`Cloth::particles`]) in world space: the mesh's
+    /// vertices.
     pub fn positions_world(&self) -> Vec<[f64; 3]> {
-        (0..self.len()).map(|i| self.world(i)).collect()
+        self.particles()
+            .into_iter()
+            .map(|i| self.world(i))
+            .collect()
     }
 
     /// Number of constraints currently alive per type (each counted once).
