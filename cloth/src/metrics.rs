@@ -4,7 +4,8 @@
 //! - strain of a constraint: its stretch `max(0, len - rest) / rest`, over alive constraints with
 //!   `rest > 0`, each counted once. Compression is left out on purpose: a draped or folded sheet
 //!   must compress where it wrinkles below the grid's resolution, which is not solver error;
-//!   stretch is (and is what the tear threshold and the stretch limit bound);
+//!   stretch is (and is what the tear threshold and the stretch limit bound). A link along a
+//!   crack, which each side keeps a copy of, counts once per copy;
 //! - kinetic energy: `sum 1/2 m |v|^2` over free particles, `v = (x - x_prev) / h` of the last
 //!   substep (pinned particles have infinite mass and are left out);
 //! - penetration: deepest `max(0, -sdf)` over free particles and colliders (into the surface
