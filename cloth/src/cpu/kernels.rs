@@ -7,7 +7,10 @@
 //!
 //! The slices must be those of one [`crate::Cloth`] (lengths as [`crate::Cloth::check_buffers`]
 //! checks) and `p` must be its [`SimParams`]: like the shaders, the passes index without
-//! further checks. [`crate::CpuSolver`] guarantees both.
+//! further checks. [`crate::CpuSolver`] guarantees both. Per-particle passes run over the
+//! particle slots and find each constraint's far end through the cloth's [`Links`] (the grid
+//! neighbour, or on a torn sheet the particle holding that end), remade whenever the masks
+//! change.
 
 // Loops index by grid coordinate on purpose: each body is one GPU invocation at (x, y).
 #![allow(clippy::needless_range_loop)]
