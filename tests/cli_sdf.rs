@@ -1,5 +1,6 @@
 //! `gpgpu sdf` end to end: a mesh file to an NPY field whose values are the box's analytic
-//! distances, the report against the CPU twin, glTF with a buffer beside it, and bad input.
+//! distances, the report against the CPU twin, KTX2 textures of the same field, glTF with a
+//! buffer beside it, and bad input.
 
 mod common;
 
@@ -9,7 +10,12 @@ use ndarray_npy::read_npy;
 
 /// An OBJ of an axis-aligned box of half extents 0.5, 0.3, 0.2 about the origin.
 fn box_obj() -> String {
-    let h = [0.5f32, 0.3, 0.2];
+    box_obj_scaled(1.0)
+}
+
+/// The same box `k` times the size.
+fn box_obj_scaled(k: f32) -> String {
+    let h = [0.5f32, 0.3, 0.2].map(|e| e * k);
     let m = mesh::shapes::cuboid(h);
     let mut s = String::from("o box\n");
     for v in &m.positions {
@@ -166,8 +172,8 @@ fn bad_meshes_and_arguments_are_refused_in_words() {
         &["vertex 2", "finite"],
     );
     fails_with(
-        &gpgpu(&["sdf", p(&open), "--out", p(&d.path("x.ktx2"))]),
-        &[".npy"],
+        &gpgpu(&["sdf", p(&open), "--out", p(&d.path("x.vtk"))]),
+        &["x.vtk", ".npy or .ktx2"],
     );
     fails_with(
         &gpgpu(&[
@@ -215,4 +221,88 @@ fn bad_meshes_and_arguments_are_refused_in_words() {
         ]),
         &["padding"],
     );
+}
+
+#[test]
+fn ktx2_fields_hold_the_npy_values() {
+    let d = TempDir::new("sdf-ktx2");
+    let obj = d.path("box.obj");
+    std::fs::write(&obj, box_obj()).unwrap();
+    let bake = |out: &std::path::Path, extra: &[&str]| {
+        let mut args = vec!["sdf", p(&obj), "--resolution", "24", "--out", p(out)];
+        args.extend_from_slice(extra);
+        ok(&gpgpu(&args))
+    };
+    let npy = d.path("f.npy");
+    bake(&npy, &[]);
+    let want: Array3<f32> = read_npy(&npy).unwrap();
+    let read = |path: &std::path::Path| {
+        let bytes = std::fs::read(path).unwrap();
+        let map = gpgpu::distmap::export::parse_ktx2(&bytes).unwrap();
+        let g = &map.geometry;
+        assert_eq!([g.depth, g.height, g.width], want.shape());
+        (bytes, map)
+    };
+    // r32f (the default): the same values, bit for bit, and the box in its entry.
+    let k32 = d.path("f.ktx2");
+    let text = bake(&k32, &[]);
+    assert!(text.contains("r32f texels"), "{text}");
+    let (bytes, map) = read(&k32);
+    assert_eq!(map.format, gpgpu::distmap::MapFormat::R32F);
+    assert_eq!(map.values, want.as_slice().unwrap());
+    let entry = String::from_utf8_lossy(&bytes);
+    assert!(entry.contains("gpgpu.sdf\0lo="), "no gpgpu.sdf entry");
+    // r16f: within the rounding it prints, which is within half an f16 step.
+    let k16 = d.path("h.ktx2");
+    let text = bake(&k16, &["--format", "r16f"]);
+    let worst: f32 = text
+        .split("stored within ")
+        .nth(1)
+        .and_then(|t| t.split(' ').next())
+        .and_then(|t| t.parse().ok())
+        .unwrap_or_else(|| panic!("no rounding error in: {text}"));
+    let (_, map) = read(&k16);
+    assert_eq!(map.format, gpgpu::distmap::MapFormat::R16F);
+    let mut seen = 0f32;
+    for (&h, &f) in map.values.iter().zip(want.iter()) {
+        assert!((h - f).abs() <= f.abs() / 2048.0 + 1e-7, "{h} against {f}");
+        seen = seen.max((h - f).abs());
+    }
+    assert!(
+        seen > 0.0 && (seen - worst).abs() <= 1e-3 * seen,
+        "{seen} against {worst}"
+    );
+
+    // Formats and names that do not fit, and values past f16's range.
+    fails_with(
+        &gpgpu(&[
+            "sdf",
+            p(&obj),
+            "--format",
+            "r16f",
+            "--out",
+            p(&d.path("x.npy")),
+        ]),
+        &["--format is for a .ktx2 output"],
+    );
+    fails_with(
+        &gpgpu(&["sdf", p(&obj), "--out", p(&d.path("x.raw"))]),
+        &["x.raw", ".npy or .ktx2"],
+    );
+    let big = d.path("big.obj");
+    std::fs::write(&big, box_obj_scaled(4e5)).unwrap();
+    fails_with(
+        &gpgpu(&[
+            "sdf",
+            p(&big),
+            "--resolution",
+            "16",
+            "--format",
+            "r16f",
+            "--out",
+            p(&d.path("big.ktx2")),
+        ]),
+        &["past what r16f stores", "r32f"],
+    );
+    assert!(!d.path("big.ktx2").exists());
 }

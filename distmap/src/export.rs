@@ -25,7 +25,28 @@ const META_KEY: &str = "gpgpu.distmap";
 /// The KTX2 bytes of `map`.
 pub fn ktx2_bytes(map: &DistanceMap) -> Vec<u8> {
     let g = &map.geometry;
-    let f = map.format;
+    ktx2_volume(
+        map.format,
+        [g.width, g.height, g.depth],
+        &map.encoded(),
+        &[(
+            META_KEY,
+            format!(
+                "slice={};wrap={};conservative={}",
+                g.slice, g.wrap as u8, map.conservative as u8
+            ),
+        )],
+    )
+}
+
+/// A plain KTX2 3D texture of one level: `dims` texels (x, y, z) of `format`, `data` their bytes
+/// `[z][y][x]`, and key/value entries beside the writer's own.
+pub(crate) fn ktx2_volume(
+    f: MapFormat,
+    dims: [usize; 3],
+    data: &[u8],
+    entries: &[(&str, String)],
+) -> Vec<u8> {
     let texel = f.bytes() as u32;
     // Data format descriptor: total size, block header, basic header, one sample.
     let mut dfd = Vec::with_capacity(44);
@@ -51,19 +72,11 @@ pub fn ktx2_bytes(map: &DistanceMap) -> Vec<u8> {
     dfd.extend_from_slice(&upper.to_le_bytes());
 
     let mut kvd = Vec::new();
-    for (k, v) in [
-        (
-            "KTXwriter",
-            format!("gpgpu distmap {}", env!("CARGO_PKG_VERSION")),
-        ),
-        (
-            META_KEY,
-            format!(
-                "slice={};wrap={};conservative={}",
-                g.slice, g.wrap as u8, map.conservative as u8
-            ),
-        ),
-    ] {
+    let writer = (
+        "KTXwriter",
+        format!("gpgpu distmap {}", env!("CARGO_PKG_VERSION")),
+    );
+    for (k, v) in std::iter::once(&writer).chain(entries) {
         let len = k.len() + 1 + v.len() + 1;
         kvd.extend_from_slice(&(len as u32).to_le_bytes());
         kvd.extend_from_slice(k.as_bytes());
@@ -75,7 +88,6 @@ pub fn ktx2_bytes(map: &DistanceMap) -> Vec<u8> {
         }
     }
 
-    let data = map.encoded();
     let dfd_off = 80 + 24;
     let kvd_off = dfd_off + dfd.len();
     // Level data aligns to lcm(texel size, 4) = 4 for these formats.
@@ -85,9 +97,9 @@ pub fn ktx2_bytes(map: &DistanceMap) -> Vec<u8> {
     for v in [
         f.vk_format(),
         texel,
-        g.width as u32,
-        g.height as u32,
-        g.depth as u32,
+        dims[0] as u32,
+        dims[1] as u32,
+        dims[2] as u32,
         0, // layers: not an array
         1, // faces
         1, // levels
@@ -107,7 +119,7 @@ pub fn ktx2_bytes(map: &DistanceMap) -> Vec<u8> {
     out.extend_from_slice(&dfd);
     out.extend_from_slice(&kvd);
     out.resize(data_off, 0);
-    out.extend_from_slice(&data);
+    out.extend_from_slice(data);
     out
 }
 

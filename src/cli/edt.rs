@@ -7,7 +7,6 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use clap::Args;
-use gpgpu_core::fsutil::Overwrite;
 use gpgpu_core::stats::median;
 use gpgpu_core::{Gpu, warm_up};
 use kernels::edt::{Edt, ErrorReport, MAX_AXIS, Mask, Method, Options, Transform, cpu};
@@ -159,11 +158,6 @@ fn npy_bytes<A: ndarray_npy::WritableElement>(a: &ArrayD<A>) -> CliResult<Vec<u8
     Ok(v)
 }
 
-fn write(path: &Path, bytes: &[u8], force: bool) -> CliResult {
-    gpgpu_core::fsutil::write_atomic(path, bytes, Overwrite::forced(force))
-        .map_err(|e| format!("{}: cannot write: {e}", path.display()).into())
-}
-
 fn summary(t: &Transform) -> String {
     let finite: Vec<f32> = t.dist.iter().copied().filter(|d| d.is_finite()).collect();
     let (lo, hi) = finite
@@ -281,9 +275,9 @@ pub fn run(a: EdtArgs) -> CliResult {
     };
     let elapsed = t0.elapsed();
 
-    write(&a.out, &npy_bytes(&t.dist_array()?)?, a.force)?;
+    files::write_bytes(&a.out, &npy_bytes(&t.dist_array()?)?, a.force)?;
     if let Some(f) = &a.features {
-        write(f, &npy_bytes(&t.feature_coords()?)?, a.force)?;
+        files::write_bytes(f, &npy_bytes(&t.feature_coords()?)?, a.force)?;
     }
     println!(
         "{} {:?} on {device}: {:.3} ms; {}",

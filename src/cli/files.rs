@@ -77,3 +77,9 @@ pub fn prepare_out_dir(dir: &Path, force: bool) -> CliResult {
     std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
     Ok(())
 }
+
+/// Writes `bytes` to `path` whole or not at all (over an existing file only with `force`).
+pub fn write_bytes(path: &Path, bytes: &[u8], force: bool) -> CliResult {
+    gpgpu_core::fsutil::write_atomic(path, bytes, gpgpu_core::fsutil::Overwrite::forced(force))
+        .map_err(|e| format!("{}: cannot write: {e}", path.display()).into())
+}

@@ -4,6 +4,7 @@ use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use clap::{Args, ValueEnum};
+use distmap::MapFormat;
 use distmap::sdf::{Domain, Prepared, SdfBaker, SdfOptions, Sign, sdf_cpu};
 use gpgpu_core::Gpu;
 use mesh::clean::{RepairOptions, Weld};
@@ -20,6 +21,21 @@ enum SignArg {
     Pseudonormal,
     /// Unsigned distances (any mesh, open ones too).
     None,
+}
+
+/// How a KTX2 field stores its values.
+#[derive(Clone, Copy, ValueEnum)]
+enum FormatArg {
+    /// 16-bit floats.
+    R16f,
+    /// 32-bit floats.
+    R32f,
+}
+
+/// What the field is written as, from the output's name.
+enum OutKind {
+    Npy,
+    Ktx2(MapFormat),
 }
 
 /// Arguments of `gpgpu sdf`.
@@ -53,9 +69,13 @@ pub struct SdfArgs {
     /// Bake on the CPU twin (exact everywhere) instead of the GPU.
     #[arg(long)]
     cpu: bool,
-    /// The field: an NPY array of float32, [z][y][x], in mesh units, negative inside.
+    /// The field, in mesh units, negative inside: .npy (float32, [z][y][x]) or .ktx2 (a 3D
+    /// texture in --format, its box in a `gpgpu.sdf` entry).
     #[arg(long)]
     out: PathBuf,
+    /// The KTX2 texels: r32f, or r16f (half the size; the largest rounding error is printed).
+    #[arg(long, value_enum)]
+    format: Option<FormatArg>,
     /// Also bake on the CPU twin and print the GPU's largest errors in the band and beyond it.
     #[arg(long)]
     report: bool,
@@ -83,13 +103,27 @@ fn parse_bounds(s: &str) -> Result<([f32; 3], [f32; 3]), String> {
 
 /// Runs `gpgpu sdf`.
 pub fn run(a: SdfArgs) -> CliResult {
-    if a.out.extension().and_then(|e| e.to_str()) != Some("npy") {
-        return Err(format!(
-            "{}: the field is written as NPY: the name must end in .npy",
-            a.out.display()
-        )
-        .into());
-    }
+    let kind = match (a.out.extension().and_then(|e| e.to_str()), a.format) {
+        (Some("npy"), None) => OutKind::Npy,
+        (Some("npy"), Some(_)) => {
+            return Err(format!(
+                "{}: an NPY field is float32; --format is for a .ktx2 output",
+                a.out.display()
+            )
+            .into());
+        }
+        (Some("ktx2"), f) => OutKind::Ktx2(match f {
+            Some(FormatArg::R16f) => MapFormat::R16F,
+            Some(FormatArg::R32f) | None => MapFormat::R32F,
+        }),
+        _ => {
+            return Err(format!(
+                "{}: the field is written as NPY or KTX2: the name must end in .npy or .ktx2",
+                a.out.display()
+            )
+            .into());
+        }
+    };
     files::check_output(&a.out, a.force)?;
     let loaded = mesh::load(&a.mesh)?;
     // Every object of the file is one surface.
@@ -188,8 +222,31 @@ pub fn run(a: SdfArgs) -> CliResult {
             ),
         )
     };
-    let arr = ArrayD::from_shape_vec(IxDyn(&domain.shape()), field.values.clone())?;
-    npy::write_atomic(&a.out, arr.view(), a.force)?;
+    let stored = match kind {
+        OutKind::Npy => {
+            let arr = ArrayD::from_shape_vec(IxDyn(&domain.shape()), field.values.clone())?;
+            npy::write_atomic(&a.out, arr.view(), a.force)?;
+            String::new()
+        }
+        OutKind::Ktx2(format) => {
+            let (bytes, worst) = field.ktx2_bytes(format)?;
+            files::write_bytes(&a.out, &bytes, a.force)?;
+            format!(
+                "{} texels{}",
+                format.name(),
+                if worst > 0.0 {
+                    format!(", stored within {worst:e} of the field")
+                } else {
+                    String::new()
+                }
+            )
+        }
+    };
+    let time = if stored.is_empty() {
+        time
+    } else {
+        format!("{stored}; {time}")
+    };
     if a.cpu {
         println!("exact everywhere -> {}; {time}", a.out.display());
     } else {

@@ -209,6 +209,51 @@ pub struct Sdf {
     pub far_bound: f32,
 }
 
+/// The key of the KTX2 entry that records a field's box, band and far-field bound.
+pub const KTX2_KEY: &str = "gpgpu.sdf";
+
+impl Sdf {
+    /// The field as a KTX2 3D texture (`nx x ny x nz` texels of `format`, R16F or R32F, mesh
+    /// units) with a [`KTX2_KEY`] entry `lo=x,y,z;hi=x,y,z;band=R;far_bound=F`, and the largest
+    /// difference between a stored value and the field's (0 for R32F). A value past the format's
+    /// range is an error naming the voxel.
+    pub fn ktx2_bytes(&self, format: crate::MapFormat) -> Result<(Vec<u8>, f32)> {
+        use crate::MapFormat;
+        if !matches!(format, MapFormat::R16F | MapFormat::R32F) {
+            return Err(Error::invalid(format!(
+                "a signed distance field is stored as r16f or r32f, not {}",
+                format.name()
+            )));
+        }
+        let mut data = Vec::with_capacity(self.values.len() * format.bytes());
+        let mut worst = 0f32;
+        for (i, &v) in self.values.iter().enumerate() {
+            let at = data.len();
+            format.encode_level(v, &mut data);
+            let back = format.decode(&data[at..]);
+            if !back.is_finite() {
+                let [nx, ny, _] = self.domain.dims;
+                return Err(Error::invalid(format!(
+                    "voxel ({}, {}, {}) holds {v}, past what {} stores (at most 65504 in \
+                     magnitude): store it as r32f, or scale the mesh",
+                    i % nx,
+                    (i / nx) % ny,
+                    i / (nx * ny),
+                    format.name()
+                )));
+            }
+            worst = worst.max((back - v).abs());
+        }
+        let d = &self.domain;
+        let entry = format!(
+            "lo={},{},{};hi={},{},{};band={};far_bound={}",
+            d.lo[0], d.lo[1], d.lo[2], d.hi[0], d.hi[1], d.hi[2], self.band, self.far_bound
+        );
+        let bytes = crate::export::ktx2_volume(format, d.dims, &data, &[(KTX2_KEY, entry)]);
+        Ok((bytes, worst))
+    }
+}
+
 /// A mesh ready to bake: its triangles' corners and, for the sign, the pseudonormals of each
 /// triangle's face, edges and corners.
 #[derive(Debug, Clone)]
