@@ -203,20 +203,32 @@ pub fn run(a: SdfArgs) -> CliResult {
         let baker = SdfBaker::new(&gpu)?;
         let plan = baker.plan(&prep, &domain, &opts)?;
         let mut times = Vec::new();
+        // The bake's stages (band, edt, finish), in the order recorded, and their times.
+        let mut stages: Vec<(String, Vec<Duration>)> = Vec::new();
         for _ in 0..a.repeat {
             let mut rec = gpu.recorder();
             plan.record(&mut rec)?;
             let t = rec.run()?;
             times.push(t.total());
+            for s in &t.scopes {
+                match stages.iter_mut().find(|(n, _)| *n == s.name) {
+                    Some((_, d)) => d.push(s.duration),
+                    None => stages.push((s.name.clone(), vec![s.duration])),
+                }
+            }
         }
+        let ms = |d: Duration| d.as_secs_f64() * 1e3;
         let median: Duration = gpgpu_core::stats::median(&times);
+        let split: Vec<String> = (stages.iter())
+            .map(|(n, d)| format!("{n} {:.3}", ms(gpgpu_core::stats::median(d))))
+            .collect();
         let f = plan.read()?;
         (
             f,
             format!(
-                "GPU {:.3} ms ({} of {} runs, {})",
-                median.as_secs_f64() * 1e3,
-                "median",
+                "GPU {:.3} ms ({}; median of {} runs, {})",
+                ms(median),
+                split.join(", "),
                 a.repeat,
                 gpu.info().name
             ),
