@@ -235,3 +235,91 @@ fn histogram_counts_as_bincount_and_over_a_range() {
         &["element 1", "-2"],
     );
 }
+
+#[test]
+fn numpy_integer_and_bool_dtypes_sort_and_count_in_their_own_dtype() {
+    let d = TempDir::new("sortdtypes");
+    // int64, NumPy's default integer, with negatives: sorted, stable, written back as int64.
+    let k: Vec<i64> = keys(777).iter().map(|&v| v as i64 - 48).collect();
+    let kf = d.path("i64.npy");
+    write_npy(&kf, &Array1::from(k.clone())).unwrap();
+    let out = d.path("s.npy");
+    ok(&gpgpu(&["sort", p(&kf), "--out", p(&out), "--descending"]));
+    let got: Array1<i64> = read_npy(&out).unwrap();
+    let mut want = k.clone();
+    want.sort_by(|a, b| b.cmp(a));
+    assert_eq!(got.to_vec(), want);
+    // An argsort of the same keys equals the stable permutation.
+    let perm_out = d.path("perm.npy");
+    ok(&gpgpu(&[
+        "sort",
+        p(&kf),
+        "--argsort",
+        "--out",
+        p(&perm_out),
+    ]));
+    let perm: Array1<i64> = read_npy(&perm_out).unwrap();
+    let mut want_perm: Vec<i64> = (0..k.len() as i64).collect();
+    want_perm.sort_by_key(|&i| k[i as usize]);
+    assert_eq!(perm.to_vec(), want_perm);
+    // uint8 and bool keep their dtypes.
+    let u: Vec<u8> = keys(300).iter().map(|&v| v as u8).collect();
+    let uf = d.path("u8.npy");
+    write_npy(&uf, &Array1::from(u.clone())).unwrap();
+    let uout = d.path("su8.npy");
+    ok(&gpgpu(&["sort", p(&uf), "--out", p(&uout)]));
+    let mut uw = u.clone();
+    uw.sort();
+    assert_eq!(read_npy::<_, Array1<u8>>(&uout).unwrap().to_vec(), uw);
+    let b: Vec<bool> = keys(50).iter().map(|&v| v % 3 == 0).collect();
+    let bf = d.path("b.npy");
+    write_npy(&bf, &Array1::from(b.clone())).unwrap();
+    let bout = d.path("sb.npy");
+    ok(&gpgpu(&["sort", p(&bf), "--out", p(&bout)]));
+    let mut bw = b.clone();
+    bw.sort();
+    assert_eq!(read_npy::<_, Array1<bool>>(&bout).unwrap().to_vec(), bw);
+
+    // A histogram of uint8 values is numpy.bincount's.
+    let hout = d.path("h.npy");
+    ok(&gpgpu(&[
+        "histogram",
+        p(&uf),
+        "--bins",
+        "97",
+        "--out",
+        p(&hout),
+    ]));
+    let h: Array1<i64> = read_npy(&hout).unwrap();
+    let mut hw = vec![0i64; 97];
+    for &v in &u {
+        hw[v as usize] += 1;
+    }
+    assert_eq!(h.to_vec(), hw);
+
+    // What does not fit 32 bits, negative counts and float64 are refused in words.
+    let big = d.path("big.npy");
+    write_npy(&big, &Array1::from(vec![1i64, 2, 1 << 40])).unwrap();
+    fails_with(
+        &gpgpu(&["sort", p(&big), "--out", p(&d.path("x.npy"))]),
+        &["element 2", "1099511627776", "int32"],
+    );
+    fails_with(
+        &gpgpu(&[
+            "histogram",
+            p(&kf),
+            "--bins",
+            "4",
+            "--out",
+            p(&d.path("y.npy")),
+        ]),
+        &["element 0", "non-negative"],
+    );
+    let f = d.path("f64.npy");
+    write_npy(&f, &Array1::from(vec![0.5f64, 0.25])).unwrap();
+    fails_with(
+        &gpgpu(&["sort", p(&f), "--out", p(&d.path("z.npy"))]),
+        &["float64", "32-bit keys", "astype(numpy.float32)"],
+    );
+    assert!(!d.path("x.npy").exists() && !d.path("z.npy").exists());
+}

@@ -80,24 +80,19 @@ pub fn run(a: HistogramArgs) -> CliResult {
             )
             .into());
         }
-        (NpyArray::U32(x), None) => h.histogram_u32(&npy::flat(x), a.bins)?,
-        (NpyArray::I32(x), None) => {
-            let v = npy::flat(x);
-            if let Some(i) = v.iter().position(|&x| x < 0) {
-                return Err(format!(
-                    "{path}: element {i} is {}: counts in bins take non-negative values (as numpy.bincount)",
-                    v[i]
-                )
-                .into());
-            }
-            h.histogram_u32(&v.iter().map(|&x| x as u32).collect::<Vec<_>>(), a.bins)?
-        }
-        (other, None) => {
+        (NpyArray::F64(_), None) => {
             return Err(format!(
-                "{path}: unsupported dtype {} for a histogram (supported: float32, int32, uint32)",
-                other.dtype()
+                "{path}: float64 values: the GPU histogram bins float32 (convert with \
+                 .astype(numpy.float32) and give --range lo,hi)"
             )
             .into());
+        }
+        (ints, None) => {
+            let range = "0 to 4294967295: counts in bins take non-negative values (as \
+                         numpy.bincount) of 32 bits";
+            let v: Vec<u32> = npy::exact_ints(&a.input, ints, range)?
+                .ok_or_else(|| format!("{path}: unsupported dtype {}", ints.dtype()))?;
+            h.histogram_u32(&v, a.bins)?
         }
     };
     let out = ArrayD::from_shape_vec(

@@ -98,6 +98,42 @@ pub fn write_atomic<A: WritableElement, D: Dimension>(
     .map_err(|e| format!("{}: cannot write: {e}", out.display()).into())
 }
 
+/// The values of an integer or bool array as `U`, exactly (`None` for a float array): the first
+/// element `U` cannot hold is an error naming its index and `range`, what `U` holds in words.
+pub fn exact_ints<U: TryFrom<i128>>(
+    path: &Path,
+    a: &NpyArray,
+    range: &str,
+) -> CliResult<Option<Vec<U>>> {
+    let conv = |(i, v): (usize, i128)| {
+        U::try_from(v).map_err(|_| -> Box<dyn std::error::Error> {
+            format!("{}: element {i} is {v}, outside {range}", path.display()).into()
+        })
+    };
+    macro_rules! each {
+        ($x:expr) => {
+            $x.iter()
+                .map(|&v| i128::from(v))
+                .enumerate()
+                .map(conv)
+                .collect::<CliResult<Vec<U>>>()
+                .map(Some)
+        };
+    }
+    match a {
+        NpyArray::Bool(x) => each!(x),
+        NpyArray::I8(x) => each!(x),
+        NpyArray::I16(x) => each!(x),
+        NpyArray::I32(x) => each!(x),
+        NpyArray::I64(x) => each!(x),
+        NpyArray::U8(x) => each!(x),
+        NpyArray::U16(x) => each!(x),
+        NpyArray::U32(x) => each!(x),
+        NpyArray::U64(x) => each!(x),
+        NpyArray::F32(_) | NpyArray::F64(_) => Ok(None),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     //! The NPY reader fuzzed: valid files of every dtype and shape the tools meet, mutated byte

@@ -16,8 +16,9 @@ use crate::cli::npy::{self, NpyArray};
 /// Arguments of `gpgpu sort`.
 #[derive(Args)]
 pub struct SortArgs {
-    /// The keys: a one-dimensional NPY array of float32, int32 or uint32. float32 sorts as NumPy
-    /// does (-0.0 before +0.0, every NaN last); equal keys keep their order (a stable sort).
+    /// The keys: a one-dimensional NPY array of float32, of integers (int8 to int64, uint8 to
+    /// uint64, whose values fit 32 bits) or of bool, written back in their dtype. float32 sorts
+    /// as NumPy does (-0.0 before +0.0, every NaN last); equal keys keep their order (stable).
     input: PathBuf,
     /// Where to write the sorted keys (or, with --argsort, the permutation).
     #[arg(long)]
@@ -57,7 +58,7 @@ fn values_bits(path: &Path, n: usize) -> CliResult<(Vec<u32>, NpyArray)> {
         NpyArray::F32(a) => npy::flat(a).iter().map(|x| x.to_bits()).collect(),
         NpyArray::I32(a) => npy::flat(a).iter().map(|x| *x as u32).collect(),
         NpyArray::U32(a) => npy::flat(a),
-        other => return Err(unsupported(path, other)),
+        other => return Err(unsupported(path, other, VALUES)),
     };
     Ok((bits, v))
 }
@@ -78,28 +79,64 @@ fn write_like(out: &Path, bits: Vec<u32>, like: &NpyArray, force: bool) -> CliRe
             let a = ArrayD::from_shape_vec(shape, bits)?;
             npy::write_atomic(out, a.view(), force)
         }
-        other => Err(unsupported(out, other)),
+        other => Err(unsupported(out, other, VALUES)),
     }
 }
 
-/// The refusal of a dtype the sort does not take (its kernels move 32-bit keys and values).
-fn unsupported(path: &Path, a: &NpyArray) -> Box<dyn std::error::Error> {
+/// The key dtypes the sort takes (its kernels move 32-bit keys).
+const KEYS: &str = "float32, bool and integers of up to 64 bits whose values fit 32 bits";
+/// The value dtypes it carries (moved as 32-bit words).
+const VALUES: &str = "float32, int32, uint32";
+
+/// The refusal of a dtype the sort does not take.
+fn unsupported(path: &Path, a: &NpyArray, supported: &str) -> Box<dyn std::error::Error> {
     format!(
-        "{}: unsupported dtype {} for a sort (supported: float32, int32, uint32)",
+        "{}: unsupported dtype {} for a sort (supported: {supported})",
         path.display(),
         a.dtype()
     )
     .into()
 }
 
-fn sort_keys<K: Element + ndarray_npy::WritableElement>(
+/// Writes `v` as a one-dimensional NPY array.
+fn write_vec<T: ndarray_npy::WritableElement>(out: &Path, v: Vec<T>, force: bool) -> CliResult {
+    let a = ArrayD::from_shape_vec(IxDyn(&[v.len()]), v)?;
+    npy::write_atomic(out, a.view(), force)
+}
+
+/// Writes sorted 32-bit integer keys in the dtype `like` they were read from (exact: every key
+/// came from that dtype).
+fn write_ints_like<K: Into<i64> + Copy>(
+    out: &Path,
+    like: &NpyArray,
+    s: &[K],
+    force: bool,
+) -> CliResult {
+    let w = |k: &K| (*k).into();
+    match like {
+        NpyArray::Bool(_) => write_vec(out, s.iter().map(|k| w(k) != 0).collect(), force),
+        NpyArray::I8(_) => write_vec(out, s.iter().map(|k| w(k) as i8).collect(), force),
+        NpyArray::I16(_) => write_vec(out, s.iter().map(|k| w(k) as i16).collect(), force),
+        NpyArray::I32(_) => write_vec(out, s.iter().map(|k| w(k) as i32).collect(), force),
+        NpyArray::I64(_) => write_vec(out, s.iter().map(w).collect::<Vec<i64>>(), force),
+        NpyArray::U8(_) => write_vec(out, s.iter().map(|k| w(k) as u8).collect(), force),
+        NpyArray::U16(_) => write_vec(out, s.iter().map(|k| w(k) as u16).collect(), force),
+        NpyArray::U32(_) => write_vec(out, s.iter().map(|k| w(k) as u32).collect(), force),
+        NpyArray::U64(_) => write_vec(out, s.iter().map(|k| w(k) as u64).collect(), force),
+        other => Err(unsupported(out, other, KEYS)),
+    }
+}
+
+/// Sorts `keys` (with `--values`, or as an argsort, which it writes itself); the sorted keys,
+/// or `None` after an argsort.
+fn sort_keys<K: Element>(
     sorter: &Sorter,
-    keys: &ArrayD<K>,
+    keys: &[K],
     a: &SortArgs,
     opts: &SortOptions,
-) -> CliResult {
+) -> CliResult<Option<Vec<K>>> {
     let gpu = sorter.gpu();
-    let k = Buffer::from_slice(gpu, &npy::flat(keys))?;
+    let k = Buffer::from_slice(gpu, keys)?;
     let n = k.len();
     if a.argsort {
         let idx = Buffer::<u32>::zeroed(gpu, n)?;
@@ -108,8 +145,8 @@ fn sort_keys<K: Element + ndarray_npy::WritableElement>(
         plan.record(&mut rec)?;
         rec.run()?;
         let perm: Vec<i64> = idx.read_blocking()?.into_iter().map(i64::from).collect();
-        let out = ArrayD::from_shape_vec(IxDyn(&[n]), perm)?;
-        return npy::write_atomic(&a.out, out.view(), a.force);
+        write_vec(&a.out, perm, a.force)?;
+        return Ok(None);
     }
     let carried = match &a.values {
         Some(p) => Some(values_bits(p, n)?),
@@ -128,12 +165,10 @@ fn sort_keys<K: Element + ndarray_npy::WritableElement>(
         }
     };
     rec.run()?;
-    let sorted = ArrayD::from_shape_vec(IxDyn(&[n]), k.read_blocking()?)?;
-    npy::write_atomic(&a.out, sorted.view(), a.force)?;
     if let (Some(vb), Some((_, like)), Some(vo)) = (vb, &carried, &a.values_out) {
         write_like(vo, vb.read_blocking()?, like, a.force)?;
     }
-    Ok(())
+    Ok(Some(k.read_blocking()?))
 }
 
 /// Runs `gpgpu sort`.
@@ -162,11 +197,40 @@ pub fn run(a: SortArgs) -> CliResult {
     let gpu = Gpu::new()?;
     let sorter = Sorter::new(&gpu)?;
     let n = keys.shape()[0];
+    let signed = matches!(
+        keys,
+        NpyArray::I8(_) | NpyArray::I16(_) | NpyArray::I32(_) | NpyArray::I64(_)
+    );
     match &keys {
-        NpyArray::F32(k) => sort_keys(&sorter, k, &a, &opts)?,
-        NpyArray::I32(k) => sort_keys(&sorter, k, &a, &opts)?,
-        NpyArray::U32(k) => sort_keys(&sorter, k, &a, &opts)?,
-        other => return Err(unsupported(&a.input, other)),
+        NpyArray::F32(k) => {
+            if let Some(s) = sort_keys(&sorter, &npy::flat(k), &a, &opts)? {
+                write_vec(&a.out, s, a.force)?;
+            }
+        }
+        NpyArray::F64(_) => {
+            return Err(format!(
+                "{}: float64 keys: the GPU sort takes 32-bit keys (convert with \
+                 .astype(numpy.float32), which rounds them, to sort them here)",
+                a.input.display()
+            )
+            .into());
+        }
+        ints if signed => {
+            let range = "int32's range (the GPU sort takes 32-bit keys)";
+            let k: Vec<i32> = npy::exact_ints(&a.input, ints, range)?
+                .ok_or_else(|| unsupported(&a.input, ints, KEYS))?;
+            if let Some(s) = sort_keys(&sorter, &k, &a, &opts)? {
+                write_ints_like(&a.out, ints, &s, a.force)?;
+            }
+        }
+        ints => {
+            let range = "uint32's range (the GPU sort takes 32-bit keys)";
+            let k: Vec<u32> = npy::exact_ints(&a.input, ints, range)?
+                .ok_or_else(|| unsupported(&a.input, ints, KEYS))?;
+            if let Some(s) = sort_keys(&sorter, &k, &a, &opts)? {
+                write_ints_like(&a.out, ints, &s, a.force)?;
+            }
+        }
     }
     println!(
         "{} {n} {} keys{}{} ({}) -> {}",
