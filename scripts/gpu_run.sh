@@ -19,6 +19,8 @@
 #                 built from benches/core.rs)
 #   sdf           the sdf family --full: torus knots of 1k, 100k and 1M triangles at 128^3, 256^3
 #                 and 512^3, each against the CPU twin
+#   sdf-cube      gpgpu sdf --repeat 20 of 100k- and 1M-triangle torus knots (scripts/knot_obj.py)
+#                 into 256^3 and 512^3 cubes: the speed goals' sizes, each stage timed
 #   ab:F,G        families F,G at the default settings, alternately with .bin/gpgpu and
 #                 .bin/gpgpu-base, twice each: an A/B of two builds with its own noise
 #   bench:F,G     the same for families F,G only (to split bench-full over calls if it runs long),
@@ -126,6 +128,18 @@ for arg in "$@"; do
         ;;
     sdf)
         step sdf "$B" bench --full --only sdf --out "$W/$job/sdf" --force
+        ;;
+    sdf-cube)
+        for m in 1000,50 5000,100; do
+            python3 scripts/knot_obj.py "${m%,*}" "${m#*,}" "$W/$job/k${m%,*}.obj"
+            for n in 256 512; do
+                step "sdf-k${m%,*}-$n" "$B" sdf "$W/$job/k${m%,*}.obj" \
+                    --bounds -1.8,-1.8,-1.8,1.8,1.8,1.8 --resolution "$n" --repeat 20 \
+                    --out "$W/$job/k${m%,*}-$n.npy" --force
+            done
+        done
+        rm -f "$W/$job"/*.obj
+        anchors
         ;;
     core)
         step core "$B" bench --full --only core --out "$W/$job/core" --force
