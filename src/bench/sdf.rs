@@ -5,7 +5,7 @@
 //!
 //! Sizes: voxels along the box's longest side. The mesh of a case is named in its label.
 
-use distmap::sdf::{Domain, Prepared, SdfBaker, SdfOptions, Sign, sdf_cpu_voxels};
+use distmap::sdf::{Domain, Prepared, SdfBaker, SdfOptions, Sign, TwinErrors, sdf_cpu_voxels};
 use gpgpu_core::{Gpu, Recorder};
 use indicatif::ProgressBar;
 use mesh::Mesh;
@@ -87,25 +87,17 @@ pub fn rows(gpu: &Gpu, s: &Settings, pb: &ProgressBar) -> BoxResult<Vec<Row>> {
             sdf_cpu_voxels(&prep, &domain, Sign::Pseudonormal, &sample)
         });
         let cpu_t = cpu_t.scaled(domain.len() as f64 / sample.len() as f64);
-        let (mut band, mut over, mut signs) = (0f64, 0f64, 0usize);
-        for (&g, &c) in sample.iter().map(|&v| &got.values[v]).zip(&twin) {
-            let e = (g.abs() - c.abs()) as f64;
-            if c.abs() <= got.band {
-                band = band.max(e.abs());
-            } else {
-                over = over.max(e);
-            }
-            signs += ((g < 0.0) != (c < 0.0) && c != 0.0) as usize;
-        }
+        let e = TwinErrors::of(sample.iter().map(|&v| got.values[v]).zip(twin), got.band);
+        let over = e.far;
         let mut row = Row::new("sdf", &label, domain.len() as u64);
         row.series = format!("torus knot {tris} triangles");
         set_gpu(&mut row, &t);
         row.cpu = Some(cpu_t);
         row.cpu_threads = rayon::current_num_threads();
-        row.error = Some(band);
+        row.error = Some(e.band as f64);
         row.error_kind = "largest band error, mesh units".into();
-        row.max_over = Some(over);
-        row.cpu_error = Some(signs as f64 / sample.len() as f64);
+        row.max_over = Some(over as f64);
+        row.cpu_error = Some(e.signs as f64 / sample.len() as f64);
         let checked = if every > 1 {
             format!("; the twin on one voxel in {every}, its time scaled to the whole box")
         } else {

@@ -5,7 +5,7 @@ use std::time::{Duration, Instant};
 
 use clap::{Args, ValueEnum};
 use distmap::MapFormat;
-use distmap::sdf::{Domain, Prepared, SdfBaker, SdfOptions, Sign, sdf_cpu};
+use distmap::sdf::{Domain, Prepared, SdfBaker, SdfOptions, Sign, TwinErrors, sdf_cpu};
 use gpgpu_core::Gpu;
 use mesh::clean::{RepairOptions, Weld};
 use ndarray::{ArrayD, IxDyn};
@@ -271,18 +271,8 @@ pub fn run(a: SdfArgs) -> CliResult {
     }
     if a.report && !a.cpu {
         let twin = sdf_cpu(&prep, &domain, sign);
-        let (mut band, mut far, mut signs) = (0f32, 0f32, 0usize);
-        for (&g, &c) in field.values.iter().zip(&twin.values) {
-            let e = (g.abs() - c.abs()).abs();
-            if c.abs() <= field.band {
-                band = band.max(e);
-            } else {
-                far = far.max(g.abs() - c.abs());
-            }
-            if (g < 0.0) != (c < 0.0) && c != 0.0 {
-                signs += 1;
-            }
-        }
+        let e = TwinErrors::of(field.values.iter().copied().zip(twin.values), field.band);
+        let (band, far, signs) = (e.band, e.far, e.signs);
         println!(
             "against the CPU twin: largest error {band:e} in the band, {far:e} beyond it (bound {}), {signs} voxels of the other sign",
             field.far_bound

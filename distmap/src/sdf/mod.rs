@@ -254,6 +254,33 @@ impl Sdf {
     }
 }
 
+/// How a baked field differs from the exact one (the CPU twin's), voxel by voxel.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct TwinErrors {
+    /// The largest difference of magnitudes where the exact distance is within the band.
+    pub band: f32,
+    /// Beyond the band, the most the baked magnitude lies above the exact one.
+    pub far: f32,
+    /// Voxels off the surface whose sign differs from the exact one's.
+    pub signs: usize,
+}
+
+impl TwinErrors {
+    /// The errors of `(baked, exact)` value pairs, the band being `band` mesh units.
+    pub fn of(pairs: impl IntoIterator<Item = (f32, f32)>, band: f32) -> TwinErrors {
+        let mut e = TwinErrors::default();
+        for (g, c) in pairs {
+            if c.abs() <= band {
+                e.band = e.band.max((g.abs() - c.abs()).abs());
+            } else {
+                e.far = e.far.max(g.abs() - c.abs());
+            }
+            e.signs += ((g < 0.0) != (c < 0.0) && c != 0.0) as usize;
+        }
+        e
+    }
+}
+
 /// A mesh ready to bake: its triangles' corners and, for the sign, the pseudonormals of each
 /// triangle's face, edges and corners.
 #[derive(Debug, Clone)]
