@@ -71,6 +71,7 @@ const ENTRIES: [&str; 4] = ["global_hist", "upsweep", "onesweep", "downsweep"];
 /// subgroup size the ranking must serve (`None`: no subgroups).
 fn with_spec<R>(
     subgroup_min: Option<u32>,
+    narrow: bool,
     items: u32,
     spins: u32,
     kv: bool,
@@ -92,25 +93,39 @@ fn with_spec<R>(
         ("SPINS", Value::U32(spins)),
         ("KV", Value::Bool(kv)),
         ("CNT", Value::U32(counter_words(subgroup_min))),
+        // Declared by the subgroup ranking only.
+        ("NARROW", Value::Bool(narrow)),
     ];
+    let constants = if subgroup_min.is_some() {
+        &constants[..]
+    } else {
+        &constants[..5]
+    };
     f(&SORT
         .entry(entry)
         .includes(&includes)
         .defines(&defines)
-        .constants(&constants))
+        .constants(constants))
 }
 
 /// Calls `f` with the spec of every sort kernel (every entry, keys alone and with values) for
 /// tiles of `items` per invocation, ranked for subgroups of at least `subgroup_min` lanes
-/// (`None`: without subgroups).
+/// (`None`: without subgroups), with 4-word ballots and, where `subgroup_min` is at most 32,
+/// with 1-word ballots too.
 pub fn for_each_spec(
     subgroup_min: Option<u32>,
     items: u32,
     mut f: impl FnMut(&KernelSpec<'_>) -> Result<()>,
 ) -> Result<()> {
-    for kv in [false, true] {
-        for entry in ENTRIES {
-            with_spec(subgroup_min, items, 256, kv, entry, &mut f)?;
+    let narrow: &[bool] = match subgroup_min {
+        Some(s) if s <= 32 => &[false, true],
+        _ => &[false],
+    };
+    for &nw in narrow {
+        for kv in [false, true] {
+            for entry in ENTRIES {
+                with_spec(subgroup_min, nw, items, 256, kv, entry, &mut f)?;
+            }
         }
     }
     Ok(())
@@ -121,9 +136,10 @@ pub struct Sorter {
     gpu: Gpu,
     // The smallest subgroup the ranking serves; None: no subgroups.
     subgroup_min: Option<u32>,
+    // No subgroup has more than 32 lanes: 1-word ballots.
+    narrow: bool,
     tuning: Tuning,
     items: u32,
-    onesweep_default: bool,
     scanner: Scanner,
     dummy_read: Buffer<u32>,
     dummy_write: [Buffer<u32>; 4],
@@ -149,12 +165,6 @@ fn subgroup_min(gpu: &Gpu) -> Option<u32> {
         && lo >= 4
         && 4 * workgroup_words(1, Some(lo)) <= limit)
         .then_some(lo)
-}
-
-/// Whether an adapter runs the one sweep by default: discrete GPUs, except through GL.
-pub(crate) fn onesweep_by_default(gpu: &Gpu) -> bool {
-    let info = gpu.info();
-    info.device_type == "discrete GPU" && !info.backend.eq_ignore_ascii_case("gl")
 }
 
 struct Pass {
@@ -302,12 +312,15 @@ impl Sorter {
         } else {
             Scanner::without_subgroups(gpu)?
         };
+        let narrow = subgroup_min.is_some()
+            && !tuning.wide_ballots
+            && gpu.info().subgroup_size.is_some_and(|(_, hi)| hi <= 32);
         Ok(Self {
             gpu: gpu.clone(),
             subgroup_min,
+            narrow,
             tuning,
             items,
-            onesweep_default: onesweep_by_default(gpu),
             scanner,
             dummy_read: Buffer::zeroed(gpu, 4)?,
             dummy_write: [
@@ -342,7 +355,6 @@ impl Sorter {
     /// The algorithm a sort of `len` elements takes.
     pub fn algorithm_for(&self, len: usize) -> Algorithm {
         let a = match self.tuning.algorithm {
-            Algorithm::Auto if self.onesweep_default => Algorithm::OneSweep,
             Algorithm::Auto => Algorithm::ReduceThenScan,
             a => a,
         };
@@ -356,6 +368,7 @@ impl Sorter {
     fn kernel(&self, kv: bool, entry: &str) -> Result<Kernel> {
         with_spec(
             self.subgroup_min,
+            self.narrow,
             self.items,
             self.tuning.spins,
             kv,

@@ -32,11 +32,11 @@
 //!   primitive ([`crate::scan`]) scans them, and a downsweep ranks and scatters. No workgroup ever
 //!   waits on another; the keys are read twice a pass instead of once.
 //!
-//! [`Algorithm::Auto`] takes the one sweep on discrete GPUs (not through GL), which run many
-//! workgroups at once and keep them all progressing, and reduce-then-scan on everything else:
-//! integrated, virtual and software adapters, GL, and lengths of 2^30 or more (the look-back
-//! holds counts in 30 bits). `GPGPU_SORT_TUNING=lookback=0|1` or [`Tuning::algorithm`] override
-//! it.
+//! [`Algorithm::Auto`] takes reduce-then-scan on every adapter: it needs no forward progress,
+//! and it is also the faster of the two on the discrete GPU timed (BENCHMARKS.md), where the
+//! one sweep's look-back costs more than the second read of the keys saves.
+//! `GPGPU_SORT_TUNING=lookback=0|1` or [`Tuning::algorithm`] override it, and lengths of 2^30
+//! or more (the look-back holds counts in 30 bits) always take reduce-then-scan.
 //!
 //! Ranking within a tile never assumes a subgroup size. With subgroups (where
 //! [`crate::reduce`]'s rule finds them usable, and at most 128 lanes) lanes with the same digit
@@ -73,13 +73,14 @@ pub(crate) const WG: u32 = 256;
 pub(crate) const GH_ITEMS: u32 = 16;
 /// Most workgroups of the global histogram's grid-stride loop.
 pub(crate) const GH_GROUPS: u64 = 1024;
-/// Most elements per invocation [`Tuning::items`] = 0 picks.
-pub(crate) const AUTO_ITEMS: u32 = 15;
+/// Elements per invocation [`Tuning::items`] = 0 picks (fewer where the tile does not fit the
+/// workgroup memory): more keeps more of a pass's private arrays than registers hold.
+pub(crate) const AUTO_ITEMS: u32 = 6;
 
 /// Which way a sort runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize)]
 pub enum Algorithm {
-    /// The one sweep on discrete GPUs, reduce-then-scan elsewhere (module docs).
+    /// Reduce-then-scan, the faster and the portable one (module docs).
     #[default]
     Auto,
     /// A global histogram, then one dispatch a pass with decoupled look-back.
@@ -149,18 +150,22 @@ impl SortOptions {
     }
 }
 
-/// Knobs of the sort. `GPGPU_SORT_TUNING=items=N,lookback=0|1,spins=N` sets them without a
-/// rebuild.
+/// Knobs of the sort. `GPGPU_SORT_TUNING=items=N,lookback=0|1,spins=N,wide=0|1` sets them
+/// without a rebuild.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Tuning {
-    /// Elements per invocation: a tile is 256 times this (1 to 32; 0: the most, up to 15, whose
-    /// tile fits the adapter's workgroup memory).
+    /// Elements per invocation: a tile is 256 times this (1 to 32; 0: 6, or the most below
+    /// that whose tile fits the adapter's workgroup memory).
     pub items: u32,
     /// Which way to sort.
     pub algorithm: Algorithm,
-    /// Polls a waiting tile repeats while its predecessor is unpublished before it counts that
-    /// tile's keys itself (0 to 65536; 0: at the first unpublished poll).
+    /// The look-back's patience (0 to 65536): polls of unpublished states a tile's digits make
+    /// on their own before the workgroup steps back together, and then polls of a predecessor
+    /// before it counts that tile's keys itself (0: at the first unpublished poll).
     pub spins: u32,
+    /// Ballots of 4 words (128 lanes) even where no subgroup has more than 32 lanes, whose
+    /// ballots the ranking otherwise reads from their first word alone.
+    pub wide_ballots: bool,
 }
 
 impl Default for Tuning {
@@ -169,6 +174,7 @@ impl Default for Tuning {
             items: 0,
             algorithm: Algorithm::Auto,
             spins: 256,
+            wide_ballots: false,
         }
     }
 }
@@ -188,8 +194,7 @@ impl Tuning {
 impl crate::tuning::Knobs for Tuning {
     const VAR: &'static str = "GPGPU_SORT_TUNING";
     const WHAT: &'static str = "sort tuning";
-    const EXPECTED: &'static str =
-        "items=N (0 to 32), lookback=0|1 (reduce-then-scan or one sweep) or spins=N (0 to 65536)";
+    const EXPECTED: &'static str = "items=N (0 to 32), lookback=0|1 (reduce-then-scan or one sweep), spins=N (0 to 65536) or wide=0|1 (4-word ballots)";
 
     fn set(&mut self, key: &str, v: u32) -> bool {
         match key {
@@ -202,6 +207,7 @@ impl crate::tuning::Knobs for Tuning {
                 }
             }
             "spins" if v <= 65536 => self.spins = v,
+            "wide" if v <= 1 => self.wide_ballots = v == 1,
             _ => return false,
         }
         true

@@ -24,6 +24,7 @@ fn sorters() -> Vec<(String, Sorter)> {
         ("onesweep", t("lookback=1")),
         ("onesweep-fallback", t("lookback=1,spins=0,items=3")),
         ("rts-items3", t("lookback=0,items=3")),
+        ("onesweep-wide", t("lookback=1,wide=1")),
     ] {
         v.push((
             format!("{name} tree"),
@@ -309,15 +310,10 @@ fn a_plan_runs_again_on_new_contents() {
 }
 
 #[test]
-fn auto_takes_the_one_sweep_on_discrete_gpus_only() {
+fn auto_takes_reduce_then_scan_and_the_one_sweep_on_request() {
     let g = gpu();
     let s = Sorter::with_tuning(g, Tuning::default()).unwrap();
-    let want = if gpu::onesweep_by_default(g) {
-        Algorithm::OneSweep
-    } else {
-        Algorithm::ReduceThenScan
-    };
-    assert_eq!(s.algorithm_for(1000), want);
+    assert_eq!(s.algorithm_for(1000), Algorithm::ReduceThenScan);
     assert_eq!(s.algorithm_for(1 << 30), Algorithm::ReduceThenScan);
     let one = Sorter::with_tuning(g, Tuning::parse("lookback=1").unwrap()).unwrap();
     assert_eq!(one.algorithm_for(1000), Algorithm::OneSweep);

@@ -9,7 +9,8 @@
 //
 // Counts are 16-bit, two digits a word (a tile has fewer than 2^16 elements): CNT = 128 words for
 // each of the WG / smallest-subgroup-size subgroups. Needs the SUBGROUP feature and WG a multiple
-// of every subgroup size, so that the workgroup is whole subgroups.
+// of every subgroup size, so that the workgroup is whole subgroups. With NARROW (no subgroup has
+// more than 32 lanes) a ballot is its first word alone: a quarter of the mask arithmetic.
 
 struct Lane {
     @builtin(local_invocation_index) lid: u32,
@@ -22,6 +23,7 @@ struct Lane {
 }
 
 override CNT: u32;
+override NARROW: bool;
 var<workgroup> rk_cnt: array<atomic<u32>, CNT>;
 
 // Item j's position in the tile.
@@ -63,19 +65,36 @@ fn rank_tile(l: Lane) -> u32 {
     let row = l.sg * 128u;
     for (var j = 0u; j < ITEMS; j++) {
         let d = digs[j];
-        var m = subgroupBallot(true);
-        for (var b = 0u; b < 8u; b++) {
-            let on = ((d >> b) & 1u) == 1u;
-            let bal = subgroupBallot(on);
-            m &= select(~bal, bal, on);
+        var leader: u32;
+        var same: u32;
+        var same_below: u32;
+        if NARROW {
+            var m = subgroupBallot(true).x;
+            for (var b = 0u; b < 8u; b++) {
+                let on = ((d >> b) & 1u) == 1u;
+                let bal = subgroupBallot(on).x;
+                m &= select(~bal, bal, on);
+            }
+            leader = firstTrailingBit(m);
+            same = countOneBits(m);
+            same_below = countOneBits(m & below.x);
+        } else {
+            var m = subgroupBallot(true);
+            for (var b = 0u; b < 8u; b++) {
+                let on = ((d >> b) & 1u) == 1u;
+                let bal = subgroupBallot(on);
+                m &= select(~bal, bal, on);
+            }
+            leader = lowest_lane(m);
+            same = popcount4(m);
+            same_below = popcount4(m & below);
         }
-        let leader = lowest_lane(m);
         var old = 0u;
         if l.lane == leader {
             let sh = (d & 1u) * 16u;
-            old = (atomicAdd(&rk_cnt[row + (d >> 1u)], popcount4(m) << sh) >> sh) & 0xffffu;
+            old = (atomicAdd(&rk_cnt[row + (d >> 1u)], same << sh) >> sh) & 0xffffu;
         }
-        ranks[j] = subgroupShuffle(old, leader) + popcount4(m & below);
+        ranks[j] = subgroupShuffle(old, leader) + same_below;
     }
     workgroupBarrier();
     // Per pair of digits, the subgroups' counts become their exclusive prefixes (the 16-bit

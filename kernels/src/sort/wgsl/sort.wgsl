@@ -239,6 +239,10 @@ fn count_tile(t: u32, l: Lane) -> u32 {
 }
 
 // Publishes tile g's count c of digit lid and returns the count of that digit in tiles 0..g.
+// Each invocation first walks back over its own digit alone, with no barrier per step, for at
+// most SPINS polls of unpublished states in all; if any digit ran out of polls, the whole
+// workgroup walks back again in step (look_back_in_step), which can count a silent
+// predecessor's keys itself.
 fn look_back(g: u32, c: u32, l: Lane) -> u32 {
     let d = l.lid;
     if g == 0u {
@@ -246,6 +250,48 @@ fn look_back(g: u32, c: u32, l: Lane) -> u32 {
         return 0u;
     }
     atomicStore(&status[1u + g * 256u + d], ST_AGG | c);
+    var excl = 0u;
+    var k = g;
+    var polls = 0u;
+    var stuck = false;
+    loop {
+        let s = atomicLoad(&status[1u + (k - 1u) * 256u + d]);
+        if (s & (ST_AGG | ST_INC)) == 0u {
+            polls += 1u;
+            if polls > SPINS {
+                stuck = true;
+                break;
+            }
+            continue;
+        }
+        excl += s & ST_VALUE;
+        k -= 1u;
+        if (s & ST_INC) != 0u || k == 0u {
+            break;
+        }
+    }
+    if l.lid == 0u {
+        atomicStore(&wg_flag, 0u);
+    }
+    workgroupBarrier();
+    if stuck {
+        atomicOr(&wg_flag, 1u);
+    }
+    workgroupBarrier();
+    if l.lid == 0u {
+        wg_word = atomicLoad(&wg_flag);
+    }
+    if workgroupUniformLoad(&wg_word) != 0u {
+        excl = look_back_in_step(g, l);
+    }
+    atomicStore(&status[1u + g * 256u + d], ST_INC | (excl + c));
+    return excl;
+}
+
+// The count of digit lid in tiles 0..g, the workgroup stepping back one tile at a time
+// together, so that a predecessor unpublished for SPINS polls can be counted by all of it.
+fn look_back_in_step(g: u32, l: Lane) -> u32 {
+    let d = l.lid;
     var excl = 0u;
     var k = g;
     var done = false;
@@ -296,7 +342,6 @@ fn look_back(g: u32, c: u32, l: Lane) -> u32 {
             }
         }
     }
-    atomicStore(&status[1u + g * 256u + d], ST_INC | (excl + c));
     return excl;
 }
 
