@@ -91,6 +91,8 @@ mod argv_tests {
         &["edt"],
         &["cloth"],
         &["cloth", "sweep"],
+        &["cloth", "batch"],
+        &["cloth", "batch", "collect"],
         &["bench"],
         &["distmap"],
         &["sdf"],
@@ -140,6 +142,10 @@ mod argv_tests {
         "--every",
         "--format",
         "--reference",
+        "--shard",
+        "--devices",
+        "--retry-failed",
+        "--quiet",
         "--quick",
         "--full",
         "--only",
@@ -199,6 +205,9 @@ mod argv_tests {
         "3.5",
         "1e-45",
         "999999999999",
+        "2/3",
+        "0/3",
+        "all",
     ];
 
     #[test]

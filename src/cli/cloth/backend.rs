@@ -38,6 +38,22 @@ impl Backend {
         })
     }
 
+    /// Solvers on this Gpu.
+    pub fn on(gpu: gpgpu_core::Gpu) -> Backend {
+        Backend {
+            gpu: Some(gpu),
+            fallback: None,
+        }
+    }
+
+    /// Where its solvers run, in words: the adapter and its backend, or the CPU.
+    pub fn describe(&self) -> String {
+        match &self.gpu {
+            Some(g) => format!("{} ({})", g.info().name, g.info().backend),
+            None => "the CPU twin".into(),
+        }
+    }
+
     /// The one place the runner and the sweep make a solver. A tearing sheet runs on the CPU
     /// twin, the only solver that splits a torn cloth, and says so.
     pub fn solver(&self, scene: &Scene) -> CliResult<Box<dyn Solver>> {

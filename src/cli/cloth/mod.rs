@@ -1,10 +1,12 @@
-//! `gpgpu cloth`: a run of one scene ([`run`]), or `gpgpu cloth sweep` ([`sweep`]).
+//! `gpgpu cloth`: a run of one scene ([`run`]), `gpgpu cloth sweep` ([`sweep`]), or
+//! `gpgpu cloth batch` ([`batch`]).
 
 use clap::{Args, Subcommand};
 
 use crate::cli::error::CliResult;
 
 mod backend;
+pub mod batch;
 mod options;
 pub mod run;
 pub mod sweep;
@@ -23,12 +25,15 @@ pub struct ClothArgs {
 enum ClothCmd {
     /// Run time against error over substeps x iterations x solver, against a reference run.
     Sweep(sweep::SweepArgs),
+    /// Run every job of a manifest (or one shard of it), each into its own folder, resumable.
+    Batch(batch::BatchArgs),
 }
 
 /// Runs `gpgpu cloth` (or its sweep).
 pub fn run(a: ClothArgs) -> CliResult {
     match a.sub {
         Some(ClothCmd::Sweep(s)) => sweep::run(s),
+        Some(ClothCmd::Batch(b)) => batch::run(b),
         None => run::run(a.run),
     }
 }
