@@ -21,6 +21,8 @@
 #                 and 512^3, each against the CPU twin
 #   sdf-cube      gpgpu sdf --repeat 20 of 100k- and 1M-triangle torus knots (scripts/knot_obj.py)
 #                 into 256^3 and 512^3 cubes: the speed goals' sizes, each stage timed
+#   sdf-winding   gpgpu sdf --sign winding --repeat 10 of the 100k-triangle torus knot into 256^3
+#                 and 512^3: the winding number sign's pass beside the bake's stages
 #   ab:F,G        families F,G at the default settings, alternately with .bin/gpgpu and
 #                 .bin/gpgpu-base, twice each: an A/B of two builds with its own noise
 #   bench:F,G     the same for families F,G only (to split bench-full over calls if it runs long),
@@ -140,6 +142,15 @@ for arg in "$@"; do
         done
         rm -f "$W/$job"/*.obj
         anchors
+        ;;
+    sdf-winding)
+        python3 scripts/knot_obj.py 1000 50 "$W/$job/k1000.obj"
+        for n in 256 512; do
+            step "sdf-winding-$n" "$B" sdf "$W/$job/k1000.obj" --sign winding \
+                --bounds -1.8,-1.8,-1.8,1.8,1.8,1.8 --resolution "$n" --repeat 10 \
+                --out "$W/$job/w-$n.npy" --force
+        done
+        rm -f "$W/$job"/*.obj
         ;;
     core)
         step core "$B" bench --full --only core --out "$W/$job/core" --force

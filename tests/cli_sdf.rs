@@ -147,7 +147,7 @@ fn bad_meshes_and_arguments_are_refused_in_words() {
     let out = d.path("f.npy");
     fails_with(
         &gpgpu(&["sdf", p(&open), "--out", p(&out)]),
-        &["not closed", "--sign none"],
+        &["not closed", "--sign winding", "--sign none"],
     );
     ok(&gpgpu(&[
         "sdf",
@@ -159,6 +159,19 @@ fn bad_meshes_and_arguments_are_refused_in_words() {
         "--out",
         p(&out),
     ]));
+    // The winding number signs the open triangle; the report compares it with the twin.
+    let text = ok(&gpgpu(&[
+        "sdf",
+        p(&open),
+        "--sign",
+        "winding",
+        "--resolution",
+        "12",
+        "--report",
+        "--out",
+        p(&d.path("w.npy")),
+    ]));
+    assert!(text.contains("against the CPU twin"), "{text}");
     let empty = d.path("empty.obj");
     std::fs::write(&empty, "").unwrap();
     fails_with(

@@ -14,6 +14,7 @@ pub static SHADERS: ShaderLib = ShaderLib {
         ("sdf/splat.wgsl", include_str!("sdf/wgsl/splat.wgsl")),
         ("sdf/seeds.wgsl", include_str!("sdf/wgsl/seeds.wgsl")),
         ("sdf/finish.wgsl", include_str!("sdf/wgsl/finish.wgsl")),
+        ("sdf/winding.wgsl", include_str!("sdf/wgsl/winding.wgsl")),
     ],
     deps: &[&gpgpu_core::SHADERS],
 };

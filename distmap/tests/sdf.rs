@@ -221,3 +221,113 @@ fn bad_input_is_refused_in_words() {
         .to_string();
     assert!(e.contains("at most"), "{e}");
 }
+
+/// A sphere with the triangles of a cap (centroid height above `z`) taken out: open, with a hole.
+fn holed_sphere(level: u32, z: f32) -> Mesh {
+    let s = shapes::icosphere(1.0, level);
+    let tris = (s.triangles.iter())
+        .filter(|t| s.corners(t).iter().map(|c| c.z).sum::<f32>() / 3.0 < z)
+        .copied()
+        .collect();
+    Mesh::new("holed sphere", s.positions.clone(), tris).unwrap()
+}
+
+#[test]
+fn winding_numbers_by_the_hierarchy_are_within_five_hundredths_of_the_exact_sum() {
+    use distmap::sdf::winding::{WindingTree, winding_exact};
+    let mut rng = StdRng::seed_from_u64(9);
+    let knot = shapes::torus_knot(2, 3, 1.0, 0.3, 96, 12);
+    for m in [shapes::icosphere(1.0, 3), holed_sphere(3, 0.7), knot] {
+        let corners: Vec<[glam::Vec3; 3]> = m.triangles.iter().map(|t| m.corners(t)).collect();
+        let tree = WindingTree::new(&corners);
+        let mut worst = 0f64;
+        for _ in 0..400 {
+            let p = glam::Vec3::new(
+                rng.random_range(-2.0..2.0),
+                rng.random_range(-2.0..2.0),
+                rng.random_range(-2.0..2.0),
+            );
+            worst = worst.max((tree.eval(p) - winding_exact(&corners, p)).abs());
+        }
+        // Far from a sign's flip at 1/2 for a closed mesh (0 or 1).
+        assert!(worst < 0.05, "{}: the hierarchy is off by {worst}", m.name);
+    }
+    // Inside a closed mesh 1, outside 0.
+    let s = shapes::icosphere(1.0, 2);
+    let corners: Vec<[glam::Vec3; 3]> = s.triangles.iter().map(|t| s.corners(t)).collect();
+    assert!((winding_exact(&corners, glam::Vec3::ZERO) - 1.0).abs() < 1e-9);
+    assert!(winding_exact(&corners, glam::Vec3::splat(3.0)).abs() < 1e-9);
+}
+
+#[test]
+fn the_winding_sign_is_the_pseudonormal_one_on_closed_meshes() {
+    // Closed and not self-intersecting (where tubes of a knot overlap, the two signs differ,
+    // and the winding number's is the right one).
+    let bumpy = shapes::displaced_sphere(1.0, 0.15, 5.0, 3);
+    for m in [
+        shapes::icosphere(1.0, 2),
+        bumpy,
+        shapes::cuboid([1.0, 0.5, 0.25]),
+    ] {
+        let d = Domain::fit(&m, 24, 3).unwrap();
+        let pn = sdf_cpu(
+            &Prepared::new(&m, Sign::Pseudonormal).unwrap(),
+            &d,
+            Sign::Pseudonormal,
+        );
+        let opts = SdfOptions {
+            sign: Sign::Winding,
+            ..SdfOptions::default()
+        };
+        let (g, c) = bake(&m, &d, &opts);
+        check_against_twin(&m.name, &g, &c);
+        let eps = 1e-5;
+        for (i, (&w, &p)) in c.values.iter().zip(&pn.values).enumerate() {
+            if p.abs() > eps {
+                assert_eq!(w < 0.0, p < 0.0, "{}: voxel {i}: {w} against {p}", m.name);
+            }
+        }
+    }
+}
+
+#[test]
+fn the_winding_sign_signs_a_mesh_with_a_hole() {
+    use distmap::sdf::winding::WindingTree;
+    let m = holed_sphere(2, 0.6);
+    assert!(Prepared::new(&m, Sign::Pseudonormal).is_err());
+    let opts = SdfOptions {
+        sign: Sign::Winding,
+        ..SdfOptions::default()
+    };
+    let d = Domain::fit(&m, 21, 3).unwrap();
+    let prep = Prepared::new(&m, Sign::Winding).unwrap();
+    let g = SdfBaker::new(gpu())
+        .unwrap()
+        .bake(&prep, &d, &opts)
+        .unwrap();
+    let c = sdf_cpu(&prep, &d, Sign::Winding);
+    // The GPU's f32 sum and the twin's f64 one differ only where the winding is about 1/2.
+    let tree = WindingTree::new(&prep.corners);
+    let [nx, ny, _] = d.dims;
+    for (v, (&a, &b)) in g.values.iter().zip(&c.values).enumerate() {
+        assert!(
+            (a.abs() - b.abs()).abs() <= g.far_bound + 1e-5,
+            "voxel {v}: {a} against {b}"
+        );
+        if (a < 0.0) != (b < 0.0) && b.abs() > 1e-5 {
+            let p = d.centre(v % nx, (v / nx) % ny, v / (nx * ny));
+            let w = tree.eval(p);
+            assert!(
+                (w - 0.5).abs() < 1e-3,
+                "voxel {v}: GPU {a}, twin {b}, winding {w}"
+            );
+        }
+    }
+    let at = |x: f32, y: f32, z: f32| {
+        let v = d.voxel();
+        let ijk = |k: usize, t: f32| (((t - d.lo[k]) / v[k]) as usize).min(d.dims[k] - 1);
+        g.values[ijk(0, x) + nx * (ijk(1, y) + ny * ijk(2, z))]
+    };
+    assert!(at(0.0, 0.0, -0.3) < -0.5, "inside, below the hole");
+    assert!(at(1.2, 1.2, 1.2) > 0.0, "outside");
+}

@@ -19,6 +19,8 @@ use crate::cli::npy;
 enum SignArg {
     /// Angle-weighted pseudonormals of the nearest feature: closed, consistently wound meshes.
     Pseudonormal,
+    /// Generalised winding numbers: any mesh, with holes, open or self-intersecting.
+    Winding,
     /// Unsigned distances (any mesh, open ones too).
     None,
 }
@@ -150,6 +152,7 @@ pub fn run(a: SdfArgs) -> CliResult {
     let repair = mesh::repair(&whole, &RepairOptions { weld })?;
     let sign = match a.sign {
         SignArg::Pseudonormal => Sign::Pseudonormal,
+        SignArg::Winding => Sign::Winding,
         SignArg::None => Sign::None,
     };
     let prep = Prepared::new(&repair.mesh, sign)?;
@@ -203,7 +206,7 @@ pub fn run(a: SdfArgs) -> CliResult {
         let baker = SdfBaker::new(&gpu)?;
         let plan = baker.plan(&prep, &domain, &opts)?;
         let mut times = Vec::new();
-        // The bake's stages (band, edt, finish), in the order recorded, and their times.
+        // The bake's stages (band, edt, finish, and sign with winding numbers), in the order recorded, and their times.
         let mut stages: Vec<(String, Vec<Duration>)> = Vec::new();
         for _ in 0..a.repeat {
             let mut rec = gpu.recorder();

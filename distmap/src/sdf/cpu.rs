@@ -5,6 +5,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use super::geom::closest_point;
+use super::winding::WindingTree;
 use super::{Domain, Prepared, Sdf, Sign};
 
 /// A bounding-volume hierarchy over triangles: nodes split at the median of their longest axis.
@@ -15,13 +16,20 @@ pub struct Bvh {
 }
 
 #[derive(Debug, Clone, Copy)]
-struct Node {
+pub(crate) struct Node {
     lo: Vec3,
     hi: Vec3,
     // Leaves: the first of `count` triangles in `order`; inner nodes: the left child (the right
     // one follows it) with count 0.
-    start: u32,
-    count: u32,
+    pub(crate) start: u32,
+    pub(crate) count: u32,
+}
+
+impl Node {
+    /// The node's box.
+    pub(crate) fn bounds(&self) -> (Vec3, Vec3) {
+        (self.lo, self.hi)
+    }
 }
 
 const LEAF: usize = 4;
@@ -77,6 +85,12 @@ impl Bvh {
         Bvh { nodes, order }
     }
 
+    /// The nodes (the root first, children after their parents) and the triangles in leaf
+    /// order.
+    pub(crate) fn parts(&self) -> (&[Node], &[u32]) {
+        (&self.nodes, &self.order)
+    }
+
     /// The nearest triangle to `p`: its index, the distance and the feature of its closest
     /// point. Among triangles at the same distance, the lowest index.
     pub fn nearest(&self, corners: &[[Vec3; 3]], p: Vec3) -> (u32, f32, u32) {
@@ -120,9 +134,10 @@ fn box_gap(n: &Node, p: Vec3) -> f32 {
 /// The exact field of `mesh` on `domain` (see the module docs for the sign), on every core.
 pub fn sdf_cpu(mesh: &Prepared, domain: &Domain, sign: Sign) -> Sdf {
     let bvh = Bvh::new(&mesh.corners);
+    let tree = (sign == Sign::Winding).then(|| WindingTree::from_bvh(&bvh, &mesh.corners));
     let values = (0..domain.len())
         .into_par_iter()
-        .map(|v| value(&bvh, mesh, domain, sign, v))
+        .map(|v| value(&bvh, tree.as_ref(), mesh, domain, sign, v))
         .collect();
     Sdf {
         domain: *domain,
@@ -136,19 +151,31 @@ pub fn sdf_cpu(mesh: &Prepared, domain: &Domain, sign: Sign) -> Sdf {
 /// sample of a field too large to check whole.
 pub fn sdf_cpu_voxels(mesh: &Prepared, domain: &Domain, sign: Sign, voxels: &[usize]) -> Vec<f32> {
     let bvh = Bvh::new(&mesh.corners);
+    let tree = (sign == Sign::Winding).then(|| WindingTree::from_bvh(&bvh, &mesh.corners));
     (voxels.par_iter())
-        .map(|&v| value(&bvh, mesh, domain, sign, v))
+        .map(|&v| value(&bvh, tree.as_ref(), mesh, domain, sign, v))
         .collect()
 }
 
-/// The exact value of voxel `v`.
-fn value(bvh: &Bvh, mesh: &Prepared, domain: &Domain, sign: Sign, v: usize) -> f32 {
+/// The exact value of voxel `v` (with the winding number sign, the hierarchy's).
+fn value(
+    bvh: &Bvh,
+    tree: Option<&WindingTree>,
+    mesh: &Prepared,
+    domain: &Domain,
+    sign: Sign,
+    v: usize,
+) -> f32 {
     let [nx, ny, _] = domain.dims;
     let (i, j, k) = (v % nx, (v / nx) % ny, v / (nx * ny));
     let p = domain.centre(i, j, k);
     let (t, d, f) = bvh.nearest(&mesh.corners, p);
     match sign {
         Sign::None => d,
+        Sign::Winding => match tree {
+            Some(w) if w.eval(p) > 0.5 => -d,
+            _ => d,
+        },
         Sign::Pseudonormal => {
             let [a, b, c] = mesh.corners[t as usize];
             let (q, _) = closest_point(p, a, b, c);

@@ -80,6 +80,20 @@ const FINISH: KernelSpec<'static> = KernelSpec::new(
     BindingSpec::read_write::<f32>("out"),
 ]);
 
+const WINDING: KernelSpec<'static> = KernelSpec::new(
+    "distmap/sdf/winding.wgsl",
+    include_str!("wgsl/winding.wgsl"),
+    "winding_sign",
+)
+.lib(&crate::SHADERS)
+.constants(&[("BETA", Value::F32(super::winding::BETA))])
+.bindings(&[
+    BindingSpec::uniform::<Params>("p"),
+    BindingSpec::read::<[f32; 4]>("nodes"),
+    BindingSpec::read::<f32>("tris"),
+    BindingSpec::read_write::<f32>("out"),
+]);
+
 /// Invocations of the splat's grid-stride loop: enough to fill a large GPU, few enough that
 /// the idle ones cost nothing on a small one.
 const SPLAT_GROUPS_MAX: u64 = 4096;
@@ -98,6 +112,7 @@ pub fn for_each_spec(
 ) -> gpgpu_core::Result<()> {
     f(&ROWS)?;
     f(&SEEDS)?;
+    f(&WINDING)?;
     for ids in [false, true] {
         splat_spec(ids, &mut f)?;
     }
@@ -117,6 +132,7 @@ pub struct SdfBaker {
     rows: Kernel,
     splat: [Kernel; 2],
     seeds: Kernel,
+    winding: Kernel,
 }
 
 impl SdfBaker {
@@ -132,6 +148,7 @@ impl SdfBaker {
                 splat_spec(true, |s| gpu.kernel(s))?,
             ],
             seeds: gpu.kernel(&SEEDS)?,
+            winding: gpu.kernel(&WINDING)?,
         })
     }
 
@@ -150,7 +167,8 @@ impl SdfBaker {
     }
 }
 
-/// One bake, ready to record: scopes `band`, `edt` and `finish`.
+/// One bake, ready to record: scopes `band`, `edt`, `finish` and, with the winding number
+/// sign, `sign`.
 pub struct SdfPlan {
     domain: Domain,
     band: f32,
@@ -164,8 +182,12 @@ pub struct SdfPlan {
     kernels: [Kernel; 6],
     groups: [wgpu::BindGroup; 6],
     splat_groups: u64,
+    winding: Option<WindingPass>,
     _buffers: Held,
 }
+
+/// The winding number sign pass, its bind group and the buffers it binds (nodes, triangles).
+type WindingPass = (Kernel, wgpu::BindGroup, Buffer<[f32; 4]>, Buffer<f32>);
 
 /// Buffers the bind groups use and the plan only keeps alive: the parameters, the corners,
 /// the normals, the row counts and their scan.
@@ -303,6 +325,29 @@ impl SdfPlan {
                 out.binding(),
             ])?,
         ];
+        let winding = if opts.sign == Sign::Winding {
+            let tree = super::winding::WindingTree::new(&mesh.corners);
+            if tree.depth() + 1 > super::winding::STACK {
+                return Err(Error::invalid(format!(
+                    "the winding number hierarchy of {tris} triangles is {} levels deep, past \
+                     the GPU traversal's {}",
+                    tree.depth(),
+                    super::winding::STACK - 1
+                )));
+            }
+            let nodes = Buffer::from_slice_labelled(gpu, "sdf winding nodes", &tree.gpu_nodes())?;
+            let wt =
+                Buffer::from_slice_labelled(gpu, "sdf winding triangles", &tree.gpu_triangles())?;
+            let bind = b.winding.bind(&[
+                params.binding(),
+                nodes.binding(),
+                wt.binding(),
+                out.binding(),
+            ])?;
+            Some((b.winding.clone(), bind, nodes, wt))
+        } else {
+            None
+        };
         let wg = b.splat[0].workgroup_len() as u64;
         let splat_groups = ((tris as u64 * 16).div_ceil(wg)).clamp(1, SPLAT_GROUPS_MAX);
         Ok(SdfPlan {
@@ -325,6 +370,7 @@ impl SdfPlan {
             ],
             groups,
             splat_groups,
+            winding,
             _buffers: (params, corners, normals, rows, ends),
         })
     }
@@ -348,6 +394,9 @@ impl SdfPlan {
             r.dispatch_1d(&k[4], &[&g[4]], voxels)?;
             r.dispatch_1d(&k[5], &[&g[5]], voxels)
         })?;
+        if let Some((k, g, _, _)) = &self.winding {
+            rec.scope("sign", |r| r.dispatch_1d(k, &[g], voxels))?;
+        }
         Ok(())
     }
 

@@ -20,6 +20,9 @@
 //!    of its faces' normals weighted by their angles there). A far voxel takes its nearest band
 //!    voxel's sign: with `R` above a voxel diagonal that band voxel is on the same side of the
 //!    surface. The sign needs a closed, consistently wound mesh; a mesh wound inward is turned.
+//!    Or (winding numbers, [`winding`]): the field is baked unsigned, and a last pass negates
+//!    every voxel where the mesh's generalised winding number is above 1/2, for any mesh. A
+//!    mesh whose signed volume is negative is turned first.
 //!
 //! # Conventions
 //!
@@ -29,6 +32,7 @@
 mod cpu;
 mod geom;
 mod gpu;
+pub mod winding;
 
 use glam::Vec3;
 use mesh::Mesh;
@@ -174,6 +178,9 @@ fn bounds(mesh: &Mesh) -> Result<(Vec3, Vec3)> {
 pub enum Sign {
     /// By angle-weighted pseudonormals: for closed, consistently wound meshes.
     Pseudonormal,
+    /// By the generalised winding number ([`winding`]): inside where it is above 1/2; for any
+    /// mesh, open, with holes or self-intersecting.
+    Winding,
     /// Unsigned distances.
     None,
 }
@@ -301,8 +308,10 @@ impl Prepared {
         let mut corners: Vec<[Vec3; 3]> = mesh.triangles.iter().map(|t| mesh.corners(t)).collect();
         let mut tris = mesh.triangles.clone();
         let mut turned = false;
-        if sign == Sign::Pseudonormal {
-            check_closed(mesh)?;
+        if sign != Sign::None {
+            if sign == Sign::Pseudonormal {
+                check_closed(mesh)?;
+            }
             let volume: f64 = corners
                 .iter()
                 .map(|[a, b, c]| a.as_dvec3().dot(b.as_dvec3().cross(c.as_dvec3())))
@@ -345,7 +354,7 @@ fn check_closed(mesh: &Mesh) -> Result<()> {
     }
     if open > 0 || twisted > 0 {
         return Err(Error::invalid(format!(
-            "mesh {:?} is not closed and consistently wound ({open} edges without a twin traversed the other way, {twisted} shared by more than two triangles or wound alike): the pseudonormal sign needs a closed mesh; --sign none gives unsigned distances",
+            "mesh {:?} is not closed and consistently wound ({open} edges without a twin traversed the other way, {twisted} shared by more than two triangles or wound alike): the pseudonormal sign needs a closed mesh; --sign winding signs any mesh, --sign none gives unsigned distances",
             mesh.name
         )));
     }
