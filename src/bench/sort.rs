@@ -170,20 +170,29 @@ pub fn row(gpu: &Gpu, c: Case, n: usize, alg: Algorithm, s: &Settings) -> Result
                 });
                 (cpu, share_wrong(&got, &want))
             };
-            let mut one = data.clone();
-            let single = time_cpu(1, s.cpu_budget, || {
-                one.copy_from_slice(&data);
-                one.sort_unstable();
-            })
-            .0;
+            // One thread's sort_unstable, a peer users would pick, up to 2^24 keys (past it, a
+            // run of 2^28 keys would take tens of seconds a row).
+            let single = if n <= 1 << 24 {
+                let mut one = data.clone();
+                let t = time_cpu(1, s.cpu_budget, || {
+                    one.copy_from_slice(&data);
+                    one.sort_unstable();
+                })
+                .0;
+                format!(
+                    "sort_unstable on one thread {}",
+                    super::report::fmt_seconds(t.median)
+                )
+            } else {
+                "sort_unstable on one thread not timed past 2^24 keys".into()
+            };
             let note = format!(
-                "{} passes, {}; sort_unstable on one thread {}",
+                "{} passes, {}; {single}",
                 plan.passes(),
                 match plan.algorithm() {
                     Algorithm::OneSweep => "one sweep",
                     _ => "reduce-then-scan",
-                },
-                super::report::fmt_seconds(single.median)
+                }
             );
             (t, error, cpu, note)
         }

@@ -1,6 +1,8 @@
 //! The CPU twin of the sort: the specification and the tests' oracle. A stable sort by the radix
 //! key's compared bits, nothing more.
 
+use rayon::prelude::*;
+
 use super::{Order, SortOptions};
 use crate::element::{ElemKind, Element};
 
@@ -32,17 +34,21 @@ pub fn sort_key<K: Element>(key: K, opts: &SortOptions) -> u64 {
     (r >> opts.bits.start) & ((1u64 << opts.bits.len()) - 1)
 }
 
-/// The stable permutation that sorts `keys` by `opts`: `keys[perm[0]]` comes first.
+/// The stable permutation that sorts `keys` by `opts`: `keys[perm[0]]` comes first. (Sorting
+/// the pairs (compared bits, index) is stable whatever the sort, the indices being distinct; it
+/// runs on every core.)
 pub fn argsort<K: Element>(keys: &[K], opts: &SortOptions) -> Vec<u32> {
-    let mut idx: Vec<u32> = (0..keys.len() as u32).collect();
-    idx.sort_by_key(|&i| sort_key(keys[i as usize], opts));
-    idx
+    let mut pairs: Vec<(u64, u32)> = (keys.par_iter().enumerate())
+        .map(|(i, &k)| (sort_key(k, opts), i as u32))
+        .collect();
+    pairs.par_sort_unstable();
+    pairs.into_par_iter().map(|(_, i)| i).collect()
 }
 
-/// `keys` sorted stably by `opts`.
+/// `keys` sorted stably by `opts`, on every core.
 pub fn sort<K: Element>(keys: &[K], opts: &SortOptions) -> Vec<K> {
     let mut v = keys.to_vec();
-    v.sort_by_key(|&k| sort_key(k, opts));
+    v.par_sort_by_key(|&k| sort_key(k, opts));
     v
 }
 
