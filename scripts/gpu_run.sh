@@ -34,6 +34,8 @@
 #   scan-sweep    gpgpu bench --only scan --full under GPGPU_SCAN_TUNING specs (chained or not)
 #   cloth-sweep   gpgpu bench --only cloth --full under GPGPU_CLOTH_TUNING specs (tile shapes)
 #   edt-sweep     gpgpu bench --only edt --full under GPGPU_EDT_TUNING specs, and both bakes
+#   edt-cube      gpgpu edt --repeat, exact, on 256^3 with 1% scattered seeds and with a spherical
+#                 shell of seeds, beside 64x512x512 with 1%: what makes a cube's EDT slow
 #   edt-passes    gpgpu edt --repeat: each pass's GPU time, exact and 1+jfa, 4096^2 and 512x512x64
 #   checks        the cloth bench and edt-passes' transforms under GPGPU_RUNTIME_CHECKS=1 (wgpu's
 #                 index clamping and loop counters back in every kernel): what leaving them out gains
@@ -260,6 +262,16 @@ for arg in "$@"; do
                 GPGPU_EDT_TUNING=$spec step "jfa-${shape//,/x}-$(tag "$spec")" "$B" edt "$W/m.npy" \
                     --method 1+jfa --repeat 20 --out "$W/d.npy" --force
             done
+        done
+        rm -f "$W"/*.npy
+        ;;
+    edt-cube)
+        python3 scripts/random_mask.py "$W/c1.npy" 256,256,256 0.01 3
+        python3 scripts/random_mask.py "$W/f1.npy" 64,512,512 0.01 2
+        # A spherical shell of seeds two voxels thick, as a mesh SDF's band is.
+        python3 -c "import numpy as np; z,y,x=np.mgrid[:256,:256,:256]-127.5; r=np.sqrt(x*x+y*y+z*z); np.save('$W/cs.npy', (np.abs(r-90)>1).astype(np.uint8))"
+        for m in c1 f1 cs; do
+            step "edt-cube-$m" "$B" edt "$W/$m.npy" --repeat 20 --out "$W/d.npy" --force
         done
         rm -f "$W"/*.npy
         ;;
