@@ -172,10 +172,13 @@ fn value(
     let (t, d, f) = bvh.nearest(&mesh.corners, p);
     match sign {
         Sign::None => d,
-        Sign::Winding => match tree {
-            Some(w) if w.eval(p) > 0.5 => -d,
-            _ => d,
-        },
+        Sign::Winding => {
+            let (centre, radius) = super::winding::block_ball(domain, i, j, k);
+            match tree {
+                Some(w) if w.eval_in(p, centre, radius) > 0.5 => -d,
+                _ => d,
+            }
+        }
         Sign::Pseudonormal => {
             let [a, b, c] = mesh.corners[t as usize];
             let (q, _) = closest_point(p, a, b, c);

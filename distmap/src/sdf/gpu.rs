@@ -335,6 +335,19 @@ impl SdfPlan {
                     super::winding::STACK - 1
                 )));
             }
+            let most = gpu.limits().max_compute_workgroups_per_dimension as usize;
+            if let Some(&n) = domain
+                .dims
+                .iter()
+                .find(|&&n| n.div_ceil(super::winding::BLOCK) > most)
+            {
+                return Err(Error::invalid(format!(
+                    "{n} voxels along an axis is more than the winding number pass covers on \
+                     this adapter ({} in blocks of {})",
+                    most * super::winding::BLOCK,
+                    super::winding::BLOCK
+                )));
+            }
             let nodes = Buffer::from_slice_labelled(gpu, "sdf winding nodes", &tree.gpu_nodes())?;
             let wt =
                 Buffer::from_slice_labelled(gpu, "sdf winding triangles", &tree.gpu_triangles())?;
@@ -395,7 +408,9 @@ impl SdfPlan {
             r.dispatch_1d(&k[5], &[&g[5]], voxels)
         })?;
         if let Some((k, g, _, _)) = &self.winding {
-            rec.scope("sign", |r| r.dispatch_1d(k, &[g], voxels))?;
+            let b = super::winding::BLOCK;
+            let [nx, ny, nz] = self.domain.dims.map(|n| n.div_ceil(b) as u32);
+            rec.scope("sign", |r| r.dispatch(k, &[g], [nx, ny, nz]))?;
         }
         Ok(())
     }

@@ -11,8 +11,10 @@
 //! first two terms of the expansion of its solid angle about `c`: with `d = c - p`,
 //! `N . d / |d|^3 + tr(M) / |d|^3 - 3 d^T M d / |d|^5`; the others are opened, and a leaf sums
 //! its triangles' exact solid angles. [`winding_exact`]
-//! sums every triangle, the specification the hierarchy is tested against. The GPU evaluates
-//! the same hierarchy, with the same acceptance test, in f32 (`wgsl/winding.wgsl`).
+//! sums every triangle, the specification the hierarchy is tested against. A field's voxels
+//! are evaluated in blocks of [`BLOCK`]^3 that open the same nodes (those near any voxel of the
+//! block), so that a GPU workgroup walks the tree in step: [`block_ball`]. The GPU evaluates the
+//! same hierarchy, with the same acceptance test, in f32 (`wgsl/winding.wgsl`).
 
 use glam::{DVec3, Vec3};
 
@@ -23,6 +25,10 @@ pub const BETA: f32 = 2.0;
 
 /// Most nodes on the GPU's traversal stack (the tree is refused deeper than this).
 pub const STACK: usize = 64;
+
+/// Voxels evaluate in blocks of `BLOCK^3` (a GPU workgroup) that open the same nodes: a node
+/// counts by its expansion for the whole block where it is far from all of it.
+pub const BLOCK: usize = 4;
 
 /// The winding number hierarchy of a mesh.
 #[derive(Debug, Clone)]
@@ -63,6 +69,16 @@ pub fn winding_exact(corners: &[[Vec3; 3]], p: Vec3) -> f64 {
         .map(|[a, b, c]| solid_angle(p, a.as_dvec3(), b.as_dvec3(), c.as_dvec3()))
         .sum();
     sum / (4.0 * std::f64::consts::PI)
+}
+
+/// The ball of the block of voxel `(i, j, k)`: the centre of its voxels' centres and the
+/// distance from it to the farthest of them, as the GPU computes them.
+pub fn block_ball(domain: &super::Domain, i: usize, j: usize, k: usize) -> (Vec3, f32) {
+    let v = domain.voxel();
+    let b = |t: usize| (t / BLOCK * BLOCK) as f32;
+    let half = 0.5 * (BLOCK - 1) as f32;
+    let centre = Vec3::from(domain.lo) + (Vec3::new(b(i), b(j), b(k)) + (half + 0.5)) * v;
+    (centre, (half * v).length())
 }
 
 /// A far node's solid angle at the point `c - d`, to second order.
@@ -185,14 +201,19 @@ impl WindingTree {
 
     /// The winding number at `p` by the hierarchy, in f64.
     pub fn eval(&self, p: Vec3) -> f64 {
+        self.eval_in(p, p, 0.0)
+    }
+
+    /// The winding number at `p`, a point of the ball of `radius` about `centre`, opening the
+    /// nodes that are near any point of that ball: `|c - centre| <= BETA r + radius`.
+    pub fn eval_in(&self, p: Vec3, centre: Vec3, radius: f32) -> f64 {
         let pd = p.as_dvec3();
         let mut sum = 0f64;
         let mut stack = vec![0usize];
         while let Some(i) = stack.pop() {
             let nd = self.nodes[i];
             // The acceptance test in f32, as the GPU makes it, so that both open the same nodes.
-            let dv = nd.c - p;
-            if dv.length() > BETA * nd.r {
+            if (nd.c - centre).length() > BETA * nd.r + radius {
                 let d = nd.c.as_dvec3() - pd;
                 sum += far_field(&nd, d);
             } else if nd.count > 0 {

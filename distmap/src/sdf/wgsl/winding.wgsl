@@ -2,7 +2,9 @@
 // is above 1/2 is negated. The hierarchy is traversed with a stack: a node whose ball is far
 // (|c - q| > BETA r) counts by its expansion to second order (with d = c - q:
 // N . d / |d|^3 + tr(M) / |d|^3 - 3 d^T M d / |d|^5), a near leaf sums its triangles' solid
-// angles, a near inner node is opened.
+// angles, a near inner node is opened. A workgroup is a block of BLOCK^3 voxels that opens the
+// same nodes, those near any of its voxels (|c - centre| <= BETA r + radius of the block), so
+// that its invocations walk the tree in step.
 #include "gpgpu/index.wgsl"
 #include "distmap/sdf/common.wgsl"
 
@@ -14,8 +16,8 @@
 @group(0) @binding(2) var<storage, read> tris: array<f32>;
 @group(0) @binding(3) var<storage, read_write> out: array<f32>;
 
-override WG: u32 = 64;
 override BETA: f32;
+const BLOCK: u32 = 4u;
 // The depth of the deepest tree the stack holds.
 const STACK: u32 = 64u;
 
@@ -36,7 +38,7 @@ fn solid_angle(q: vec3<f32>, a0: vec3<f32>, b0: vec3<f32>, c0: vec3<f32>) -> f32
     return 2.0 * atan2(num, den);
 }
 
-fn winding(q: vec3<f32>) -> f32 {
+fn winding(q: vec3<f32>, centre: vec3<f32>, radius: f32) -> f32 {
     var stack: array<u32, STACK>;
     var top = 1u;
     stack[0] = 0u;
@@ -45,10 +47,10 @@ fn winding(q: vec3<f32>) -> f32 {
         top -= 1u;
         let i = stack[top];
         let cr = nodes[5u * i];
-        let d = cr.xyz - q;
-        let l2 = dot(d, d);
-        let l = sqrt(l2);
-        if l > BETA * cr.w {
+        if length(cr.xyz - centre) > BETA * cr.w + radius {
+            let d = cr.xyz - q;
+            let l2 = dot(d, d);
+            let l = sqrt(l2);
             let n = nodes[5u * i + 1u];
             let m1 = nodes[5u * i + 2u];
             let m2 = nodes[5u * i + 3u];
@@ -74,17 +76,19 @@ fn winding(q: vec3<f32>) -> f32 {
     return sum / (4.0 * 3.14159265358979);
 }
 
-@compute @workgroup_size(WG)
+@compute @workgroup_size(4, 4, 4)
 fn winding_sign(
     @builtin(workgroup_id) wid: vec3<u32>,
-    @builtin(num_workgroups) nwg: vec3<u32>,
-    @builtin(local_invocation_index) lindex: u32,
+    @builtin(local_invocation_id) lid: vec3<u32>,
 ) {
-    let v = gpgpu_linear_index(wid, nwg, lindex, WG);
-    if v >= p.voxels {
-        return;
-    }
-    if winding(sdf_centre(p, sdf_coord(p, v))) > 0.5 {
-        out[v] = -abs(out[v]);
+    let c = wid * BLOCK + lid;
+    let half = 0.5 * f32(BLOCK - 1u);
+    let v = sdf_vox(p);
+    let centre = sdf_lo(p) + (vec3<f32>(wid * BLOCK) + (half + 0.5)) * v;
+    let w = winding(sdf_centre(p, c), centre, length(half * v));
+    // Voxels of an edge block past the box walk the tree with the others, and write nothing.
+    if all(c < sdf_dims(p)) && w > 0.5 {
+        let i = c.x + p.nx * (c.y + p.ny * c.z);
+        out[i] = -abs(out[i]);
     }
 }
