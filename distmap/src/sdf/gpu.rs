@@ -1,5 +1,5 @@
-//! The GPU bake (see the module docs): rows, scan, two splats, seeds, the EDT, two finishes,
-//! in one submit.
+//! The GPU bake (see the module docs): rows, scan, two splats, seeds, the EDT, the finish
+//! (and the winding number sign), in one submit.
 
 use gpgpu_core::{BindingSpec, Buffer, Gpu, Kernel, KernelSpec, Recorder, Value, wgpu};
 use kernels::edt::{Edt, EdtPlan, Grid, Method, Options};
@@ -102,8 +102,8 @@ fn splat_spec<R>(ids: bool, f: impl FnOnce(&KernelSpec<'_>) -> R) -> R {
     f(&SPLAT.constants(&[("IDS", Value::Bool(ids))]))
 }
 
-fn finish_spec<R>(far: bool, signed: bool, f: impl FnOnce(&KernelSpec<'_>) -> R) -> R {
-    f(&FINISH.constants(&[("FAR", Value::Bool(far)), ("SIGNED", Value::Bool(signed))]))
+fn finish_spec<R>(signed: bool, f: impl FnOnce(&KernelSpec<'_>) -> R) -> R {
+    f(&FINISH.constants(&[("SIGNED", Value::Bool(signed))]))
 }
 
 /// Calls `f` with the spec of every kernel of the bake.
@@ -116,10 +116,8 @@ pub fn for_each_spec(
     for ids in [false, true] {
         splat_spec(ids, &mut f)?;
     }
-    for far in [false, true] {
-        for signed in [false, true] {
-            finish_spec(far, signed, &mut f)?;
-        }
+    for signed in [false, true] {
+        finish_spec(signed, &mut f)?;
     }
     Ok(())
 }
@@ -138,9 +136,16 @@ pub struct SdfBaker {
 impl SdfBaker {
     /// A baker on `gpu`.
     pub fn new(gpu: &Gpu) -> Result<Self> {
+        // The band's EDT without the envelopes' brute-force first try: the seeds are a shell
+        // about the surface, and far from it a brute force costs a probe per voxel of distance.
+        let edt = Edt::new(gpu)?;
+        let tuning = kernels::edt::Tuning {
+            brute: 0,
+            ..edt.tuning()
+        };
         Ok(SdfBaker {
             gpu: gpu.clone(),
-            edt: Edt::new(gpu)?,
+            edt: edt.with_tuning(tuning),
             scanner: Scanner::new(gpu)?,
             rows: gpu.kernel(&ROWS)?,
             splat: [
@@ -179,8 +184,8 @@ pub struct SdfPlan {
     out: Buffer<f32>,
     scan: ScanPlan,
     edt: EdtPlan,
-    kernels: [Kernel; 6],
-    groups: [wgpu::BindGroup; 6],
+    kernels: [Kernel; 5],
+    groups: [wgpu::BindGroup; 5],
     splat_groups: u64,
     winding: Option<WindingPass>,
     _buffers: Held,
@@ -281,9 +286,7 @@ impl SdfPlan {
         };
         let edt = b.edt.plan(grid, Method::Exact, &edt_opts)?;
         let signed = opts.sign == Sign::Pseudonormal;
-        let fin = [false, true].map(|far| finish_spec(far, signed, |s| gpu.kernel(s)));
-        let [fin_band, fin_far] = fin;
-        let (fin_band, fin_far) = (fin_band?, fin_far?);
+        let fin = finish_spec(signed, |s| gpu.kernel(s))?;
         let groups = [
             b.rows
                 .bind(&[params.binding(), corners.binding(), rows.binding()])?,
@@ -306,16 +309,7 @@ impl SdfPlan {
                 dist.binding(),
                 edt.mask_buffer().binding(),
             ])?,
-            fin_band.bind(&[
-                params.binding(),
-                corners.binding(),
-                normals.binding(),
-                dist.binding(),
-                ids.binding(),
-                edt.features().binding(),
-                out.binding(),
-            ])?,
-            fin_far.bind(&[
+            fin.bind(&[
                 params.binding(),
                 corners.binding(),
                 normals.binding(),
@@ -378,8 +372,7 @@ impl SdfPlan {
                 b.splat[0].clone(),
                 b.splat[1].clone(),
                 b.seeds.clone(),
-                fin_band,
-                fin_far,
+                fin,
             ],
             groups,
             splat_groups,
@@ -403,10 +396,7 @@ impl SdfPlan {
             r.dispatch_1d(&k[3], &[&g[3]], voxels.div_ceil(4))
         })?;
         rec.scope("edt", |r| self.edt.record(r))?;
-        rec.scope("finish", |r| {
-            r.dispatch_1d(&k[4], &[&g[4]], voxels)?;
-            r.dispatch_1d(&k[5], &[&g[5]], voxels)
-        })?;
+        rec.scope("finish", |r| r.dispatch_1d(&k[4], &[&g[4]], voxels))?;
         if let Some((k, g, _, _)) = &self.winding {
             let b = super::winding::BLOCK;
             let [nx, ny, nz] = self.domain.dims.map(|n| n.div_ceil(b) as u32);

@@ -10,7 +10,8 @@
 //!    the lowest-numbered triangle at that distance. Every voxel within `R` of the mesh gets its
 //!    exact distance (to the twin's f32 rounding) and its nearest triangle.
 //! 2. **Far field** (bounded): the exact EDT of the band (kernels::edt, with the voxel's
-//!    spacings) gives every other voxel its nearest band voxel, whose triangle it measures
+//!    spacings, its envelopes built without the brute-force first try, which costs a probe per
+//!    voxel of distance from a shell of seeds) gives every other voxel its nearest band voxel, whose triangle it measures
 //!    itself against. That distance is never below the exact one and at most one voxel diagonal
 //!    `2h` above it (`|p - b| <= d* - R + 2h` for the nearest band voxel `b`, and `b` is within
 //!    `R` of its triangle), the bound [`Sdf::far_bound`] reports.
