@@ -1,5 +1,5 @@
-//! The GPU bake (see the module docs): rows, scan, two splats, seeds, the EDT, the finish
-//! (and the winding number sign), in one submit.
+//! The GPU bake (see the module docs): rows, scan, two splats, seeds, the EDT, two finishes,
+//! in one submit.
 
 use gpgpu_core::{BindingSpec, Buffer, Gpu, Kernel, KernelSpec, Recorder, Value, wgpu};
 use kernels::edt::{Edt, EdtPlan, Grid, Method, Options};
@@ -102,8 +102,8 @@ fn splat_spec<R>(ids: bool, f: impl FnOnce(&KernelSpec<'_>) -> R) -> R {
     f(&SPLAT.constants(&[("IDS", Value::Bool(ids))]))
 }
 
-fn finish_spec<R>(signed: bool, f: impl FnOnce(&KernelSpec<'_>) -> R) -> R {
-    f(&FINISH.constants(&[("SIGNED", Value::Bool(signed))]))
+fn finish_spec<R>(far: bool, signed: bool, f: impl FnOnce(&KernelSpec<'_>) -> R) -> R {
+    f(&FINISH.constants(&[("FAR", Value::Bool(far)), ("SIGNED", Value::Bool(signed))]))
 }
 
 /// Calls `f` with the spec of every kernel of the bake.
@@ -116,8 +116,10 @@ pub fn for_each_spec(
     for ids in [false, true] {
         splat_spec(ids, &mut f)?;
     }
-    for signed in [false, true] {
-        finish_spec(signed, &mut f)?;
+    for far in [false, true] {
+        for signed in [false, true] {
+            finish_spec(far, signed, &mut f)?;
+        }
     }
     Ok(())
 }
@@ -184,8 +186,8 @@ pub struct SdfPlan {
     out: Buffer<f32>,
     scan: ScanPlan,
     edt: EdtPlan,
-    kernels: [Kernel; 5],
-    groups: [wgpu::BindGroup; 5],
+    kernels: [Kernel; 6],
+    groups: [wgpu::BindGroup; 6],
     splat_groups: u64,
     winding: Option<WindingPass>,
     _buffers: Held,
@@ -286,7 +288,9 @@ impl SdfPlan {
         };
         let edt = b.edt.plan(grid, Method::Exact, &edt_opts)?;
         let signed = opts.sign == Sign::Pseudonormal;
-        let fin = finish_spec(signed, |s| gpu.kernel(s))?;
+        let fin = [false, true].map(|far| finish_spec(far, signed, |s| gpu.kernel(s)));
+        let [fin_band, fin_far] = fin;
+        let (fin_band, fin_far) = (fin_band?, fin_far?);
         let groups = [
             b.rows
                 .bind(&[params.binding(), corners.binding(), rows.binding()])?,
@@ -309,7 +313,16 @@ impl SdfPlan {
                 dist.binding(),
                 edt.mask_buffer().binding(),
             ])?,
-            fin.bind(&[
+            fin_band.bind(&[
+                params.binding(),
+                corners.binding(),
+                normals.binding(),
+                dist.binding(),
+                ids.binding(),
+                edt.features().binding(),
+                out.binding(),
+            ])?,
+            fin_far.bind(&[
                 params.binding(),
                 corners.binding(),
                 normals.binding(),
@@ -372,7 +385,8 @@ impl SdfPlan {
                 b.splat[0].clone(),
                 b.splat[1].clone(),
                 b.seeds.clone(),
-                fin,
+                fin_band,
+                fin_far,
             ],
             groups,
             splat_groups,
@@ -396,7 +410,10 @@ impl SdfPlan {
             r.dispatch_1d(&k[3], &[&g[3]], voxels.div_ceil(4))
         })?;
         rec.scope("edt", |r| self.edt.record(r))?;
-        rec.scope("finish", |r| r.dispatch_1d(&k[4], &[&g[4]], voxels))?;
+        rec.scope("finish", |r| {
+            r.dispatch_1d(&k[4], &[&g[4]], voxels)?;
+            r.dispatch_1d(&k[5], &[&g[5]], voxels)
+        })?;
         if let Some((k, g, _, _)) = &self.winding {
             let b = super::winding::BLOCK;
             let [nx, ny, nz] = self.domain.dims.map(|n| n.div_ceil(b) as u32);

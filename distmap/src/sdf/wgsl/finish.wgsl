@@ -1,7 +1,6 @@
-// The field's values, in one pass. Band voxels: their exact distance, signed by the
-// pseudonormal of their nearest triangle's closest feature. The others: the distance to the
-// triangle of their nearest band voxel (the EDT's feature), with that voxel's sign, found the
-// same way from that voxel's centre.
+// The field's values. Band voxels (FAR false): their exact distance, signed by the pseudonormal
+// of their nearest triangle's closest feature. The others (FAR true): the distance to the
+// triangle of their nearest band voxel (the EDT's feature), with that voxel's sign.
 #include "gpgpu/index.wgsl"
 #include "distmap/sdf/common.wgsl"
 
@@ -20,13 +19,8 @@ fn corner(t: u32, k: u32) -> vec3<f32> {
     let i = 9u * t + 3u * k;
     return vec3<f32>(corners[i], corners[i + 1u], corners[i + 2u]);
 }
+override FAR: bool = false;
 override SIGNED: bool = true;
-
-// Whether q lies behind the pseudonormal of the feature of triangle t closest to it.
-fn inside(q: vec3<f32>, t: u32) -> bool {
-    let cp = sdf_closest(q, corner(t, 0u), corner(t, 1u), corner(t, 2u));
-    return dot(q - cp.xyz, normals[7u * t + u32(cp.w)].xyz) < 0.0;
-}
 
 @compute @workgroup_size(WG)
 fn finish(
@@ -38,16 +32,26 @@ fn finish(
     if v >= p.voxels {
         return;
     }
+    let banded = dist[v] != SDF_NONE;
+    if banded == FAR {
+        return;
+    }
     let q = sdf_centre(p, sdf_coord(p, v));
-    let dv = dist[v];
-    if dv == SDF_NONE {
+    if FAR {
         let s = feats[v];
         let t = ~ids[s];
         let cp = sdf_closest(q, corner(t, 0u), corner(t, 1u), corner(t, 2u));
         let d = length(q - cp.xyz);
-        out[v] = select(d, -d, SIGNED && inside(sdf_centre(p, sdf_coord(p, s)), t));
+        out[v] = select(d, -d, SIGNED && out[s] < 0.0);
         return;
     }
-    let d = bitcast<f32>(~dv);
-    out[v] = select(d, -d, SIGNED && inside(q, ~ids[v]));
+    let d = bitcast<f32>(~dist[v]);
+    if !SIGNED {
+        out[v] = d;
+        return;
+    }
+    let t = ~ids[v];
+    let cp = sdf_closest(q, corner(t, 0u), corner(t, 1u), corner(t, 2u));
+    let n = normals[7u * t + u32(cp.w)].xyz;
+    out[v] = select(d, -d, dot(q - cp.xyz, n) < 0.0);
 }
