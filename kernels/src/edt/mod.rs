@@ -66,13 +66,15 @@ mod geo;
 mod gpu;
 mod report;
 mod timing;
+mod tuning;
 
 #[cfg(test)]
 mod tests;
 
-pub use gpu::{Edt, EdtPlan, Tuning, for_each_spec};
+pub use gpu::{Edt, EdtPlan, for_each_spec};
 pub use report::ErrorReport;
 pub use timing::time_passes;
+pub use tuning::Tuning;
 
 use gpgpu_core::{Error, Result};
 use ndarray::{ArrayBase, ArrayD, Data, Dimension, IxDyn};
