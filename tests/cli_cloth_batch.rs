@@ -214,6 +214,37 @@ fn shards_split_a_manifest_and_collect_merges_them() {
 }
 
 #[test]
+fn every_adapter_takes_jobs_with_devices_all() {
+    let d = TempDir::new("batch-devices");
+    let m = d.path("m.jsonl");
+    let jobs: Vec<String> = (0..6)
+        .map(|i| format!(r#"{{"name": "d{i}", "scene": "hang", "size": "6x6", "frames": 3}}"#))
+        .collect();
+    std::fs::write(&m, jobs.join("\n")).unwrap();
+    let out = d.path("out");
+    let stdout = ok(&gpgpu(&[
+        "cloth",
+        "batch",
+        p(&m),
+        "--out",
+        p(&out),
+        "--devices",
+        "all",
+    ]));
+    assert!(stdout.contains("6 jobs: 6 done"), "{stdout}");
+    // Each job ran on one of the adapters the run names.
+    let ran_on = stdout.lines().next().unwrap();
+    for r in rows(&out) {
+        assert!(
+            ran_on.contains(r[3].as_str()),
+            "{} ran on {:?}, not in {ran_on:?}",
+            r[0],
+            r[3]
+        );
+    }
+}
+
+#[test]
 fn bad_manifests_are_refused_with_the_line_and_key_at_fault() {
     let d = TempDir::new("batch-bad");
     let out = d.path("out");
