@@ -66,8 +66,10 @@ impl Mesh {
             vertex[i] = k as u32;
         }
         let positions = cloth.positions_world();
+        let rows = (cloth.sheet_rows as usize).clamp(1, h.max(1));
         let uv = |n: usize| {
-            let (x, y) = (n % w, n / w);
+            let (x, y) = (n % w, (n / w) % rows);
+            let h = rows;
             [
                 if w > 1 {
                     x as f32 / (w - 1) as f32
@@ -87,7 +89,8 @@ impl Mesh {
         let mut lines = Vec::new();
         if w >= 2 && h >= 2 {
             use crate::topology::{NE, NW, SE, SW};
-            for y in 0..h - 1 {
+            let rows = (cloth.sheet_rows as usize).max(1);
+            for y in (0..h - 1).filter(|y| (y + 1) % rows != 0) {
                 for x in 0..w - 1 {
                     let n = y * w + x;
                     let c = |n: usize, q: u32| vertex[links.corner(n, q)];

@@ -89,6 +89,7 @@ pub mod gpu;
 pub mod metrics;
 pub mod model;
 pub mod scene;
+pub mod selfcol;
 pub mod solver;
 pub mod topology;
 

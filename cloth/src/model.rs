@@ -67,6 +67,8 @@ pub mod flags {
     pub const XPBD: u32 = 32;
     pub const STRETCH_LIMIT: u32 = 64;
     pub const PINS: u32 = 128;
+    /// Self-collision and collision between sheets ([`crate::selfcol`]).
+    pub const SELF_COLLISION: u32 = 256;
 }
 
 /// Collider kinds in [`GpuCollider::kind`].
@@ -208,7 +210,11 @@ pub(crate) struct Wind {
 #[derive(Clone, Debug)]
 pub struct Cloth {
     pub width: u32,
+    /// Rows of the grid: `sheet_rows` times the number of sheets.
     pub height: u32,
+    /// Rows per sheet: sheet `k` is rows `k * sheet_rows..(k + 1) * sheet_rows`, with no
+    /// constraint to another sheet. One sheet: `height`.
+    pub sheet_rows: u32,
     /// Rest spacing along grid x and grid y, m.
     pub spacing: [f32; 2],
     /// World position of the local origin, f64. World = origin + local.
@@ -233,13 +239,15 @@ impl Cloth {
     pub fn build(scene: &Scene) -> Result<Cloth> {
         scene.validate()?;
         let c = &scene.cloth;
-        let (w, h) = (c.width as usize, c.height as usize);
+        // Sheets are stacked along grid y: rows `k * rows..(k + 1) * rows` are sheet k.
+        let rows = c.height as usize;
+        let (w, h) = (c.width as usize, rows * c.sheets as usize);
         let n = w * h;
         let [sx, sy] = c.spacing_xy();
         let hw = (w as f32 - 1.0) * 0.5;
-        let hh = (h as f32 - 1.0) * 0.5;
+        let hh = (rows as f32 - 1.0) * 0.5;
 
-        let base_inv = n as f32 / c.mass;
+        let base_inv = (w * rows) as f32 / c.mass;
         let mut inv_mass = vec![base_inv; n];
         for m in &c.particle_mass {
             for at in &m.at {
@@ -252,24 +260,38 @@ impl Cloth {
 
         let mut rest = Vec::with_capacity(n);
         for y in 0..h {
+            let k = (y / rows) as f64;
+            let (sin, cos) = (k * c.sheet_turn as f64).to_radians().sin_cos();
+            let o = c.sheet_offset.map(|v| (v * k) as f32);
             for x in 0..w {
                 let u = (x as f32 - hw) * sx;
-                let v = (y as f32 - hh) * sy;
+                let v = ((y % rows) as f32 - hh) * sy;
                 let p = match c.plane {
                     Plane::Horizontal => [u, 0.0, v],
                     Plane::Vertical => [u, -v, 0.0],
                 };
-                rest.push([p[0], p[1], p[2], inv_mass[y * w + x]]);
+                let p = if k > 0.0 {
+                    let (px, pz) = (p[0] as f64, p[2] as f64);
+                    [
+                        (cos * px + sin * pz) as f32 + o[0],
+                        p[1] + o[1],
+                        (cos * pz - sin * px) as f32 + o[2],
+                    ]
+                } else {
+                    p
+                };
+                rest.push([p[0], p[1], p[2], inv_mass[(y % rows) * w + x]]);
             }
         }
 
         let mut alive = vec![0u32; n];
         for y in 0..h {
+            let (lo, hi) = ((y / rows * rows) as i64, (y / rows * rows + rows) as i64);
             for x in 0..w {
                 let mut m = 0u32;
                 for (d, o) in OFFSETS.iter().enumerate() {
                     let (nx, ny) = (x as i64 + o[0] as i64, y as i64 + o[1] as i64);
-                    if nx >= 0 && ny >= 0 && (nx as usize) < w && (ny as usize) < h {
+                    if nx >= 0 && ny >= lo && (nx as usize) < w && ny < hi {
                         m |= 1 << d;
                     }
                 }
@@ -343,6 +365,9 @@ impl Cloth {
         if !pins.is_empty() {
             flags |= flags::PINS;
         }
+        if scene.self_collision.is_some() {
+            flags |= flags::SELF_COLLISION;
+        }
 
         let (tether_anchor, tether_length) = if cs.tethers {
             let seeds: Vec<bool> = pin_group
@@ -364,7 +389,8 @@ impl Cloth {
 
         let mut cloth = Cloth {
             width: c.width,
-            height: c.height,
+            height: h as u32,
+            sheet_rows: c.height,
             spacing: [sx, sy],
             origin: c.origin,
             pos: rest.clone(),

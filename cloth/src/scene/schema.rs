@@ -34,6 +34,10 @@ pub struct Scene {
     /// Absent: the solver never sleeps.
     #[serde(default)]
     pub sleep: Option<SleepSpec>,
+    /// Collision between the cloth's (and the sheets') own non-neighbouring particles; absent:
+    /// off, and no pass of it is compiled.
+    #[serde(default)]
+    pub self_collision: Option<SelfCollisionSpec>,
 }
 
 /// Which plane the rest grid lies in.
@@ -74,6 +78,51 @@ pub struct ClothSpec {
     /// Per-particle mass multipliers, for heavy hems, weights, mass-ratio tests.
     #[serde(default)]
     pub particle_mass: Vec<MassSpec>,
+    /// Number of separate `width x height` sheets, `1..`, stacked in one grid of
+    /// `width x (height * sheets)` particles with no constraint between sheets. Each sheet has
+    /// the cloth's `mass`.
+    #[serde(default = "one_u32", skip_serializing_if = "is_one")]
+    pub sheets: u32,
+    /// World offset from each sheet's centre to the next one's, metres.
+    #[serde(default, skip_serializing_if = "is_zero3")]
+    pub sheet_offset: [f64; 3],
+    /// Turn of each sheet against the one before, about the world vertical axis, degrees.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub sheet_turn: f32,
+}
+
+/// Self-collision and collision between sheets: a particle model (see the `selfcol` module
+/// for why it cannot let a triangle pass through another).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SelfCollisionSpec {
+    /// Smallest distance kept between two particles that are not rest neighbours, metres;
+    /// absent: twice the smallest that the no-pass-through bound allows.
+    pub thickness: Option<f32>,
+    /// Particles of one sheet closer than `filter * thickness` at rest never collide,
+    /// `[1, 100]`.
+    pub filter: f32,
+    /// Self-collision passes per substep, `1..=100`.
+    pub iterations: u32,
+    /// Substeps between rebuilds of the broadphase grid, `1..=100`.
+    pub rebuild: u32,
+    /// Coulomb friction between particles in contact: static and kinetic coefficient,
+    /// `[0, 10]`, kinetic at most static.
+    pub static_friction: f32,
+    pub kinetic_friction: f32,
+}
+
+impl Default for SelfCollisionSpec {
+    fn default() -> Self {
+        SelfCollisionSpec {
+            thickness: None,
+            filter: 2.0,
+            iterations: 2,
+            rebuild: 1,
+            static_friction: 0.4,
+            kinetic_friction: 0.3,
+        }
+    }
 }
 
 /// Multiply the mass of some particles.
@@ -358,6 +407,18 @@ fn default_mass() -> f32 {
 fn one() -> f32 {
     1.0
 }
+fn one_u32() -> u32 {
+    1
+}
+fn is_one(v: &u32) -> bool {
+    *v == 1
+}
+fn is_zero(v: &f32) -> bool {
+    *v == 0.0
+}
+fn is_zero3(v: &[f64; 3]) -> bool {
+    *v == [0.0; 3]
+}
 fn default_drag() -> f32 {
     0.6
 }
@@ -386,6 +447,9 @@ impl Scene {
                 plane: Plane::default(),
                 origin: [0.0; 3],
                 particle_mass: Vec::new(),
+                sheets: 1,
+                sheet_offset: [0.0; 3],
+                sheet_turn: 0.0,
             },
             solver: SolverSpec::default(),
             physics: PhysicsSpec::default(),
@@ -396,6 +460,7 @@ impl Scene {
             collision: CollisionSpec::default(),
             tearing: None,
             sleep: None,
+            self_collision: None,
         }
     }
 
@@ -433,6 +498,21 @@ impl ClothSpec {
     /// Rest spacing along grid x and grid y, metres.
     pub fn spacing_xy(&self) -> [f32; 2] {
         [self.spacing, self.spacing_y.unwrap_or(self.spacing)]
+    }
+
+    /// The largest distance between two particles of two intersecting triangles, under the
+    /// stretch limit `limit`: see [`crate::selfcol`]. Self-collision's thickness must exceed it.
+    pub fn contact_reach(&self, limit: f32) -> f32 {
+        let [dx, dy] = self.spacing_xy();
+        let diag = (dx as f64).hypot(dy as f64);
+        ((1.0 + limit as f64) * diag * (0.5 + 1.0 / 3f64.sqrt())) as f32
+    }
+}
+
+impl SelfCollisionSpec {
+    /// The thickness in use: the given one, or twice `reach` ([`ClothSpec::contact_reach`]).
+    pub fn thickness_for(&self, reach: f32) -> f32 {
+        self.thickness.unwrap_or(2.0 * reach)
     }
 }
 

@@ -227,6 +227,103 @@ impl Scene {
             pos_f32(&[K("sleep"), K("speed")], sl.speed, 1e3)?;
             range_u32(&[K("sleep"), K("frames")], sl.frames, 1, 1_000_000)?;
         }
+        self.check_sheets()?;
+        self.check_self_collision()
+    }
+
+    fn check_sheets(&self) -> VResult {
+        use Seg::Key as K;
+        let c = &self.cloth;
+        let max_sheets = (MAX_SIDE / c.height).max(1);
+        range_u32(&[K("cloth"), K("sheets")], c.sheets, 1, max_sheets)?;
+        vec_f64(&[K("cloth"), K("sheet_offset")], &c.sheet_offset, 1e6)?;
+        range_f32(&[K("cloth"), K("sheet_turn")], c.sheet_turn, -360.0, 360.0)?;
+        if c.sheets > 1 {
+            let refuse = |key: &'static str, what: &str| {
+                Err(Invalid {
+                    path: vec![K(key)],
+                    message: format!(
+                        "{what} does not work with several sheets yet (cloth.sheets = {})",
+                        c.sheets
+                    ),
+                })
+            };
+            if !self.pins.is_empty() {
+                return refuse("pins", "pinning");
+            }
+            if self.wind.is_some() {
+                return refuse("wind", "wind");
+            }
+            if self.tearing.is_some() {
+                return refuse("tearing", "tearing");
+            }
+            if !c.particle_mass.is_empty() {
+                return refuse("cloth", "cloth.particle_mass");
+            }
+        }
+        Ok(())
+    }
+
+    fn check_self_collision(&self) -> VResult {
+        use Seg::Key as K;
+        let Some(sc) = &self.self_collision else {
+            return Ok(());
+        };
+        let at = |k: &'static str| vec![K("self_collision"), K(k)];
+        let bad = |path: Vec<Seg>, message: String| Err(Invalid { path, message });
+        let c = &self.cloth;
+        if c.width < 2 || c.height < 2 {
+            return bad(
+                vec![K("self_collision")],
+                format!("needs a sheet, not a rope ({} x {})", c.width, c.height),
+            );
+        }
+        if self.tearing.is_some() {
+            return bad(
+                vec![K("self_collision")],
+                "does not work with tearing yet".into(),
+            );
+        }
+        let Some(limit) = self.constraints.stretch_limit else {
+            return bad(
+                vec![K("self_collision")],
+                "needs constraints.stretch_limit: its bound on how close the particles of two \
+                 intersecting triangles are is made from it"
+                    .into(),
+            );
+        };
+        let reach = c.contact_reach(limit);
+        if let Some(t) = sc.thickness {
+            if !(t.is_finite() && t > reach) {
+                return bad(
+                    at("thickness"),
+                    format!(
+                        "{t} m must exceed {reach:.6} m, the distance within which two particles \
+                         of intersecting triangles lie at this spacing and stretch limit"
+                    ),
+                );
+            }
+            if t > 1e3 {
+                return bad(
+                    at("thickness"),
+                    format!("{t} m is out of range (at most 1000)"),
+                );
+            }
+        }
+        range_f32(&at("filter"), sc.filter, 1.0, 100.0)?;
+        range_u32(&at("iterations"), sc.iterations, 1, 100)?;
+        range_u32(&at("rebuild"), sc.rebuild, 1, 100)?;
+        range_f32(&at("static_friction"), sc.static_friction, 0.0, 10.0)?;
+        range_f32(&at("kinetic_friction"), sc.kinetic_friction, 0.0, 10.0)?;
+        if sc.kinetic_friction > sc.static_friction {
+            return bad(
+                at("kinetic_friction"),
+                format!(
+                    "{} is above static_friction {}: kinetic friction is at most static",
+                    sc.kinetic_friction, sc.static_friction
+                ),
+            );
+        }
         Ok(())
     }
 }
