@@ -7,6 +7,7 @@ use crate::error::{Error, Result};
 use crate::metrics::{FrameMetrics, measure};
 use crate::model::{Cloth, SubstepInputs, Wind, flags};
 use crate::scene::{Scene, SolverMethod};
+use crate::selfcol::{self, Broadphase, SelfParams};
 use crate::topology::Links;
 
 /// Steps a [`Cloth`] on the CPU.
@@ -28,6 +29,8 @@ pub struct CpuSolver {
     skipped: u64,
     wake_requested: bool,
     last: FrameMetrics,
+    /// Self-collision: its settings, the grid, substeps since the grid was built.
+    selfcol: Option<(SelfParams, Option<Broadphase>, u32)>,
 }
 
 /// State saved at the start of a frame, restored if the frame goes non-finite.
@@ -66,8 +69,10 @@ impl CpuSolver {
         let initial_constraints = cloth.alive_count().iter().sum();
         let h_sub = cloth.substep_len();
         let colliders = cloth.colliders_at(0.0, h_sub);
-        let last = measure(&cloth, &cloth.links(), &colliders, h_sub);
+        let mut last = measure(&cloth, &cloth.links(), &colliders, h_sub);
+        last.set_check(selfcol::check_cloth(&cloth));
         Ok(CpuSolver {
+            selfcol: SelfParams::of(&cloth).map(|sp| (sp, None, 0)),
             pos_b: cloth.pos.clone(),
             alive_b: vec![0; cloth.alive.len()],
             links: cloth.links(),
@@ -188,6 +193,7 @@ impl CpuSolver {
         let h = self.cloth.substep_len();
         let colliders = self.cloth.colliders_at(t1, h);
         let mut m = measure(&self.cloth, &self.links, &colliders, h);
+        m.set_check(selfcol::check_cloth(&self.cloth));
         let frame = self.frame + 1;
         m.frame = frame;
         m.time = t1;
@@ -288,6 +294,20 @@ impl CpuSolver {
                 &mut self.pos_b,
             );
             std::mem::swap(&mut c.pos, &mut self.pos_b);
+        }
+        if let Some((sp, bp, age)) = &mut self.selfcol {
+            selfcol::clamp_steps(sp, &c.prev, &mut c.pos);
+            if bp.is_none() || *age >= sp.rebuild {
+                *bp = Some(Broadphase::build(sp, &c.prev));
+                *age = 0;
+            }
+            *age += 1;
+            let grid = bp.as_ref().expect("built above");
+            for it in 0..sp.iterations {
+                let last = it + 1 == sp.iterations;
+                selfcol::collide(sp, grid, &c.rest, &c.prev, &c.pos, &mut self.pos_b, last);
+                std::mem::swap(&mut c.pos, &mut self.pos_b);
+            }
         }
         if p.flags & flags::TEARING != 0 {
             kernels::tear_mark(p, links, &c.pos, &c.alive, &mut self.alive_b);

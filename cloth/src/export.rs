@@ -240,18 +240,46 @@ impl Mesh {
 /// `finish`, the temporary file is removed and the real name is left as it was.
 pub struct StatsWriter {
     file: AtomicFile,
+    check: bool,
 }
 
 impl StatsWriter {
     pub fn create(path: impl AsRef<Path>, overwrite: Overwrite) -> Result<StatsWriter> {
+        Self::create_for(path, overwrite, false)
+    }
+
+    /// With `self_collision`, the table has the checker's columns too
+    /// ([`FrameMetrics::CSV_CHECK_HEADER`]).
+    pub fn create_for(
+        path: impl AsRef<Path>,
+        overwrite: Overwrite,
+        self_collision: bool,
+    ) -> Result<StatsWriter> {
         let path = path.as_ref();
         let mut file = AtomicFile::create(path, overwrite).map_err(|e| io_err(path, e))?;
-        writeln!(file.writer(), "{}", FrameMetrics::CSV_HEADER).map_err(|e| io_err(path, e))?;
-        Ok(StatsWriter { file })
+        let header = if self_collision {
+            format!(
+                "{},{}",
+                FrameMetrics::CSV_HEADER,
+                FrameMetrics::CSV_CHECK_HEADER
+            )
+        } else {
+            FrameMetrics::CSV_HEADER.to_string()
+        };
+        writeln!(file.writer(), "{header}").map_err(|e| io_err(path, e))?;
+        Ok(StatsWriter {
+            file,
+            check: self_collision,
+        })
     }
 
     pub fn push(&mut self, m: &FrameMetrics) -> Result<()> {
-        writeln!(self.file.writer(), "{}", m.csv_row()).map_err(|e| io_err(self.file.path(), e))
+        let row = if self.check {
+            m.csv_row_with_check()
+        } else {
+            m.csv_row()
+        };
+        writeln!(self.file.writer(), "{row}").map_err(|e| io_err(self.file.path(), e))
     }
 
     /// Flush and publish under the real name.

@@ -45,6 +45,12 @@ pub struct FrameMetrics {
     pub broken: u64,
     /// True when this frame was skipped because the solver sleeps.
     pub sleeping: bool,
+    /// Self-collision on, where the checker ran ([`crate::selfcol::check_cloth`]): pairs of
+    /// triangles sharing no vertex that intersect.
+    pub intersections: Option<u64>,
+    /// The checker's smallest distance between non-neighbour triangles (below the thickness;
+    /// infinite when none is that close), m.
+    pub min_distance: Option<f64>,
 }
 
 /// Strain within this of a stretch limit counts as at it: the clamp projects a link onto the
@@ -67,6 +73,26 @@ impl FrameMetrics {
     pub const CSV_HEADER: &'static str = "frame,time,max_strain_structural,mean_strain_structural,\
 max_strain_shear,mean_strain_shear,max_strain_bending,mean_strain_bending,kinetic_energy,\
 max_speed,max_penetration,nan_count,broken,sleeping";
+
+    /// The columns [`FrameMetrics::csv_row_with_check`] adds when self-collision is on.
+    pub const CSV_CHECK_HEADER: &'static str = "intersections,min_distance";
+
+    /// Store the checker's report (none: self-collision off).
+    pub fn set_check(&mut self, r: Option<crate::selfcol::CheckReport>) {
+        self.intersections = r.map(|r| r.intersections);
+        self.min_distance = r.map(|r| r.min_distance);
+    }
+
+    /// [`FrameMetrics::csv_row`] and the checker's two columns (empty where it did not run).
+    pub fn csv_row_with_check(&self) -> String {
+        let opt = |v: Option<String>| v.unwrap_or_default();
+        format!(
+            "{},{},{}",
+            self.csv_row(),
+            opt(self.intersections.map(|v| v.to_string())),
+            opt(self.min_distance.map(|v| format!("{v:e}")))
+        )
+    }
 
     /// One CSV line (no newline).
     pub fn csv_row(&self) -> String {

@@ -382,6 +382,7 @@ fn slot_metrics(s: &[f32], frame: u64, time: f64, initial: u64) -> FrameMetrics 
         nan_count: s[12] as u64,
         broken: initial.saturating_sub(s[15] as u64),
         sleeping: s[13] > 0.5,
+        ..FrameMetrics::default()
     }
 }
 

@@ -15,6 +15,9 @@ const BUILTINS: &[(&str, &str)] = &[
     ("curtain", include_str!("../../scenes/curtain.toml")),
     ("flag", include_str!("../../scenes/flag.toml")),
     ("tear", include_str!("../../scenes/tear.toml")),
+    ("fold", include_str!("../../scenes/fold.toml")),
+    ("layers", include_str!("../../scenes/layers.toml")),
+    ("pile", include_str!("../../scenes/pile.toml")),
 ];
 
 impl Scene {

@@ -1,0 +1,145 @@
+//! Self-collision and collision between sheets: no triangle passes through another, at every
+//! frame of every self-collision scene, on the CPU twin and on the GPU; the particles keep at
+//! least half the thickness apart; the checker catches what happens without it.
+
+use cloth::selfcol::{SelfParams, check_cloth};
+use cloth::{CpuSolver, FrameMetrics, GpuSolver, Scene, Solver};
+
+/// Frames of each run: the scenes' contact happens in their first second.
+const FRAMES: u32 = 75;
+
+/// The built-in scenes that turn self-collision on, at their default (small) sizes.
+fn scenes() -> Vec<Scene> {
+    let v: Vec<Scene> = Scene::builtin_names()
+        .into_iter()
+        .map(|n| Scene::builtin(n).unwrap())
+        .filter(|s| s.self_collision.is_some())
+        .collect();
+    assert!(v.len() >= 3, "fold, layers, pile");
+    v
+}
+
+fn run(solver: &mut dyn Solver, frames: u32) -> Vec<FrameMetrics> {
+    let mut out = Vec::new();
+    for _ in 0..frames {
+        solver.step_frames(1, &mut out).unwrap();
+    }
+    out
+}
+
+fn assert_invariant(name: &str, on: &str, h: f32, ms: &[FrameMetrics]) {
+    let mut closest = f64::INFINITY;
+    for m in ms {
+        let (Some(n), Some(d)) = (m.intersections, m.min_distance) else {
+            panic!("{name} ({on}): frame {} has no checker columns", m.frame);
+        };
+        assert_eq!(
+            n, 0,
+            "{name} ({on}): {n} intersecting pairs at frame {}",
+            m.frame
+        );
+        assert!(
+            d >= 0.5 * h as f64,
+            "{name} ({on}): non-neighbours {d} m apart at frame {}, under h/2 = {}",
+            m.frame,
+            0.5 * h
+        );
+        closest = closest.min(d);
+    }
+    eprintln!(
+        "{name} ({on}): 0 intersections in {} frames, closest non-neighbours {closest:.4} m (h = {h:.4} m), peak strain {:.4}",
+        ms.len(),
+        ms.iter().map(|m| m.max_strain()).fold(0.0, f32::max)
+    );
+}
+
+#[test]
+fn cpu_scenes_never_intersect() {
+    for s in scenes() {
+        let mut cpu = CpuSolver::new(&s).unwrap();
+        let h = SelfParams::of(cpu.cloth()).unwrap().thickness;
+        let ms = run(&mut cpu, FRAMES);
+        assert_invariant(&s.name, "CPU", h, &ms);
+        // Something came close: the scene tests contact, not free fall.
+        let closest = ms
+            .iter()
+            .filter_map(|m| m.min_distance)
+            .fold(f64::INFINITY, f64::min);
+        assert!(closest < h as f64, "{}: nothing came within h", s.name);
+    }
+}
+
+#[test]
+fn without_self_collision_the_layers_pass_through_each_other() {
+    let mut s = Scene::builtin("layers").unwrap();
+    let sc = s.self_collision.take().unwrap();
+    let mut cpu = CpuSolver::new(&s).unwrap();
+    let mut worst = 0;
+    for _ in 0..FRAMES {
+        cpu.step_frame().unwrap();
+        // The same checker, run by hand (the solver's metrics have no columns when off).
+        let mut with = s.clone();
+        with.self_collision = Some(sc.clone());
+        let mut c = cloth::Cloth::build(&with).unwrap();
+        c.pos = cpu.cloth().pos.clone();
+        worst = worst.max(check_cloth(&c).unwrap().intersections);
+    }
+    assert!(
+        worst > 0,
+        "the checker found no intersection without self-collision"
+    );
+}
+
+#[test]
+fn sheets_share_no_constraint_and_no_triangle() {
+    let s = Scene::builtin("layers").unwrap();
+    let c = cloth::Cloth::build(&s).unwrap();
+    let (w, rows) = (c.width as usize, c.sheet_rows as usize);
+    assert_eq!(c.height as usize, rows * s.cloth.sheets as usize);
+    let links = c.links();
+    for i in 0..c.len() {
+        for d in 0..12 {
+            if links.mask[i] & (1 << d) == 0 {
+                continue;
+            }
+            if let Some(j) = links.partner(i, d) {
+                assert_eq!(i / (w * rows), j / (w * rows), "constraint {i}-{j}");
+            }
+        }
+    }
+    let mesh = cloth::Mesh::from_cloth(&c);
+    assert_eq!(
+        mesh.triangles.len(),
+        2 * (w - 1) * (rows - 1) * s.cloth.sheets as usize
+    );
+    for t in &mesh.triangles {
+        let k = t[0] as usize / (w * rows);
+        assert!(t.iter().all(|&v| v as usize / (w * rows) == k));
+    }
+}
+
+#[test]
+fn gpu_matches_the_twin_and_never_intersects() {
+    for s in scenes() {
+        let mut cpu = CpuSolver::new(&s).unwrap();
+        let mut g = GpuSolver::new(gpgpu_core::testing::gpu(), &s).unwrap();
+        let h = SelfParams::of(cpu.cloth()).unwrap().thickness;
+        let frames = 20;
+        let ms_cpu = run(&mut cpu, frames);
+        let ms_gpu = run(&mut g, frames);
+        assert_invariant(&s.name, "GPU", h, &ms_gpu);
+        let a = cpu.cloth().pos.clone();
+        let b = g.sync().unwrap().pos.clone();
+        let err = a
+            .iter()
+            .zip(&b)
+            .map(|(p, q)| (0..3).map(|k| (p[k] - q[k]).abs()).fold(0.0, f32::max))
+            .fold(0.0, f32::max);
+        eprintln!(
+            "{}: GPU against the twin after {frames} frames: {err:e} m",
+            s.name
+        );
+        assert!(err < 1e-3, "{}: GPU and twin differ by {err} m", s.name);
+        assert_eq!(ms_cpu.len(), ms_gpu.len());
+    }
+}
