@@ -29,8 +29,8 @@ pub struct CpuSolver {
     skipped: u64,
     wake_requested: bool,
     last: FrameMetrics,
-    /// Self-collision: its settings, the grid, substeps since the grid was built.
-    selfcol: Option<(SelfParams, Option<Broadphase>, u32)>,
+    /// Self-collision: its settings and the grid.
+    selfcol: Option<(SelfParams, Option<Broadphase>)>,
 }
 
 /// State saved at the start of a frame, restored if the frame goes non-finite.
@@ -72,7 +72,7 @@ impl CpuSolver {
         let mut last = measure(&cloth, &cloth.links(), &colliders, h_sub);
         last.set_check(selfcol::check_cloth(&cloth));
         Ok(CpuSolver {
-            selfcol: SelfParams::of(&cloth).map(|sp| (sp, None, 0)),
+            selfcol: SelfParams::of(&cloth).map(|sp| (sp, None)),
             pos_b: cloth.pos.clone(),
             alive_b: vec![0; cloth.alive.len()],
             links: cloth.links(),
@@ -87,6 +87,14 @@ impl CpuSolver {
             wake_requested: false,
             last,
         })
+    }
+
+    /// Continue a run from `cloth`'s state at the end of frame `frame` (awake), e.g. a GPU
+    /// solver's state read back, to step one frame of it on the CPU.
+    pub fn resume(cloth: Cloth, frame: u64) -> Result<CpuSolver> {
+        let mut s = Self::from_cloth(cloth)?;
+        s.frame = frame;
+        Ok(s)
     }
 
     pub fn cloth(&self) -> &Cloth {
@@ -187,7 +195,7 @@ impl CpuSolver {
         };
         for s in 0..self.cloth.scene().solver.substeps {
             let inputs = self.cloth.substep_inputs(t0, s);
-            self.substep(&inputs);
+            self.substep(&inputs, s);
         }
 
         let h = self.cloth.substep_len();
@@ -231,7 +239,7 @@ impl CpuSolver {
 
     /// One substep, in the documented pass order. (Not public: the frame loop owns the time;
     /// compare single substeps with the GPU by running a scene with `substeps = 1`.)
-    fn substep(&mut self, inp: &SubstepInputs) {
+    fn substep(&mut self, inp: &SubstepInputs, sub: u32) {
         let p = &inp.params;
         let c = &mut self.cloth;
         let links = &self.links;
@@ -295,13 +303,13 @@ impl CpuSolver {
             );
             std::mem::swap(&mut c.pos, &mut self.pos_b);
         }
-        if let Some((sp, bp, age)) = &mut self.selfcol {
+        if let Some((sp, bp)) = &mut self.selfcol {
             selfcol::clamp_steps(sp, &c.prev, &mut c.pos);
-            if bp.is_none() || *age >= sp.rebuild {
+            // Rebuilt at the substeps of a frame that are multiples of `rebuild`, as the GPU
+            // solver's frame plan does.
+            if bp.is_none() || sub % sp.rebuild == 0 {
                 *bp = Some(Broadphase::build(sp, &c.prev));
-                *age = 0;
             }
-            *age += 1;
             let grid = bp.as_ref().expect("built above");
             for it in 0..sp.iterations {
                 let last = it + 1 == sp.iterations;

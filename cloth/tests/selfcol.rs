@@ -118,28 +118,62 @@ fn sheets_share_no_constraint_and_no_triangle() {
     }
 }
 
+/// The GPU solver keeps the invariant through every scene's contact, at smaller sizes (a
+/// software GPU steps slowly), and each of its frames is the twin's: the twin, resumed from the
+/// GPU's state before the frame, ends it within 1e-4 m of the GPU. (Whole runs are not compared:
+/// contact with friction switches between static and kinetic where rounding decides, and the
+/// runs then part.)
 #[test]
 fn gpu_matches_the_twin_and_never_intersects() {
-    for s in scenes() {
-        let mut cpu = CpuSolver::new(&s).unwrap();
+    for mut s in scenes() {
+        let frames = match s.name.as_str() {
+            "layers" => {
+                s.resize(16, 16);
+                30
+            }
+            "pile" => {
+                s.resize(8, 48);
+                FRAMES
+            }
+            _ => {
+                s.resize(16, 16);
+                FRAMES
+            }
+        };
         let mut g = GpuSolver::new(gpgpu_core::testing::gpu(), &s).unwrap();
-        let h = SelfParams::of(cpu.cloth()).unwrap().thickness;
-        let frames = 20;
-        let ms_cpu = run(&mut cpu, frames);
-        let ms_gpu = run(&mut g, frames);
-        assert_invariant(&s.name, "GPU", h, &ms_gpu);
-        let a = cpu.cloth().pos.clone();
-        let b = g.sync().unwrap().pos.clone();
-        let err = a
-            .iter()
-            .zip(&b)
-            .map(|(p, q)| (0..3).map(|k| (p[k] - q[k]).abs()).fold(0.0, f32::max))
-            .fold(0.0, f32::max);
+        let h = SelfParams::of(g.sync().unwrap()).unwrap().thickness;
+        let mut ms = Vec::new();
+        let mut worst = 0.0f32;
+        for f in 0..frames as u64 {
+            let mut cpu = CpuSolver::resume(g.sync().unwrap().clone(), f).unwrap();
+            cpu.step_frame().unwrap();
+            g.step_frames(1, &mut ms).unwrap();
+            let (a, b) = (&cpu.cloth().pos, &g.sync().unwrap().pos);
+            let err = a
+                .iter()
+                .zip(b)
+                .map(|(p, q)| (0..3).map(|k| (p[k] - q[k]).abs()).fold(0.0, f32::max))
+                .fold(0.0, f32::max);
+            worst = worst.max(err);
+        }
         eprintln!(
-            "{}: GPU against the twin after {frames} frames: {err:e} m",
+            "{}: a GPU frame against the twin's: {worst:e} m at most",
             s.name
         );
-        assert!(err < 1e-3, "{}: GPU and twin differ by {err} m", s.name);
-        assert_eq!(ms_cpu.len(), ms_gpu.len());
+        assert!(
+            worst < 1e-4,
+            "{}: a GPU frame and the twin's differ by {worst} m",
+            s.name
+        );
+        assert_invariant(&s.name, "GPU", h, &ms);
+        let closest = ms
+            .iter()
+            .filter_map(|m| m.min_distance)
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            closest < h as f64,
+            "{} (GPU): nothing came within h",
+            s.name
+        );
     }
 }

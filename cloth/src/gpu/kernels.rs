@@ -6,7 +6,7 @@
 use gpgpu_core::{BindingSpec, Gpu, Kernel, KernelOptions, KernelSpec, Result, Value};
 
 use super::WG;
-use super::plan::{Pass, PassKind, binding_of, fuses_constrain, needs, plan};
+use super::plan::{Pass, PassKind, SelfPlan, binding_of, fuses_constrain, needs, plan};
 use super::shaders::{self, SHADERS};
 use super::tuning::Tuning;
 use crate::model::{Cloth, GpuCollider, PinOffset, SimParams, flags};
@@ -136,6 +136,7 @@ enum Role {
     Partial,
     Final,
     Gate,
+    SelfCollision,
 }
 
 /// What decides which kernels the GPU solver builds and the constants it builds them with:
@@ -152,6 +153,8 @@ pub struct KernelConfig {
     pub flags: u32,
     /// The fused pass's tile.
     pub tuning: Tuning,
+    /// Self-collision's passes and rebuild interval (zeros when off).
+    pub selfcol: SelfPlan,
 }
 
 impl KernelConfig {
@@ -164,12 +167,24 @@ impl KernelConfig {
             iterations: s.iterations,
             flags: cloth.flags(),
             tuning,
+            selfcol: crate::selfcol::SelfParams::of(cloth).map_or(SelfPlan::default(), |sp| {
+                SelfPlan {
+                    iterations: sp.iterations,
+                    rebuild: sp.rebuild,
+                }
+            }),
         }
     }
 
     /// A frame's dispatches under this configuration.
     pub(super) fn plan(&self) -> Vec<Pass> {
-        plan(self.method, self.substeps, self.iterations, self.flags)
+        plan(
+            self.method,
+            self.substeps,
+            self.iterations,
+            self.flags,
+            self.selfcol,
+        )
     }
 
     /// Calls `f` with every kernel spec the solver builds for this configuration, in the order
@@ -199,7 +214,13 @@ impl KernelConfig {
         for (role, entry) in FRAME_ENTRIES {
             f(role, &FRAME.entry(entry).constants(&constants))?;
         }
-        f(Role::Gate, &GATE)
+        f(Role::Gate, &GATE)?;
+        if self.flags & flags::SELF_COLLISION != 0 {
+            // Built by the solver's `SelfGpu`; handed out here for the test that validates
+            // every spec.
+            super::selfcol::for_each_spec(|spec| f(Role::SelfCollision, spec))?;
+        }
+        Ok(())
     }
 
     /// `const`s, not overrides: SLOTS, made from the tile, sizes function-scope arrays, which
@@ -274,6 +295,7 @@ impl Kernels {
                 Role::Partial => partial = k,
                 Role::Final => final_ = k,
                 Role::Gate => gate = k,
+                Role::SelfCollision => {}
             }
             Ok(())
         })?;

@@ -25,6 +25,7 @@
 mod buffers;
 mod kernels;
 mod plan;
+mod selfcol;
 mod shaders;
 mod tuning;
 
@@ -76,6 +77,8 @@ pub struct GpuSolver {
     wake_requested: bool,
     initial_constraints: u64,
     last: FrameMetrics,
+    /// Self-collision's kernels and buffers, where the scene turns it on.
+    selfcol: Option<selfcol::SelfGpu>,
 }
 
 impl GpuSolver {
@@ -112,6 +115,10 @@ impl GpuSolver {
         let cap = MAX_FRAMES_PER_SUBMIT;
         let b = Buffers::new(gpu, &cloth, tuning, cap)?;
         let g = Groups::new(&k, &b)?;
+        let selfcol = match crate::selfcol::SelfParams::of(&cloth) {
+            Some(sp) => Some(selfcol::SelfGpu::new(gpu, &sp, &b.state)?),
+            None => None,
+        };
 
         // The initial metrics seed the slot a sleeping frame repeats.
         let h_sub = cloth.substep_len();
@@ -144,6 +151,7 @@ impl GpuSolver {
             wake_requested: false,
             initial_constraints,
             last,
+            selfcol,
         };
         if cfg.flags & flags::TEARING == 0 && cfg.method == SolverMethod::Jacobi {
             solver.split_counts_once()?;
@@ -201,6 +209,13 @@ impl GpuSolver {
                 ARG_PARTICLES,
             )?;
             for pass in &self.plan {
+                if selfcol::entry(pass.kind).is_some() {
+                    let sc = self.selfcol.as_ref().ok_or_else(|| {
+                        gpgpu_core::Error::invalid("self-collision planned but not built")
+                    })?;
+                    sc.record(rec, pass.kind, pass.cur, pass.prev, args, ARG_PARTICLES)?;
+                    continue;
+                }
                 let arg = match pass.kind {
                     PassKind::Wind => ARG_CELLS,
                     PassKind::IntegrateJacobi => ARG_TILES,
@@ -321,6 +336,15 @@ impl GpuSolver {
             out.push(m);
         }
         self.sleeping = state[2] != 0;
+        if self.selfcol.is_some() && frames > 0 {
+            // The checker runs on the host, at the batch's last frame (with `gpgpu cloth`, at
+            // every frame it writes).
+            let report = crate::selfcol::check_cloth(Solver::sync(self)?);
+            self.last.set_check(report);
+            if let Some(m) = out.last_mut() {
+                m.set_check(report);
+            }
+        }
         Ok(())
     }
 

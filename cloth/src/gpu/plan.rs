@@ -18,6 +18,12 @@ pub(super) enum PassKind {
     TearMark,
     TearApply,
     EndFrame,
+    /// Self-collision (`selfcol.wgsl`, not in [`PassKind::ALL`]): the displacement clamp (in
+    /// place), the binning and the grid's build, a push-out pass, the last one with friction.
+    SelfClamp,
+    SelfBin,
+    SelfCollide,
+    SelfFriction,
 }
 
 impl PassKind {
@@ -35,6 +41,15 @@ impl PassKind {
         PassKind::EndFrame,
     ];
 
+    /// The self-collision passes, in their kernels' build order.
+    pub(super) const SELF: [PassKind; 4] = [
+        PassKind::SelfClamp,
+        PassKind::SelfBin,
+        PassKind::SelfCollide,
+        PassKind::SelfFriction,
+    ];
+
+    /// The step.wgsl entry point (self-collision passes: see `selfcol::entry`).
     pub(super) fn entry(self) -> &'static str {
         match self {
             PassKind::Wind => "wind_cells",
@@ -48,6 +63,10 @@ impl PassKind {
             PassKind::TearMark => "tear_mark",
             PassKind::TearApply => "tear_apply",
             PassKind::EndFrame => "end_frame",
+            PassKind::SelfClamp
+            | PassKind::SelfBin
+            | PassKind::SelfCollide
+            | PassKind::SelfFriction => "",
         }
     }
 }
@@ -64,9 +83,23 @@ pub(super) struct Pass {
     pub(super) prev: usize,
 }
 
+/// Self-collision's passes per substep and substeps per rebuild of its grid (used where the
+/// flags have [`flags::SELF_COLLISION`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SelfPlan {
+    pub iterations: u32,
+    pub rebuild: u32,
+}
+
 /// The frame's dispatches, in order, for a solver configuration and scene feature `flags`.
 /// Ends with the state back in buffers 0 (current) and 1 (previous).
-pub(super) fn plan(method: SolverMethod, substeps: u32, iterations: u32, f: u32) -> Vec<Pass> {
+pub(super) fn plan(
+    method: SolverMethod,
+    substeps: u32,
+    iterations: u32,
+    f: u32,
+    sc: SelfPlan,
+) -> Vec<Pass> {
     let on = |bit: u32| f & bit != 0;
     let (mut cur, mut prev) = (0, 1);
     let mut passes = Vec::new();
@@ -115,6 +148,22 @@ pub(super) fn plan(method: SolverMethod, substeps: u32, iterations: u32, f: u32)
         if on(flags::TETHERS | flags::COLLIDERS) && !fuses_constrain(method, iterations, f) {
             push(PassKind::Constrain, 0, cur, prev);
             cur = free(cur, prev);
+        }
+        if on(flags::SELF_COLLISION) {
+            push(PassKind::SelfClamp, 0, cur, prev);
+            if sub % sc.rebuild.max(1) == 0 {
+                push(PassKind::SelfBin, 0, cur, prev);
+            }
+            for it in 0..sc.iterations {
+                let last = it + 1 == sc.iterations;
+                let kind = if last {
+                    PassKind::SelfFriction
+                } else {
+                    PassKind::SelfCollide
+                };
+                push(kind, 0, cur, prev);
+                cur = free(cur, prev);
+            }
         }
         if on(flags::TEARING) {
             push(PassKind::TearMark, 0, cur, prev);
@@ -178,9 +227,12 @@ mod tests {
             assert_eq!((p.cur, p.prev), (cur, prev), "{p:?}");
             match p.kind {
                 PassKind::IntegrateJacobi => (cur, prev) = (3 - cur - prev, cur),
-                PassKind::Jacobi | PassKind::Colored | PassKind::Stretch | PassKind::Constrain => {
-                    cur = 3 - cur - prev
-                }
+                PassKind::Jacobi
+                | PassKind::Colored
+                | PassKind::Stretch
+                | PassKind::Constrain
+                | PassKind::SelfCollide
+                | PassKind::SelfFriction => cur = 3 - cur - prev,
                 PassKind::EndFrame => (cur, prev) = (0, 1),
                 _ => {}
             }
@@ -191,7 +243,7 @@ mod tests {
     #[test]
     fn a_plain_substep_is_one_pass_and_every_plan_ends_in_place() {
         let drape = flags::COLLIDERS;
-        let p = plan(SolverMethod::Jacobi, 30, 1, drape);
+        let p = plan(SolverMethod::Jacobi, 30, 1, drape, SelfPlan::default());
         assert_eq!(p.len(), 30);
         assert!(p.iter().all(|p| p.kind == PassKind::IntegrateJacobi));
         assert!(fuses_constrain(SolverMethod::Jacobi, 1, drape));
@@ -212,8 +264,17 @@ mod tests {
                         0,
                         drape,
                         flags::STRETCH_LIMIT | flags::TEARING | flags::WIND,
+                        drape | flags::STRETCH_LIMIT | flags::SELF_COLLISION,
                     ] {
-                        let p = plan(method, substeps, iterations, f);
+                        let sc = SelfPlan {
+                            iterations,
+                            rebuild: 2,
+                        };
+                        let p = plan(method, substeps, iterations, f, sc);
+                        if f & flags::SELF_COLLISION != 0 {
+                            let bins = p.iter().filter(|p| p.kind == PassKind::SelfBin).count();
+                            assert_eq!(bins as u32, substeps.div_ceil(2));
+                        }
                         assert_eq!(end_state(&p), (0, 1));
                         let last = p.last().unwrap();
                         if last.kind == PassKind::EndFrame {

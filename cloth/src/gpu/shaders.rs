@@ -6,6 +6,8 @@ use gpgpu_core::ShaderLib;
 pub(super) const STEP: &str = include_str!("wgsl/step.wgsl");
 /// Once per frame: the state saved, the metrics reduced.
 pub(super) const FRAME: &str = include_str!("wgsl/frame.wgsl");
+/// Self-collision's passes.
+pub(super) const SELFCOL: &str = include_str!("wgsl/selfcol.wgsl");
 /// Start of a frame: whether it runs, and every pass's indirect arguments.
 pub(super) const GATE: &str = include_str!("wgsl/gate.wgsl");
 
@@ -22,6 +24,7 @@ pub static SHADERS: ShaderLib = ShaderLib {
         ("step.wgsl", STEP),
         ("frame.wgsl", FRAME),
         ("gate.wgsl", GATE),
+        ("selfcol.wgsl", SELFCOL),
     ],
-    deps: &[&gpgpu_core::SHADERS],
+    deps: &[&gpgpu_core::SHADERS, &::kernels::SHADERS],
 };

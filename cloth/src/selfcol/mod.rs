@@ -35,7 +35,8 @@
 //! 2. Every `rebuild` substeps: `built = prev`, the hash grid of `built`.
 //! 3. `iterations` times `collide` (`pos -> pos_b`, swap): per particle, over the 27 cells
 //!    around its binned cell, each non-neighbour closer than `h` pushes it out by its inverse
-//!    mass share of the overlap along their line; in the last pass also Coulomb friction on
+//!    mass share of the overlap along their line, averaged over the contacts ([`RAMP`]);
+//!    in the last pass also Coulomb friction on
 //!    their relative displacement over the substep (static: the tangential part undone within
 //!    `static_friction * overlap`; kinetic: reduced by `kinetic_friction * overlap`).
 
@@ -62,7 +63,7 @@ gpgpu_core::host_struct! {
         /// Distance kept between non-neighbours, m.
         pub thickness: f32,
         /// Same-sheet particles closer than this at rest are neighbours, m.
-        pub filter: f32,
+        pub filter_dist: f32,
         /// Largest displacement of a free particle in one substep, m.
         pub max_step: f32,
         /// Grid cell size, m.
@@ -90,7 +91,7 @@ impl SelfParams {
             n: cloth.len() as u32,
             rebuild: sc.rebuild,
             thickness: h,
-            filter: sc.filter * h,
+            filter_dist: sc.filter * h,
             max_step,
             // A little over the reach, so f32 rounding of the cell coordinates cannot split a
             // pair at exactly that distance two cells apart.
@@ -116,7 +117,7 @@ impl SelfParams {
         }
         let (a, b) = (rest[i], rest[j]);
         let d = [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
-        d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < self.filter * self.filter
+        d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < self.filter_dist * self.filter_dist
     }
 }
 
@@ -156,7 +157,14 @@ impl Broadphase {
     }
 }
 
-/// Pass 3, one Jacobi pass: `input -> out`, friction only when `friction`.
+/// A contact counts fully in a particle's average once its overlap is `h / RAMP`, and in
+/// proportion below: a pair a pass left exactly `h` apart then weighs nothing in the next, so
+/// the average does not jump with the rounding of that distance.
+pub const RAMP: f32 = 20.0;
+
+/// Pass 3, one Jacobi pass: `input -> out`, friction only when `friction`. The corrections
+/// are averaged over the contacts' weights (at least 1: a lone shallow contact is not
+/// amplified).
 pub fn collide(
     sp: &SelfParams,
     bp: &Broadphase,
@@ -180,7 +188,7 @@ pub fn collide(
         let b = bp.built[i];
         let c = hash::cell_coord(&bp.spec, [b[0], b[1], b[2]]);
         let mut sum = Vec3::ZERO;
-        let mut count = 0u32;
+        let mut weight = 0.0f32;
         for e in hash::neighbor_entries(&bp.spec, c) {
             let [s, t] = bp.grid.ranges[e as usize];
             for k in s..t {
@@ -216,11 +224,11 @@ pub fn collide(
                     }
                 }
                 sum += corr;
-                count += 1;
+                weight += (overlap * RAMP / h).min(1.0);
             }
         }
-        if count > 0 {
-            let x = xi + sum / count as f32;
+        if weight > 0.0 {
+            let x = xi + sum / weight.max(1.0);
             *o = [x.x, x.y, x.z, wi];
         }
     });
