@@ -31,6 +31,11 @@
 #                 grids): whether a row's time depends on what ran before it
 #   scan-sweep    gpgpu bench --only scan --full under GPGPU_SCAN_TUNING specs (chained or not)
 #   cloth-sweep   gpgpu bench --only cloth --full under GPGPU_CLOTH_TUNING specs (tile shapes)
+#   selfcol       self-collision's speed goal: gpgpu bench --full --only cloth --sizes 256 (the
+#                 layers rows: 4 sheets of 256x256, 10 substeps, self-collision on and off, GPU
+#                 time per frame and intersecting pairs at every checked frame), then a 120-frame
+#                 gpgpu cloth run of it (stats.csv: intersections, min_distance at the frames it
+#                 checks)
 #   edt-sweep     gpgpu bench --only edt --full under GPGPU_EDT_TUNING specs, and both bakes
 #   edt-passes    gpgpu edt --repeat: each pass's GPU time, exact and 1+jfa, 4096^2 and 512x512x64
 #   checks        the cloth bench and edt-passes' transforms under GPGPU_RUNTIME_CHECKS=1 (wgpu's
@@ -268,6 +273,12 @@ for arg in "$@"; do
         done
         rm -f "$W"/*.npy
         ;;
+    selfcol)
+        step bench "$B" bench --full --only cloth --sizes 256 --out "$W/$job/bench" --force
+        # One mesh (the last) of 262,144 particles is plenty to bring back.
+        step layers "$B" cloth --scene layers --size 256x256 --substeps 10 --frames 120 \
+            --every 1000 --format ply --out "$W/$job/layers" --force
+        ;;
     checks)
         export GPGPU_RUNTIME_CHECKS=1
         step cloth "$B" bench --only cloth --full --out "$W/$job/cloth" --force
@@ -308,7 +319,7 @@ for arg in "$@"; do
         rm -f "$W"/*.npy
         ;;
     *)
-        echo "unknown job $arg (sort, sdf, core, ab:F,G, bench-full, bench:F,G, render, reduce-sweep, reduce-repeat, scan-sweep, cloth-sweep, edt-sweep, edt-passes, checks, mem, small-sum, ill-sum, edt2d-sweep)" >&2
+        echo "unknown job $arg (sort, sdf, core, ab:F,G, bench-full, bench:F,G, render, reduce-sweep, reduce-repeat, scan-sweep, cloth-sweep, selfcol, edt-sweep, edt-passes, checks, mem, small-sum, ill-sum, edt2d-sweep)" >&2
         exit 2
         ;;
     esac

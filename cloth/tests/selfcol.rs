@@ -1,6 +1,7 @@
 //! Self-collision and collision between sheets: no triangle passes through another, at every
-//! frame of every self-collision scene, on the CPU twin and on the GPU; the particles keep at
-//! least half the thickness apart; the checker catches what happens without it.
+//! frame of every self-collision scene, on the GPU (the CPU twin's runs of every scene are in
+//! `scenes.rs`); the particles keep at least half the thickness apart; the checker catches
+//! what happens without it.
 
 use cloth::selfcol::{SelfParams, check_cloth};
 use cloth::{CpuSolver, FrameMetrics, GpuSolver, Scene, Solver};
@@ -17,14 +18,6 @@ fn scenes() -> Vec<Scene> {
         .collect();
     assert!(v.len() >= 3, "fold, layers, pile");
     v
-}
-
-fn run(solver: &mut dyn Solver, frames: u32) -> Vec<FrameMetrics> {
-    let mut out = Vec::new();
-    for _ in 0..frames {
-        solver.step_frames(1, &mut out).unwrap();
-    }
-    out
 }
 
 fn assert_invariant(name: &str, on: &str, h: f32, ms: &[FrameMetrics]) {
@@ -51,22 +44,6 @@ fn assert_invariant(name: &str, on: &str, h: f32, ms: &[FrameMetrics]) {
         ms.len(),
         ms.iter().map(|m| m.max_strain()).fold(0.0, f32::max)
     );
-}
-
-#[test]
-fn cpu_scenes_never_intersect() {
-    for s in scenes() {
-        let mut cpu = CpuSolver::new(&s).unwrap();
-        let h = SelfParams::of(cpu.cloth()).unwrap().thickness;
-        let ms = run(&mut cpu, FRAMES);
-        assert_invariant(&s.name, "CPU", h, &ms);
-        // Something came close: the scene tests contact, not free fall.
-        let closest = ms
-            .iter()
-            .filter_map(|m| m.min_distance)
-            .fold(f64::INFINITY, f64::min);
-        assert!(closest < h as f64, "{}: nothing came within h", s.name);
-    }
 }
 
 #[test]

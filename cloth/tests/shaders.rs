@@ -5,7 +5,7 @@
 use std::collections::{BTreeMap, HashSet};
 use std::sync::Mutex;
 
-use cloth::gpu::KernelConfig;
+use cloth::gpu::{KernelConfig, SelfPlan};
 use cloth::model::flags;
 use cloth::{SHADERS, SolverMethod, Tuning};
 use gpgpu_core::{KernelSpec, validate};
@@ -76,6 +76,25 @@ fn every_kernel_of_every_configuration_validates() {
                         iterations,
                         flags,
                         tuning: Tuning::default(),
+                        selfcol: SelfPlan::default(),
+                    });
+                }
+                // Self-collision adds its own module's passes (the step module's switches do
+                // not read it, so its step specs are among those above).
+                for flags in [
+                    flags::STRETCH_LIMIT,
+                    flags::STRETCH_LIMIT | flags::COLLIDERS,
+                ] {
+                    configs.push(KernelConfig {
+                        method,
+                        substeps,
+                        iterations,
+                        flags: flags | flags::SELF_COLLISION,
+                        tuning: Tuning::default(),
+                        selfcol: SelfPlan {
+                            iterations,
+                            rebuild: 2,
+                        },
                     });
                 }
             }
@@ -107,6 +126,14 @@ fn every_kernel_of_every_configuration_validates() {
         assert_eq!(found.entries[&format!("cloth/frame.wgsl {entry}")], 2);
     }
     assert_eq!(found.entries["cloth/gate.wgsl gate"], 1);
+    for entry in [
+        "self_clamp",
+        "self_bin",
+        "self_collide",
+        "self_collide_friction",
+    ] {
+        assert_eq!(found.entries[&format!("cloth/selfcol.wgsl {entry}")], 1);
+    }
     validate::coverage(&SHADERS, &found.files).unwrap();
 }
 
@@ -132,6 +159,7 @@ fn every_tile_validates() {
                 iterations,
                 flags: all,
                 tuning: Tuning { tile_w, tile_h },
+                selfcol: SelfPlan::default(),
             })
         })
         .collect();

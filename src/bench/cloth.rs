@@ -24,6 +24,62 @@ pub fn drape(n: u32, substeps: u32) -> BoxResult<Scene> {
     Ok(s)
 }
 
+/// The self-collision scene: `layers` (4 sheets) at `n` x `n` a sheet, 10 substeps, with
+/// self-collision on or off.
+pub fn layers(n: u32, self_collision: bool) -> BoxResult<Scene> {
+    let mut s = Scene::builtin("layers")?;
+    s.resize(n, n);
+    s.solver.substeps = 10;
+    if !self_collision {
+        s.self_collision = None;
+    }
+    s.validate()?;
+    Ok(s)
+}
+
+/// Largest side the self-collision rows run at (the checker runs on the host).
+const LAYERS_MAX_SIDE: u32 = 256;
+
+/// `layers` at `n` x `n` a sheet with self-collision on and off: GPU time per frame in the
+/// stack's contact (after 120 frames: fallen onto the sphere), and the most intersecting
+/// triangle pairs the checker finds at the end of each 10-frame batch of those 120 (0 when on).
+fn layers_rows(gpu: &Gpu, n: u32, frames: u32, reps: usize, clock: &str) -> BoxResult<Vec<Row>> {
+    let mut rows = Vec::new();
+    for on in [true, false] {
+        let scene = layers(n, on)?;
+        let mut g = GpuSolver::new(gpu, &scene)?;
+        let mut worst = 0u64;
+        let mut m = Vec::new();
+        // The checker, on or off: the same one, so the off row shows what it catches.
+        let mut check = cloth::Cloth::build(&layers(n, true)?)?;
+        for _ in 0..12 {
+            m.clear();
+            g.step_frames(10, &mut m)?;
+            check.pos = g.sync()?.pos.clone();
+            let r = cloth::selfcol::check_cloth(&check).ok_or("self-collision is on")?;
+            worst = worst.max(r.intersections);
+        }
+        let (gt, gw) = gpu_frame_time(gpu, &mut g, frames, reps)?;
+        let sheets = scene.cloth.sheets;
+        let mut r = Row::new(
+            "cloth",
+            &format!(
+                "layers {sheets}x{n}x{n} frame, 10x2 Jacobi, self-collision {}",
+                if on { "on" } else { "off" }
+            ),
+            (sheets * n * n) as u64,
+        );
+        r.gpu = Some(gt);
+        r.gpu_clock = clock.into();
+        r.gpu_wall = Some(gw);
+        r.error = Some(worst as f64);
+        r.error_kind = "intersecting triangle pairs (most at a checked frame)".into();
+        r.note = "frames 120 on: the stack at rest on the sphere".into();
+        rows.push(r);
+    }
+    Ok(rows)
+}
+
 /// GPU time per frame (timestamps where the adapter has them): `frames` frames per submit,
 /// each in its own scope, `reps` submits, after submits of untimed frames until the GPU's clock
 /// has come up ([`warm_up`]: an idle GPU's clock is low).
@@ -137,6 +193,13 @@ pub fn rows(gpu: &Gpu, s: &Settings, pb: &ProgressBar) -> BoxResult<Vec<Row>> {
         r.error_kind = "max strain (CPU)".into();
         rows.push(r);
         pb.inc(1);
+    }
+    // Self-collision's rows: with --full, at the sizes up to LAYERS_MAX_SIDE.
+    if s.mode == Mode::Full {
+        for &n in sizes.iter().filter(|&&n| n <= LAYERS_MAX_SIDE) {
+            pb.set_message(format!("cloth layers {n}x{n}"));
+            rows.extend(layers_rows(gpu, n, frames, reps, clock)?);
+        }
     }
     pb.set_message("cloth overhead per substep");
     // Fixed costs: a cloth so small that its passes cost nothing but their dispatches. What a

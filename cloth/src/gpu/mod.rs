@@ -34,6 +34,7 @@ use gpgpu_core::{Gpu, Recorder};
 use buffers::{ARG_CELLS, ARG_ONE, ARG_PARTIALS, ARG_PARTICLES, ARG_TILES, Buffers, Groups, fold};
 pub use kernels::KernelConfig;
 use kernels::Kernels;
+pub use plan::SelfPlan;
 use plan::{Pass, PassKind, group_index};
 pub use shaders::SHADERS;
 pub use tuning::Tuning;

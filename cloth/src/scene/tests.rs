@@ -18,7 +18,12 @@ const GRID: &str = "[cloth]\nwidth = 8\nheight = 6\n";
 #[test]
 fn every_builtin_parses_validates_and_round_trips() {
     let names = Scene::builtin_names();
-    assert_eq!(names, ["drape", "hang", "curtain", "flag", "tear"]);
+    assert_eq!(
+        names,
+        [
+            "drape", "hang", "curtain", "flag", "tear", "fold", "layers", "pile"
+        ]
+    );
     for name in names {
         let s = Scene::builtin(name).unwrap();
         assert_eq!(s.name, name);
@@ -41,6 +46,43 @@ fn builtins_use_the_features_they_advertise() {
     assert!(flag.wind.as_ref().unwrap().turbulence.is_some());
     let tear = Scene::builtin("tear").unwrap();
     assert!(tear.tearing.is_some() && tear.pins.iter().any(|p| p.path.len() >= 2));
+    for name in ["fold", "layers", "pile"] {
+        let s = Scene::builtin(name).unwrap();
+        assert!(s.self_collision.is_some(), "{name}");
+    }
+    let layers = Scene::builtin("layers").unwrap();
+    assert!((4..=8).contains(&layers.cloth.sheets));
+    for name in ["drape", "hang", "curtain", "flag", "tear"] {
+        assert!(
+            Scene::builtin(name).unwrap().self_collision.is_none(),
+            "{name}"
+        );
+    }
+}
+
+#[test]
+fn self_collision_and_sheets_are_checked() {
+    let base = format!("{GRID}[constraints]\nstretch_limit = 0.1\n[self_collision]\n");
+    Scene::from_toml_str(&base).unwrap();
+    // The thickness must exceed the reach: 1.1 * 0.05 * sqrt(2) * (1/2 + 1/sqrt(3)) = 0.0838 m.
+    let (_, key, msg) = scene_err(&format!("{base}thickness = 0.08\n"));
+    assert_eq!(key, "self_collision.thickness");
+    assert!(msg.contains("0.0837"), "{msg}");
+    Scene::from_toml_str(&format!("{base}thickness = 0.085\n")).unwrap();
+    let (_, key, msg) = scene_err(&format!("{GRID}[self_collision]\n"));
+    assert_eq!(key, "self_collision");
+    assert!(msg.contains("stretch_limit"), "{msg}");
+    let (_, key, _) = scene_err(&format!("{base}kinetic_friction = 0.9\n"));
+    assert_eq!(key, "self_collision.kinetic_friction");
+    let (_, key, _) = scene_err(&format!("{base}filter = 0.5\n"));
+    assert_eq!(key, "self_collision.filter");
+    let sheets = "[cloth]\nwidth = 8\nheight = 6\nsheets = 3\n";
+    Scene::from_toml_str(sheets).unwrap();
+    let (_, key, msg) = scene_err(&format!("{sheets}[[pins]]\nselect = \"corners\"\n"));
+    assert_eq!(key, "pins");
+    assert!(msg.contains("several sheets"), "{msg}");
+    let (_, key, _) = scene_err("[cloth]\nwidth = 8\nheight = 600\nsheets = 4\n");
+    assert_eq!(key, "cloth.sheets");
 }
 
 #[test]

@@ -33,7 +33,7 @@ pub struct RunArgs {
     /// A scene file (TOML); the built-in `drape` when neither it nor --scene is given.
     #[arg(value_name = "SCENE.toml")]
     scene_file: Option<PathBuf>,
-    /// A built-in scene: drape, hang, curtain, flag or tear.
+    /// A built-in scene: drape, hang, curtain, flag, tear, fold, layers or pile.
     #[arg(long, value_name = "NAME", conflicts_with = "scene_file")]
     scene: Option<String>,
     /// Frames to run (at the scene's dt, 1/60 s in the built-ins).
@@ -256,7 +256,11 @@ pub fn run(a: RunArgs) -> CliResult {
         images.tile(cloth0, &Mesh::from_cloth(cloth0), 0, 0.0);
     }
 
-    let mut stats = StatsWriter::create(out.join("stats.csv"), overwrite)?;
+    let mut stats = StatsWriter::create_for(
+        out.join("stats.csv"),
+        overwrite,
+        scene.self_collision.is_some(),
+    )?;
     let mut totals = Totals {
         stretch_limit: scene.constraints.stretch_limit,
         ..Totals::default()
