@@ -72,6 +72,37 @@ fn a_run_writes_meshes_stats_images_and_a_summary() {
 }
 
 #[test]
+fn a_self_collision_run_writes_the_checker_columns() {
+    let d = TempDir::new("run-selfcol");
+    let out = d.path("out");
+    let args = [
+        "cloth", "--scene", "layers", "--size", "8x8", "--frames", "4", "--every", "2", "--cpu",
+    ];
+    ok(&gpgpu(&[&args[..], &["--out", p(&out)]].concat()));
+    let stats = std::fs::read_to_string(out.join("stats.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = stats.lines().map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 4 + 1, "{stats}");
+    let n = rows[0].len();
+    assert_eq!(
+        rows[0][n - 2..],
+        ["intersections", "min_distance"],
+        "{stats}"
+    );
+    for r in &rows[1..] {
+        assert_eq!(r.len(), n, "{r:?}");
+        // The CPU twin checks every frame: no pair intersects, the distance is a number.
+        assert_eq!(r[n - 2], "0", "{r:?}");
+        assert!(r[n - 1].parse::<f64>().is_ok(), "{r:?}");
+    }
+    // Four sheets of 8 x 8: no triangle across two sheets.
+    let obj = std::fs::read_to_string(out.join("frame_00004.obj")).unwrap();
+    assert_eq!(
+        obj.lines().filter(|l| l.starts_with("f ")).count(),
+        4 * 2 * 7 * 7
+    );
+}
+
+#[test]
 fn the_summary_says_plainly_when_the_cloth_ends_over_its_stretch_limit() {
     let d = TempDir::new("limit");
     // A sheet hanging from its top corners stretches more than 0.1% at once, and less than 50%.

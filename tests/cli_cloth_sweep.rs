@@ -125,3 +125,80 @@ fn stable_errors_are_zero_for_the_reference_and_grow_as_the_setting_coarsens() {
         assert!(s.starts_with("<svg") && s.contains("Pareto front"), "{svg}");
     }
 }
+
+#[test]
+fn a_self_collision_scene_sweeps_thickness_rebuild_and_passes() {
+    let d = TempDir::new("sweep-selfcol");
+    let out = d.path("out");
+    let args = [
+        "cloth",
+        "sweep",
+        "--scene",
+        "layers",
+        "--substeps",
+        "2",
+        "--iterations",
+        "1",
+        "--solver",
+        "jacobi",
+        "--frames",
+        "12",
+        "--size",
+        "8x8",
+        "--reference",
+        "2x1",
+        "--self-thickness",
+        "1.5,2",
+        "--self-rebuild",
+        "1,3",
+        "--self-iterations",
+        "1",
+        "--cpu",
+        "--out",
+        p(&out),
+    ];
+    let stdout = ok(&common::cli::gpgpu(&args));
+    assert!(stdout.contains("4 self-collision runs"), "{stdout}");
+    let csv = std::fs::read_to_string(out.join("selfcol.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(rows.len(), 4, "{csv}");
+    let mut settings = Vec::new();
+    for r in &rows {
+        assert_eq!((r[0], r[9]), ("layers", ""), "{r:?}");
+        // The invariant at every frame, and a time and a strain measured.
+        assert_eq!(r[6], "0", "{r:?}");
+        let (t, strain): (f64, f64) = (r[5].parse().unwrap(), r[7].parse().unwrap());
+        assert!(t > 0.0 && strain > 0.0, "{r:?}");
+        settings.push((r[2], r[3], r[4]));
+    }
+    assert_eq!(
+        settings,
+        [
+            ("1.5", "1", "1"),
+            ("1.5", "3", "1"),
+            ("2", "1", "1"),
+            ("2", "3", "1")
+        ]
+    );
+    let md = std::fs::read_to_string(out.join("sweep.md")).unwrap();
+    assert!(
+        md.contains("# Self-collision") && md.contains("## layers"),
+        "{md}"
+    );
+    let svg = std::fs::read_to_string(out.join("selfcol_layers_strain.svg")).unwrap();
+    assert!(svg.starts_with("<svg"));
+    // A thickness at or under the reach is refused before anything runs.
+    let bad_out = d.path("bad");
+    let bad = [
+        &args[..16],
+        &["--self-thickness", "1", "--out", p(&bad_out)],
+    ]
+    .concat();
+    let o = common::cli::gpgpu(&bad);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--self-thickness 1"));
+}

@@ -8,6 +8,7 @@ mod backend;
 mod options;
 pub mod run;
 pub mod sweep;
+mod sweep_selfcol;
 
 /// Arguments of `gpgpu cloth`: a run, or the `sweep` subcommand.
 #[derive(Args)]

@@ -21,6 +21,7 @@ use gpgpu_core::fsutil::{self, Overwrite};
 
 use super::backend::Backend;
 use super::options::{MethodArg, Overrides, load_scene, parse_size};
+use super::sweep_selfcol;
 use crate::cli::error::CliResult;
 use crate::cli::files::prepare_out_dir;
 use crate::cli::progress;
@@ -51,6 +52,18 @@ pub struct SweepArgs {
     /// The reference run, SUBSTEPSxITERATIONS, with the coloured solver.
     #[arg(long, value_name = "SxI", default_value = "64x4", value_parser = parse_reference)]
     reference: (u32, u32),
+    /// Self-collision thickness to try, as multiples of the reach, comma-separated (scenes
+    /// with self-collision only; their runs go to selfcol.csv and sweep.md).
+    #[arg(long, value_delimiter = ',', default_values_t = [1.25f32, 2.0, 3.0])]
+    self_thickness: Vec<f32>,
+    /// Substeps between self-collision broadphase rebuilds to try, comma-separated.
+    #[arg(long, value_delimiter = ',', default_values_t = [1u32, 2, 4],
+          value_parser = crate::cli::range::u32_in::<1, 100>)]
+    self_rebuild: Vec<u32>,
+    /// Self-collision passes per substep to try, comma-separated.
+    #[arg(long, value_delimiter = ',', default_values_t = [1u32, 2, 4],
+          value_parser = crate::cli::range::u32_in::<1, 100>)]
+    self_iterations: Vec<u32>,
     /// Run the CPU twin instead of the GPU solver.
     #[arg(long)]
     cpu: bool,
@@ -386,8 +399,20 @@ pub fn run(a: SweepArgs) -> CliResult {
     let substeps = dedup(a.substeps.clone());
     let iterations = dedup(a.iterations.clone());
 
+    let grid = sweep_selfcol::Grid {
+        thickness: dedup(a.self_thickness.clone()),
+        rebuild: dedup(a.self_rebuild.clone()),
+        iterations: dedup(a.self_iterations.clone()),
+    };
+    grid.check()?;
+    let self_scenes = scenes
+        .iter()
+        .filter(|(_, s)| s.self_collision.is_some())
+        .count();
+
     let backend = Backend::new(a.cpu)?;
-    let runs = scenes.len() * (1 + methods.len() * substeps.len() * iterations.len());
+    let runs = scenes.len() * (1 + methods.len() * substeps.len() * iterations.len())
+        + self_scenes * grid.runs();
     let pb = progress::bar(runs as u64, "runs");
     let mut device = String::new();
     let mut results = Vec::new();
@@ -439,6 +464,14 @@ pub fn run(a: SweepArgs) -> CliResult {
             reference: (reference.per_frame, reference.max_strain, reference.summary),
             rows,
         });
+    }
+    let mut self_results = Vec::new();
+    for (name, base) in scenes.iter().filter(|(_, s)| s.self_collision.is_some()) {
+        let rows = sweep_selfcol::sweep(&backend, base, &grid, a.frames, |what| {
+            pb.set_message(format!("{name} self-collision {what}"));
+            pb.inc(1);
+        })?;
+        self_results.push((name.clone(), rows));
     }
     pb.finish_and_clear();
     if let Some(why) = &backend.fallback {
@@ -585,6 +618,19 @@ pub fn run(a: SweepArgs) -> CliResult {
             links.join(", ")
         );
     }
+    if !self_results.is_empty() {
+        fsutil::write_atomic(
+            &a.out.join("selfcol.csv"),
+            sweep_selfcol::csv(&self_results).as_bytes(),
+            overwrite,
+        )?;
+        md.push_str(&sweep_selfcol::report(
+            &a.out,
+            &self_results,
+            a.frames,
+            overwrite,
+        )?);
+    }
     fsutil::write_atomic(&a.out.join("sweep.md"), md.as_bytes(), overwrite)?;
     let total: usize = results.iter().map(|r| r.rows.len()).sum();
     let failed: usize = results
@@ -592,8 +638,14 @@ pub fn run(a: SweepArgs) -> CliResult {
         .flat_map(|r| &r.rows)
         .filter(|r| r.result.is_err())
         .count();
+    let self_runs: usize = self_results.iter().map(|(_, r)| r.len()).sum();
+    let self_note = if self_runs > 0 {
+        format!(", {self_runs} self-collision runs")
+    } else {
+        String::new()
+    };
     println!(
-        "{total} runs ({failed} failed) and {} references on {device} in {:.1} s -> {}",
+        "{total} runs ({failed} failed){self_note} and {} references on {device} in {:.1} s -> {}",
         results.len(),
         started.elapsed().as_secs_f64(),
         a.out.join("sweep.md").display()
