@@ -51,15 +51,18 @@ fn without_self_collision_the_layers_pass_through_each_other() {
     let mut s = Scene::builtin("layers").unwrap();
     let sc = s.self_collision.take().unwrap();
     let mut cpu = CpuSolver::new(&s).unwrap();
+    // The same checker, run by hand (the solver's metrics have no columns when off).
+    let mut with = s.clone();
+    with.self_collision = Some(sc);
+    let mut c = cloth::Cloth::build(&with).unwrap();
     let mut worst = 0;
     for _ in 0..FRAMES {
         cpu.step_frame().unwrap();
-        // The same checker, run by hand (the solver's metrics have no columns when off).
-        let mut with = s.clone();
-        with.self_collision = Some(sc.clone());
-        let mut c = cloth::Cloth::build(&with).unwrap();
-        c.pos = cpu.cloth().pos.clone();
-        worst = worst.max(check_cloth(&c).unwrap().intersections);
+        c.pos.clone_from(&cpu.cloth().pos);
+        worst = check_cloth(&c).unwrap().intersections;
+        if worst > 0 {
+            break;
+        }
     }
     assert!(
         worst > 0,
@@ -96,32 +99,35 @@ fn sheets_share_no_constraint_and_no_triangle() {
 }
 
 /// The GPU solver keeps the invariant through every scene's contact, at smaller sizes (a
-/// software GPU steps slowly), and each of its frames is the twin's: the twin, resumed from the
-/// GPU's state before the frame, ends it within 1e-4 m of the GPU. (Whole runs are not compared:
-/// contact with friction switches between static and kinetic where rounding decides, and the
-/// runs then part.)
+/// software GPU steps slowly): the CPU twin runs each scene up to its contact and the GPU
+/// takes it from there ([`GpuSolver::resume`]). Each GPU frame is the twin's: the twin,
+/// resumed from the GPU's state before the frame, ends it within 1e-3 m of the GPU (lavapipe:
+/// about 1e-5 m; on GL's rounding a contact can switch between static and kinetic friction
+/// within the frame). Whole runs are not compared: such switches add up, and the runs part.
 #[test]
 fn gpu_matches_the_twin_and_never_intersects() {
     for mut s in scenes() {
-        let frames = match s.name.as_str() {
-            "layers" => {
-                s.resize(16, 16);
-                30
-            }
-            "pile" => {
-                s.resize(8, 48);
-                FRAMES
-            }
-            _ => {
-                s.resize(16, 16);
-                FRAMES
-            }
+        // (frames the twin runs, frames the GPU runs after them)
+        let (lead, frames) = match s.name.as_str() {
+            "fold" => (50, 25),
+            "layers" => (10, 20),
+            _ => (25, 35),
         };
-        let mut g = GpuSolver::new(gpgpu_core::testing::gpu(), &s).unwrap();
+        if s.name == "pile" {
+            s.resize(8, 48);
+        } else {
+            s.resize(16, 16);
+        }
+        let mut cpu = CpuSolver::new(&s).unwrap();
+        for _ in 0..lead {
+            cpu.step_frame().unwrap();
+        }
+        let mut g =
+            GpuSolver::resume(gpgpu_core::testing::gpu(), cpu.cloth().clone(), lead).unwrap();
         let h = SelfParams::of(g.sync().unwrap()).unwrap().thickness;
         let mut ms = Vec::new();
         let mut worst = 0.0f32;
-        for f in 0..frames as u64 {
+        for f in lead..lead + frames {
             let mut cpu = CpuSolver::resume(g.sync().unwrap().clone(), f).unwrap();
             cpu.step_frame().unwrap();
             g.step_frames(1, &mut ms).unwrap();
@@ -138,10 +144,11 @@ fn gpu_matches_the_twin_and_never_intersects() {
             s.name
         );
         assert!(
-            worst < 1e-4,
+            worst < 1e-3,
             "{}: a GPU frame and the twin's differ by {worst} m",
             s.name
         );
+        assert_eq!(ms.first().map(|m| m.frame), Some(lead + 1));
         assert_invariant(&s.name, "GPU", h, &ms);
         let closest = ms
             .iter()

@@ -93,6 +93,14 @@ impl GpuSolver {
         Self::with_tuning(gpu, cloth, Tuning::from_env()?)
     }
 
+    /// Uploads `cloth`'s state at the end of frame `frame` and continues the run from there
+    /// (awake), e.g. a CPU twin's state, so a test can hand the GPU a run's interesting part.
+    pub fn resume(gpu: &Gpu, cloth: Cloth, frame: u64) -> Result<GpuSolver> {
+        let mut s = Self::from_cloth(gpu, cloth)?;
+        s.frame = frame;
+        Ok(s)
+    }
+
     /// Uploads a built cloth, with the given knobs.
     pub fn with_tuning(gpu: &Gpu, cloth: Cloth, tuning: Tuning) -> Result<GpuSolver> {
         Self::build(gpu, cloth, tuning).map_err(Error::from)
