@@ -16,7 +16,9 @@
 //!
 //! # Buffers
 //!
-//! N = W x H nodes, particle `i = y * W + x`, row `y = 0` on top; a tearing sheet has four
+//! N = W x H nodes, particle `i = y * W + x`, row `y = 0` on top; several sheets
+//! (`cloth.sheets`) are stacked along y, `Cloth::sheet_rows` rows each, with no constraint
+//! between them; a tearing sheet has four
 //! particle slots per node, the nodes first and three spare ones per node after them, which a
 //! crack fills as it splits nodes ([`topology`]). All positions are f32
 //! *relative to* `Cloth::origin` (f64, world): f32 has ~1 mm resolution at 1e4 m, less than one
@@ -63,7 +65,10 @@
 //! 4. `stretch_clamp` (only with a stretch limit, `pos -> pos_b`, swap).
 //! 5. `tethers_and_collisions` (only with tethers or colliders, `pos -> pos_b`, swap): tether
 //!    clamp, then each collider in order: push out to `thickness`, Coulomb friction.
-//! 6. `tear_mark` then `tear_apply` (only with tearing, `alive -> marks -> alive`): a
+//! 6. Self-collision (only with `[self_collision]`, [`selfcol`]): the step clamp, the hash
+//!    grid every `rebuild` substeps, `iterations` push-out passes (`pos -> pos_b`, swap), the
+//!    last with friction.
+//! 7. `tear_mark` then `tear_apply` (only with tearing, `alive -> marks -> alive`): a
 //!    structural constraint past the threshold breaks when it is the most strained one at both
 //!    its ends; bending constraints go with the links they span. Then, on a sheet (CPU twin
 //!    only; the GPU solver refuses tearing sheets), `split` ([`cpu::kernels::split`]): the

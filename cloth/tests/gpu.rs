@@ -91,6 +91,15 @@ fn check(name: &str, s: &Scene) {
 
 /// A built-in scene the GPU solver runs: `tear` without its tearing (the GPU does not split a
 /// torn cloth; [`a_tearing_sheet_is_refused_and_a_tearing_rope_matches`]).
+/// The built-ins without self-collision (whose scenes `selfcol.rs` compares frame by frame
+/// through their contact, at sizes their thickness allows).
+fn plain_builtins() -> Vec<&'static str> {
+    Scene::builtin_names()
+        .into_iter()
+        .filter(|n| Scene::builtin(n).unwrap().self_collision.is_none())
+        .collect()
+}
+
 fn on_gpu(name: &str, w: u32, h: u32) -> Scene {
     let mut s = small(name, w, h);
     s.tearing = None;
@@ -101,7 +110,7 @@ fn on_gpu(name: &str, w: u32, h: u32) -> Scene {
 fn every_builtin_scene_matches_the_cpu_twin() {
     // drape: sphere and plane colliders with friction; hang: pins; curtain: wind; flag: turbulent
     // wind, coloured Gauss-Seidel, stretch limit; tear: moving pins (its tearing is the CPU's).
-    for name in Scene::builtin_names() {
+    for name in plain_builtins() {
         check(name, &on_gpu(name, 13, 11));
     }
 }
@@ -340,7 +349,7 @@ fn a_non_finite_frame_is_an_error_and_the_last_good_state_is_kept() {
 /// Adapters whose results equal the twin's bit for bit have nothing to amplify.
 #[test]
 fn divergence_is_rounding_then_chaos() {
-    for name in Scene::builtin_names() {
+    for name in plain_builtins() {
         let s = on_gpu(name, 13, 11);
         let early = compare(&s, 1).max_diff;
         eprintln!("{name}: max |gpu - cpu| after 1 frame {early:.1e} m");
