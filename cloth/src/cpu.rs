@@ -143,6 +143,13 @@ impl CpuSolver {
                 "wind velocity {velocity:?} is not finite"
             )));
         }
+        if self.cloth.sheet_rows != self.cloth.height {
+            return Err(Error::InvalidArgument(
+                "wind does not work with several sheets yet (the wind pass would blow on the \
+                 cells between them)"
+                    .into(),
+            ));
+        }
         match &mut self.cloth.wind {
             Some(w) => w.velocity = velocity,
             None => {

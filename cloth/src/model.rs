@@ -506,6 +506,12 @@ impl Cloth {
                 )));
             }
         }
+        if self.sheet_rows == 0 || self.height % self.sheet_rows != 0 {
+            return Err(Error::InvalidArgument(format!(
+                "sheet_rows {} does not divide the grid's {} rows into sheets",
+                self.sheet_rows, self.height
+            )));
+        }
         if let Some(&a) = self
             .tether_anchor
             .iter()

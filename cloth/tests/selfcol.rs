@@ -161,3 +161,26 @@ fn gpu_matches_the_twin_and_never_intersects() {
         );
     }
 }
+
+#[test]
+fn wind_is_refused_on_several_sheets() {
+    let s = Scene::builtin("layers").unwrap();
+    let e = CpuSolver::new(&s)
+        .unwrap()
+        .set_wind([1.0, 0.0, 0.0])
+        .unwrap_err();
+    assert!(e.to_string().contains("several sheets"), "{e}");
+    let mut g = GpuSolver::new(gpgpu_core::testing::gpu(), &s).unwrap();
+    let e = g.set_wind([1.0, 0.0, 0.0]).unwrap_err();
+    assert!(e.to_string().contains("several sheets"), "{e}");
+}
+
+#[test]
+fn an_edited_sheet_layout_that_does_not_fit_is_refused() {
+    let mut c = cloth::Cloth::build(&Scene::builtin("layers").unwrap()).unwrap();
+    c.sheet_rows = 7;
+    let e = CpuSolver::from_cloth(c.clone()).unwrap_err().to_string();
+    assert!(e.contains("sheet_rows 7"), "{e}");
+    c.sheet_rows = 0;
+    assert!(GpuSolver::from_cloth(gpgpu_core::testing::gpu(), c).is_err());
+}

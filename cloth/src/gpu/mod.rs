@@ -468,6 +468,13 @@ impl Solver for GpuSolver {
                 "wind velocity {velocity:?} is not finite"
             )));
         }
+        if self.cloth.sheet_rows != self.cloth.height {
+            return Err(Error::InvalidArgument(
+                "wind does not work with several sheets yet (the wind pass would blow on the \
+                 cells between them)"
+                    .into(),
+            ));
+        }
         if let Some(w) = &mut self.cloth.wind {
             // Substep inputs are made on the host each frame: the new wind takes effect at once.
             w.velocity = velocity;
