@@ -52,7 +52,8 @@ impl MeshFormat {
 
 impl Mesh {
     /// Triangulate the grid: cell (x, y) gives (00, 10, 11) and (00, 11, 01), the same split the
-    /// wind pass uses, every cell always. Each corner is the particle that holds it, so where a
+    /// wind pass uses, every cell of every sheet always (none between two sheets; UVs run over
+    /// each sheet). Each corner is the particle that holds it, so where a
     /// torn cloth split a node the cells on each side of the crack reference their own copy
     /// and the mesh opens along the crack. Vertices are the particles in use, in slot order
     /// (the grid's nodes first, `y * W + x`).
