@@ -7,6 +7,7 @@ use crate::error::{Error, Result};
 use crate::metrics::{FrameMetrics, measure};
 use crate::model::{Cloth, SubstepInputs, Wind, flags};
 use crate::scene::{Scene, SolverMethod};
+use crate::selfcol::{self, Broadphase, SelfParams};
 use crate::topology::Links;
 
 /// Steps a [`Cloth`] on the CPU.
@@ -28,6 +29,8 @@ pub struct CpuSolver {
     skipped: u64,
     wake_requested: bool,
     last: FrameMetrics,
+    /// Self-collision: its settings and the grid.
+    selfcol: Option<(SelfParams, Option<Broadphase>)>,
 }
 
 /// State saved at the start of a frame, restored if the frame goes non-finite.
@@ -66,8 +69,10 @@ impl CpuSolver {
         let initial_constraints = cloth.alive_count().iter().sum();
         let h_sub = cloth.substep_len();
         let colliders = cloth.colliders_at(0.0, h_sub);
-        let last = measure(&cloth, &cloth.links(), &colliders, h_sub);
+        let mut last = measure(&cloth, &cloth.links(), &colliders, h_sub);
+        last.set_check(selfcol::check_cloth(&cloth));
         Ok(CpuSolver {
+            selfcol: SelfParams::of(&cloth).map(|sp| (sp, None)),
             pos_b: cloth.pos.clone(),
             alive_b: vec![0; cloth.alive.len()],
             links: cloth.links(),
@@ -82,6 +87,14 @@ impl CpuSolver {
             wake_requested: false,
             last,
         })
+    }
+
+    /// Continue a run from `cloth`'s state at the end of frame `frame` (awake), e.g. a GPU
+    /// solver's state read back, to step one frame of it on the CPU.
+    pub fn resume(cloth: Cloth, frame: u64) -> Result<CpuSolver> {
+        let mut s = Self::from_cloth(cloth)?;
+        s.frame = frame;
+        Ok(s)
     }
 
     pub fn cloth(&self) -> &Cloth {
@@ -129,6 +142,13 @@ impl CpuSolver {
             return Err(Error::InvalidArgument(format!(
                 "wind velocity {velocity:?} is not finite"
             )));
+        }
+        if self.cloth.sheet_rows != self.cloth.height {
+            return Err(Error::InvalidArgument(
+                "wind does not work with several sheets yet (the wind pass would blow on the \
+                 cells between them)"
+                    .into(),
+            ));
         }
         match &mut self.cloth.wind {
             Some(w) => w.velocity = velocity,
@@ -182,12 +202,13 @@ impl CpuSolver {
         };
         for s in 0..self.cloth.scene().solver.substeps {
             let inputs = self.cloth.substep_inputs(t0, s);
-            self.substep(&inputs);
+            self.substep(&inputs, s);
         }
 
         let h = self.cloth.substep_len();
         let colliders = self.cloth.colliders_at(t1, h);
         let mut m = measure(&self.cloth, &self.links, &colliders, h);
+        m.set_check(selfcol::check_cloth(&self.cloth));
         let frame = self.frame + 1;
         m.frame = frame;
         m.time = t1;
@@ -225,7 +246,7 @@ impl CpuSolver {
 
     /// One substep, in the documented pass order. (Not public: the frame loop owns the time;
     /// compare single substeps with the GPU by running a scene with `substeps = 1`.)
-    fn substep(&mut self, inp: &SubstepInputs) {
+    fn substep(&mut self, inp: &SubstepInputs, sub: u32) {
         let p = &inp.params;
         let c = &mut self.cloth;
         let links = &self.links;
@@ -288,6 +309,20 @@ impl CpuSolver {
                 &mut self.pos_b,
             );
             std::mem::swap(&mut c.pos, &mut self.pos_b);
+        }
+        if let Some((sp, bp)) = &mut self.selfcol {
+            selfcol::clamp_steps(sp, &c.prev, &mut c.pos);
+            // Rebuilt at the substeps of a frame that are multiples of `rebuild`, as the GPU
+            // solver's frame plan does.
+            if bp.is_none() || sub % sp.rebuild == 0 {
+                *bp = Some(Broadphase::build(sp, &c.prev));
+            }
+            let grid = bp.as_ref().expect("built above");
+            for it in 0..sp.iterations {
+                let last = it + 1 == sp.iterations;
+                selfcol::collide(sp, grid, &c.rest, &c.prev, &c.pos, &mut self.pos_b, last);
+                std::mem::swap(&mut c.pos, &mut self.pos_b);
+            }
         }
         if p.flags & flags::TEARING != 0 {
             kernels::tear_mark(p, links, &c.pos, &c.alive, &mut self.alive_b);

@@ -52,7 +52,8 @@ impl MeshFormat {
 
 impl Mesh {
     /// Triangulate the grid: cell (x, y) gives (00, 10, 11) and (00, 11, 01), the same split the
-    /// wind pass uses, every cell always. Each corner is the particle that holds it, so where a
+    /// wind pass uses, every cell of every sheet always (none between two sheets; UVs run over
+    /// each sheet). Each corner is the particle that holds it, so where a
     /// torn cloth split a node the cells on each side of the crack reference their own copy
     /// and the mesh opens along the crack. Vertices are the particles in use, in slot order
     /// (the grid's nodes first, `y * W + x`).
@@ -66,8 +67,10 @@ impl Mesh {
             vertex[i] = k as u32;
         }
         let positions = cloth.positions_world();
+        let rows = (cloth.sheet_rows as usize).clamp(1, h.max(1));
         let uv = |n: usize| {
-            let (x, y) = (n % w, n / w);
+            let (x, y) = (n % w, (n / w) % rows);
+            let h = rows;
             [
                 if w > 1 {
                     x as f32 / (w - 1) as f32
@@ -87,7 +90,8 @@ impl Mesh {
         let mut lines = Vec::new();
         if w >= 2 && h >= 2 {
             use crate::topology::{NE, NW, SE, SW};
-            for y in 0..h - 1 {
+            let rows = (cloth.sheet_rows as usize).max(1);
+            for y in (0..h - 1).filter(|y| (y + 1) % rows != 0) {
                 for x in 0..w - 1 {
                     let n = y * w + x;
                     let c = |n: usize, q: u32| vertex[links.corner(n, q)];
@@ -237,18 +241,46 @@ impl Mesh {
 /// `finish`, the temporary file is removed and the real name is left as it was.
 pub struct StatsWriter {
     file: AtomicFile,
+    check: bool,
 }
 
 impl StatsWriter {
     pub fn create(path: impl AsRef<Path>, overwrite: Overwrite) -> Result<StatsWriter> {
+        Self::create_for(path, overwrite, false)
+    }
+
+    /// With `self_collision`, the table has the checker's columns too
+    /// ([`FrameMetrics::CSV_CHECK_HEADER`]).
+    pub fn create_for(
+        path: impl AsRef<Path>,
+        overwrite: Overwrite,
+        self_collision: bool,
+    ) -> Result<StatsWriter> {
         let path = path.as_ref();
         let mut file = AtomicFile::create(path, overwrite).map_err(|e| io_err(path, e))?;
-        writeln!(file.writer(), "{}", FrameMetrics::CSV_HEADER).map_err(|e| io_err(path, e))?;
-        Ok(StatsWriter { file })
+        let header = if self_collision {
+            format!(
+                "{},{}",
+                FrameMetrics::CSV_HEADER,
+                FrameMetrics::CSV_CHECK_HEADER
+            )
+        } else {
+            FrameMetrics::CSV_HEADER.to_string()
+        };
+        writeln!(file.writer(), "{header}").map_err(|e| io_err(path, e))?;
+        Ok(StatsWriter {
+            file,
+            check: self_collision,
+        })
     }
 
     pub fn push(&mut self, m: &FrameMetrics) -> Result<()> {
-        writeln!(self.file.writer(), "{}", m.csv_row()).map_err(|e| io_err(self.file.path(), e))
+        let row = if self.check {
+            m.csv_row_with_check()
+        } else {
+            m.csv_row()
+        };
+        writeln!(self.file.writer(), "{row}").map_err(|e| io_err(self.file.path(), e))
     }
 
     /// Flush and publish under the real name.

@@ -25,6 +25,7 @@
 mod buffers;
 mod kernels;
 mod plan;
+mod selfcol;
 mod shaders;
 mod tuning;
 
@@ -33,6 +34,7 @@ use gpgpu_core::{Gpu, Recorder};
 use buffers::{ARG_CELLS, ARG_ONE, ARG_PARTIALS, ARG_PARTICLES, ARG_TILES, Buffers, Groups, fold};
 pub use kernels::KernelConfig;
 use kernels::Kernels;
+pub use plan::SelfPlan;
 use plan::{Pass, PassKind, group_index};
 pub use shaders::SHADERS;
 pub use tuning::Tuning;
@@ -76,6 +78,8 @@ pub struct GpuSolver {
     wake_requested: bool,
     initial_constraints: u64,
     last: FrameMetrics,
+    /// Self-collision's kernels and buffers, where the scene turns it on.
+    selfcol: Option<selfcol::SelfGpu>,
 }
 
 impl GpuSolver {
@@ -87,6 +91,14 @@ impl GpuSolver {
     /// Uploads an already built cloth (so CPU and GPU can start from the same state).
     pub fn from_cloth(gpu: &Gpu, cloth: Cloth) -> Result<GpuSolver> {
         Self::with_tuning(gpu, cloth, Tuning::from_env()?)
+    }
+
+    /// Uploads `cloth`'s state at the end of frame `frame` and continues the run from there
+    /// (awake), e.g. a CPU twin's state, so a test can hand the GPU a run's interesting part.
+    pub fn resume(gpu: &Gpu, cloth: Cloth, frame: u64) -> Result<GpuSolver> {
+        let mut s = Self::from_cloth(gpu, cloth)?;
+        s.frame = frame;
+        Ok(s)
     }
 
     /// Uploads a built cloth, with the given knobs.
@@ -112,6 +124,10 @@ impl GpuSolver {
         let cap = MAX_FRAMES_PER_SUBMIT;
         let b = Buffers::new(gpu, &cloth, tuning, cap)?;
         let g = Groups::new(&k, &b)?;
+        let selfcol = match crate::selfcol::SelfParams::of(&cloth) {
+            Some(sp) => Some(selfcol::SelfGpu::new(gpu, &sp, &b.state)?),
+            None => None,
+        };
 
         // The initial metrics seed the slot a sleeping frame repeats.
         let h_sub = cloth.substep_len();
@@ -144,6 +160,7 @@ impl GpuSolver {
             wake_requested: false,
             initial_constraints,
             last,
+            selfcol,
         };
         if cfg.flags & flags::TEARING == 0 && cfg.method == SolverMethod::Jacobi {
             solver.split_counts_once()?;
@@ -201,6 +218,13 @@ impl GpuSolver {
                 ARG_PARTICLES,
             )?;
             for pass in &self.plan {
+                if selfcol::entry(pass.kind).is_some() {
+                    let sc = self.selfcol.as_ref().ok_or_else(|| {
+                        gpgpu_core::Error::invalid("self-collision planned but not built")
+                    })?;
+                    sc.record(rec, pass.kind, pass.cur, pass.prev, args, ARG_PARTICLES)?;
+                    continue;
+                }
                 let arg = match pass.kind {
                     PassKind::Wind => ARG_CELLS,
                     PassKind::IntegrateJacobi => ARG_TILES,
@@ -321,6 +345,15 @@ impl GpuSolver {
             out.push(m);
         }
         self.sleeping = state[2] != 0;
+        if self.selfcol.is_some() && frames > 0 {
+            // The checker runs on the host, at the batch's last frame (with `gpgpu cloth`, at
+            // every frame it writes).
+            let report = crate::selfcol::check_cloth(Solver::sync(self)?);
+            self.last.set_check(report);
+            if let Some(m) = out.last_mut() {
+                m.set_check(report);
+            }
+        }
         Ok(())
     }
 
@@ -382,6 +415,7 @@ fn slot_metrics(s: &[f32], frame: u64, time: f64, initial: u64) -> FrameMetrics 
         nan_count: s[12] as u64,
         broken: initial.saturating_sub(s[15] as u64),
         sleeping: s[13] > 0.5,
+        ..FrameMetrics::default()
     }
 }
 
@@ -433,6 +467,13 @@ impl Solver for GpuSolver {
             return Err(Error::InvalidArgument(format!(
                 "wind velocity {velocity:?} is not finite"
             )));
+        }
+        if self.cloth.sheet_rows != self.cloth.height {
+            return Err(Error::InvalidArgument(
+                "wind does not work with several sheets yet (the wind pass would blow on the \
+                 cells between them)"
+                    .into(),
+            ));
         }
         if let Some(w) = &mut self.cloth.wind {
             // Substep inputs are made on the host each frame: the new wind takes effect at once.

@@ -10,6 +10,7 @@ pub mod batch;
 mod options;
 pub mod run;
 pub mod sweep;
+mod sweep_selfcol;
 
 /// Arguments of `gpgpu cloth`: a run, or the `sweep` subcommand.
 #[derive(Args)]
