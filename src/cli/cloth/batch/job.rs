@@ -37,6 +37,7 @@ pub struct Record {
     pub nan: bool,
     pub error: Option<String>,
     pub device: String,
+    /// Particles in use at the start (every sheet's).
     pub particles: u64,
     /// Frames completed, of `job.frames`.
     pub frames_run: u64,
@@ -81,14 +82,13 @@ pub fn run(backend: &Backend, job: &Job, scene: &Scene, dir: &Path) -> CliResult
     remove_frames(dir)?;
     write("scene.toml", scene.to_toml()?.as_bytes())?;
     let format = mesh_format(job);
-    let particles = scene.cloth.width as u64 * scene.cloth.height as u64;
     let mut rec = Record {
         job: job.clone(),
         status: Status::Done,
         nan: false,
         error: None,
         device: String::new(),
-        particles,
+        particles: 0,
         frames_run: 0,
         wall_s: 0.0,
         ms_per_frame: 0.0,
@@ -138,6 +138,7 @@ fn simulate(
     let other = |e: &dyn std::fmt::Display| Failure::Other(e.to_string());
     let mut solver = backend.solver(scene).map_err(|e| other(&e))?;
     rec.device = solver.device();
+    rec.particles = solver.sync().map_err(|e| other(&e))?.particles().len() as u64;
     let limit = scene.constraints.stretch_limit;
     let mut batch: Vec<FrameMetrics> = Vec::new();
     let mut stepping = std::time::Duration::ZERO;
