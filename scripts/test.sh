@@ -7,7 +7,8 @@
 # threads) and skips the distance-transform tests, which take minutes on llvmpipe's GL and
 # exercise no GL-specific path that the primitives do not: the layer, the primitives on their
 # no-subgroup paths (GL has no subgroups), the cloth solver against its CPU twin, and the
-# displacement renderer (textures and samplers through GL).
+# displacement renderer (textures and samplers through GL), and the rasteriser (render
+# pipelines, integer targets and multisampling through GL).
 #
 # It runs the test binaries the first pass built: `cargo test -p X` would resolve features for X
 # alone and rebuild much of the dependency tree (minutes, and gigabytes of a CI disk).
@@ -46,6 +47,7 @@ gl kernels/src/lib.rs kernels --skip edt
 gl cloth/tests/gpu.rs cloth
 gl distmap/tests/render.rs distmap
 gl distmap/tests/sdf.rs distmap
+gl raster/tests/render.rs raster
 
 # The docs of every crate of the workspace; a link to an item that does not exist fails.
 echo "+ cargo doc --workspace --no-deps (broken intra-doc links denied)"

@@ -14,6 +14,14 @@ pub fn spec(spec: &KernelSpec<'_>) -> Result<Vec<String>> {
     crate::kernel::check_module(&reg, spec)
 }
 
+/// Parses and validates a render module's `spec` as [`crate::Gpu::shader_module`] would
+/// (includes and defines applied); returns the names of the files it pulled in.
+pub fn render_module(spec: &KernelSpec<'_>) -> Result<Vec<String>> {
+    let mut reg = Registry::default();
+    reg.load(spec.lib)?;
+    crate::kernel::check_render_module(&reg, spec)
+}
+
 /// Fails naming the files of `lib` that no
 /// validated spec pulled in: every file must be covered by some kernel's validation.
 pub fn coverage(lib: &crate::ShaderLib, covered: &std::collections::HashSet<String>) -> Result<()> {

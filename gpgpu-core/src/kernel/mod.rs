@@ -109,6 +109,44 @@ impl Gpu {
     }
 }
 
+impl Gpu {
+    /// A shader module for a render pipeline: `spec`'s source expanded in its library (includes
+    /// and defines, as for a kernel) and validated by naga first, so that an error names the file
+    /// and line written; its entry points are the caller's (vertex and fragment stages), and its
+    /// bindings are not reflected (a render pipeline takes wgpu's own layout).
+    pub fn shader_module(&self, spec: &KernelSpec<'_>) -> Result<wgpu::ShaderModule> {
+        let m = {
+            let mut reg = self
+                .inner
+                .shaders
+                .lock()
+                .map_err(|_| Error::invalid("the shader registry is poisoned"))?;
+            reg.load(spec.lib)?;
+            front(&reg, spec)?
+        };
+        self.scoped(|| {
+            self.device()
+                .create_shader_module(wgpu::ShaderModuleDescriptor {
+                    label: Some(spec.label),
+                    source: wgpu::ShaderSource::Wgsl(m.exp.source.as_str().into()),
+                })
+        })
+    }
+}
+
+/// What [`crate::validate::render_module`] checks: the module front to back; returns the files
+/// the expansion pulled in.
+pub(crate) fn check_render_module(
+    registry: &crate::shader::Registry,
+    spec: &KernelSpec<'_>,
+) -> Result<Vec<String>> {
+    let m = front(registry, spec)?;
+    let mut files: Vec<String> = m.exp.lines.iter().map(|(f, _)| f.clone()).collect();
+    files.sort_unstable();
+    files.dedup();
+    Ok(files)
+}
+
 /// What [`crate::validate::spec`] checks: the module front to back, its entry point and its
 /// bindings against the spec's; returns the files the expansion pulled in.
 pub(crate) fn check_module(
