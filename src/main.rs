@@ -36,6 +36,8 @@ enum Cmd {
     Edt(cli::edt::EdtArgs),
     /// A triangle mesh to a signed distance field (NPY), exact near the surface.
     Sdf(cli::sdf::SdfArgs),
+    /// A cloth frame or a mesh drawn by the GPU rasteriser with soft shadows; `render sweep`: time against error.
+    Render(cli::render::RenderArgs),
     /// Height maps to 3D distance maps (`bake`), the displacement renderer (`render`, `sweep`).
     Distmap(cli::distmap::DistmapArgs),
 }
@@ -54,6 +56,7 @@ fn main() -> ExitCode {
         Cmd::Edt(a) => cli::edt::run(a),
         Cmd::Distmap(a) => cli::distmap::run(a),
         Cmd::Sdf(a) => cli::sdf::run(a),
+        Cmd::Render(a) => cli::render::run(a),
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,
@@ -94,6 +97,8 @@ mod argv_tests {
         &["bench"],
         &["distmap"],
         &["sdf"],
+        &["render"],
+        &["render", "sweep"],
     ];
 
     const FLAGS: &[&str] = &[

@@ -88,6 +88,7 @@ pub mod geometry;
 pub mod gpu;
 pub mod metrics;
 pub mod model;
+pub mod picture;
 pub mod scene;
 pub mod solver;
 pub mod topology;

@@ -10,6 +10,7 @@ pub mod edt;
 pub mod histogram;
 pub mod info;
 pub mod reduce;
+pub mod render;
 pub mod scan;
 pub mod sdf;
 pub mod sort;

@@ -341,6 +341,12 @@ impl GpuSolver {
     pub fn gpu(&self) -> &Gpu {
         &self.gpu
     }
+
+    /// The current positions (`vec4<f32>`: xyz local, w inverse mass) between frames, on the
+    /// GPU: what a renderer draws without reading them back.
+    pub fn positions(&self) -> &gpgpu_core::Buffer<[f32; 4]> {
+        &self.b.state.pos[0]
+    }
 }
 
 /// A metrics slot for `m` (what the GPU writes), to seed the slot sleeping frames repeat.

@@ -1,0 +1,322 @@
+//! What `gpgpu render` and its sweep draw: a frame of a `gpgpu cloth` output folder (the mesh
+//! file read back with the `mesh` loader, the colliders from its `scene.toml` at the frame's
+//! time) or every object of a mesh file over a floor; and the shadow options they share.
+
+use std::path::{Path, PathBuf};
+
+use clap::{Args, ValueEnum};
+use cloth::picture;
+use glam::Vec3;
+use gpgpu_core::Gpu;
+use raster::{Drawable, LightShape, Material, Scene, ShadowOptions, Technique, View};
+
+use crate::cli::error::CliResult;
+use gpgpu::sizes::Shape;
+
+/// A shadow technique, as on the command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum TechniqueArg {
+    /// No shadows.
+    None,
+    /// One shadow-map tap.
+    Hard,
+    /// A fixed filter kernel.
+    Pcf,
+    /// Percentage-closer soft shadows.
+    Pcss,
+    /// The mean of grid x grid point-light shadow maps over the light.
+    Reference,
+}
+
+impl From<TechniqueArg> for Technique {
+    fn from(t: TechniqueArg) -> Technique {
+        match t {
+            TechniqueArg::None => Technique::None,
+            TechniqueArg::Hard => Technique::Hard,
+            TechniqueArg::Pcf => Technique::Pcf,
+            TechniqueArg::Pcss => Technique::Pcss,
+            TechniqueArg::Reference => Technique::Reference,
+        }
+    }
+}
+
+/// The light's shape.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ShapeArg {
+    Square,
+    Disc,
+}
+
+/// What to draw and the light, shared by the picture and the sweep.
+#[derive(Args)]
+pub struct SourceArgs {
+    /// A `gpgpu cloth` output folder (with --frame) or a mesh file (.obj, .gltf, .glb, .ply, .stl).
+    #[arg(value_name = "SCENE_OUT_DIR|MESH")]
+    pub input: PathBuf,
+    /// The frame of a cloth output folder to draw (its `frame_NNNNN` mesh); the last one written
+    /// by default.
+    #[arg(long)]
+    pub frame: Option<u64>,
+    /// The area light's size (side of a square, diameter of a disc), world units; a tenth of its
+    /// distance by default (the light sits four scene radii away).
+    #[arg(long, value_name = "S")]
+    pub light_size: Option<f32>,
+    /// The light's shape.
+    #[arg(long, value_enum, default_value = "square")]
+    pub light_shape: ShapeArg,
+    /// Image size: WIDTHxHEIGHT, the image's NumPy shape HEIGHT,WIDTH, or x=WIDTH,y=HEIGHT.
+    #[arg(long, value_name = "WxH", default_value = "960x720", value_parser = parse_size)]
+    pub size: (u32, u32),
+}
+
+/// The largest image side.
+pub const MAX_SIDE: usize = 8192;
+
+/// `--size`, by the one parser of sizes.
+pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let shape = Shape::new(["WIDTH", "HEIGHT"], "960x720")
+        .at_most(MAX_SIDE)
+        .axes();
+    let [w, h] = shape.parse(s)?.map(|v| v as u32);
+    Ok((w, h))
+}
+
+/// A scene ready to draw, with its box (framing and the light) and a line saying what it is.
+pub struct Loaded {
+    pub scene: Scene,
+    pub lo: Vec3,
+    pub hi: Vec3,
+    pub what: String,
+}
+
+fn frame_files(dir: &Path) -> CliResult<Vec<(u64, PathBuf)>> {
+    let mut v = Vec::new();
+    let rd = std::fs::read_dir(dir).map_err(|e| format!("{}: cannot list: {e}", dir.display()))?;
+    for e in rd {
+        let p = e.map_err(|e| format!("{}: {e}", dir.display()))?.path();
+        let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
+        let num = name
+            .strip_prefix("frame_")
+            .and_then(|r| r.strip_suffix(".obj").or_else(|| r.strip_suffix(".ply")))
+            .filter(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()))
+            .and_then(|n| n.parse::<u64>().ok());
+        if let Some(n) = num {
+            v.push((n, p));
+        }
+    }
+    v.sort();
+    Ok(v)
+}
+
+fn load_meshes(path: &Path) -> CliResult<Vec<mesh::Mesh>> {
+    let loaded = mesh::load(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let meshes: Vec<mesh::Mesh> = loaded
+        .meshes
+        .into_iter()
+        .filter(|m| !m.triangles.is_empty())
+        .collect();
+    if meshes.is_empty() {
+        return Err(format!("{}: no triangles to draw", path.display()).into());
+    }
+    Ok(meshes)
+}
+
+/// Loads `a.input` as a scene on `gpu`.
+pub fn load(gpu: &Gpu, a: &SourceArgs) -> CliResult<Loaded> {
+    if a.input.is_dir() {
+        return load_cloth_dir(gpu, &a.input, a.frame);
+    }
+    if a.frame.is_some() {
+        return Err(format!(
+            "--frame picks a frame of a cloth output folder, and {} is a file",
+            a.input.display()
+        )
+        .into());
+    }
+    if !a.input.exists() {
+        return Err(format!("{}: no such file or folder", a.input.display()).into());
+    }
+    let meshes = load_meshes(&a.input)?;
+    let mut draws = Vec::new();
+    for m in &meshes {
+        draws.push(
+            Drawable::from_mesh(gpu, m, Material::plain(picture::COLLIDER))
+                .map_err(|e| format!("{}: object {:?}: {e}", a.input.display(), m.name))?,
+        );
+    }
+    let mut scene = Scene {
+        draws,
+        receiver_plane: None,
+    };
+    let (lo, hi) = scene.bounds();
+    let half = (hi - lo).length() * 1.5;
+    let c = (lo + hi) * 0.5;
+    let cell = 10f32.powf((half / 8.0).log10().floor());
+    scene.draws.push(Drawable::ground(
+        gpu,
+        lo.y,
+        [c.x, c.z],
+        half,
+        cell,
+        picture::FLOOR,
+    )?);
+    scene.receiver_plane = Some((Vec3::new(c.x, lo.y, c.z), Vec3::Y));
+    Ok(Loaded {
+        scene,
+        lo,
+        hi,
+        what: format!(
+            "{} ({} objects, {} triangles) over a floor",
+            a.input.display(),
+            meshes.len(),
+            meshes.iter().map(|m| m.triangles.len()).sum::<usize>()
+        ),
+    })
+}
+
+fn load_cloth_dir(gpu: &Gpu, dir: &Path, frame: Option<u64>) -> CliResult<Loaded> {
+    let toml = dir.join("scene.toml");
+    if !toml.is_file() {
+        return Err(format!(
+            "{}: not a `gpgpu cloth` output folder (no scene.toml)",
+            dir.display()
+        )
+        .into());
+    }
+    let scene = cloth::Scene::from_file(&toml)?;
+    let frames = frame_files(dir)?;
+    let (n, path) = match frame {
+        Some(f) => frames
+            .iter()
+            .find(|(n, _)| *n == f)
+            .cloned()
+            .ok_or_else(|| {
+                let have: Vec<String> = frames.iter().map(|(n, _)| n.to_string()).collect();
+                format!(
+                    "{}: no mesh of frame {f} (frames written: {})",
+                    dir.display(),
+                    if have.is_empty() {
+                        "none".into()
+                    } else {
+                        have.join(", ")
+                    }
+                )
+            })?,
+        None => frames
+            .last()
+            .cloned()
+            .ok_or_else(|| format!("{}: no frame_NNNNN mesh in it", dir.display()))?,
+    };
+    let meshes = load_meshes(&path)?;
+    let cl = cloth::Cloth::build(&scene)?;
+    let t = n as f64 * scene.solver.dt;
+    let o = cl.origin;
+    let mut positions = Vec::new();
+    let mut triangles = Vec::new();
+    for m in &meshes {
+        let base = positions.len() as u32;
+        positions.extend(
+            m.positions
+                .iter()
+                .map(|p| [0, 1, 2].map(|i| (p[i] as f64 - o[i]) as f32)),
+        );
+        triangles.extend(m.triangles.iter().map(|t| t.map(|i| i + base)));
+    }
+    let cloth_draw = Drawable::from_cpu(
+        gpu,
+        &positions,
+        &triangles,
+        Material {
+            front: picture::CLOTH_FRONT,
+            back: picture::CLOTH_BACK,
+            checker: 0.0,
+        },
+    )
+    .map_err(|e| format!("{}: {e}", path.display()))?;
+    let colliders = cl.colliders_at(t, cl.substep_len());
+    // The cloth as written and the colliders at its time.
+    let (mut lo, mut hi) = cloth_draw.bounds;
+    let (clo, chi) = collider_bounds(&colliders);
+    lo = lo.min(clo);
+    hi = hi.max(chi);
+    let s = picture::scene(gpu, cloth_draw, &colliders, (lo, hi))?;
+    Ok(Loaded {
+        scene: s,
+        lo,
+        hi,
+        what: format!("{} (frame {n}, t = {t:.3} s)", path.display()),
+    })
+}
+
+/// The box of the colliders other than planes (empty where there are none).
+fn collider_bounds(colliders: &[cloth::model::GpuCollider]) -> (Vec3, Vec3) {
+    use cloth::model::collider_kind as k;
+    let (mut lo, mut hi) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
+    for c in colliders {
+        let center = Vec3::from_slice(&c.center[..3]);
+        let axis = Vec3::from_slice(&c.axis[..3]);
+        let r = Vec3::splat(c.radius);
+        let (a, b) = match c.kind {
+            k::SPHERE => (center - r, center + r),
+            k::CAPSULE => (center.min(axis) - r, center.max(axis) + r),
+            k::BOX => (center - axis, center + axis),
+            k::ORIENTED_BOX => (
+                center - Vec3::splat(axis.length()),
+                center + Vec3::splat(axis.length()),
+            ),
+            _ => continue,
+        };
+        lo = lo.min(a);
+        hi = hi.max(b);
+    }
+    (lo, hi)
+}
+
+/// The shadow knobs on the command line.
+#[derive(Args, Clone)]
+pub struct ShadowArgs {
+    /// PCSS blocker-search taps.
+    #[arg(long, default_value_t = 16)]
+    pub blocker_samples: u32,
+    /// PCSS and PCF filter taps.
+    #[arg(long, default_value_t = 32)]
+    pub filter_samples: u32,
+    /// PCF's kernel radius, shadow-map texels.
+    #[arg(long, default_value_t = 1.5)]
+    pub pcf_radius: f32,
+    /// Shadow-map side, texels.
+    #[arg(long, default_value_t = 2048)]
+    pub map_size: u32,
+    /// The reference's grid x grid point-light maps (1 to 32).
+    #[arg(long, default_value_t = 16)]
+    pub reference_grid: u32,
+}
+
+impl ShadowArgs {
+    /// Options for `technique` from these knobs.
+    pub fn options(&self, technique: Technique) -> ShadowOptions {
+        ShadowOptions {
+            technique,
+            blocker_samples: self.blocker_samples,
+            filter_samples: self.filter_samples,
+            pcf_radius: self.pcf_radius,
+            map_size: self.map_size,
+            reference_grid: self.reference_grid,
+            ..ShadowOptions::default()
+        }
+    }
+}
+
+/// The view of a loaded scene: the camera framing its box, the light above, in front and to
+/// the left.
+pub fn view(l: &Loaded, a: &SourceArgs, shadows: ShadowOptions) -> CliResult<View> {
+    if let Some(s) = a.light_size.filter(|s| !(s.is_finite() && *s >= 0.0)) {
+        return Err(format!("--light-size {s} is not a size (0 or more)").into());
+    }
+    let mut v = picture::view(l.lo, l.hi, a.size.0, a.size.1, shadows, a.light_size);
+    v.light.shape = match a.light_shape {
+        ShapeArg::Square => LightShape::Square,
+        ShapeArg::Disc => LightShape::Disc,
+    };
+    Ok(v)
+}
