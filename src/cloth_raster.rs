@@ -75,65 +75,11 @@ fn v3(p: [f32; 4]) -> DVec3 {
     DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64)
 }
 
-/// An axis-aligned box in the local frame, grown point by point (non-finite points ignored).
-struct Bounds {
-    lo: DVec3,
-    hi: DVec3,
-}
-
-impl Bounds {
-    fn new() -> Bounds {
-        Bounds {
-            lo: DVec3::splat(f64::INFINITY),
-            hi: DVec3::splat(f64::NEG_INFINITY),
-        }
-    }
-
-    fn add(&mut self, p: DVec3) {
-        if p.is_finite() {
-            self.lo = self.lo.min(p);
-            self.hi = self.hi.max(p);
-        }
-    }
-
-    /// The colliders at time `t`; planes are unbounded and left out.
-    fn add_colliders(&mut self, cloth: &Cloth, t: f64) {
-        for c in cloth.colliders_at(t, cloth.substep_len()) {
-            let center = v3(c.center);
-            let r = DVec3::splat(c.radius as f64);
-            let reach = match c.kind {
-                collider_kind::SPHERE => r,
-                collider_kind::CAPSULE => {
-                    self.add(v3(c.axis) - r);
-                    self.add(v3(c.axis) + r);
-                    r
-                }
-                collider_kind::BOX => v3(c.axis),
-                collider_kind::ORIENTED_BOX => DVec3::splat(v3(c.axis).length()),
-                _ => continue,
-            };
-            self.add(center - reach);
-            self.add(center + reach);
-        }
-    }
-
-    fn finish(self) -> (DVec3, DVec3) {
-        if self.lo.is_finite() && self.hi.is_finite() {
-            (self.lo, self.hi)
-        } else {
-            (DVec3::splat(-1.0), DVec3::splat(1.0))
-        }
-    }
-}
-
-/// The local-frame box of the cloth as it is and the colliders at time `t`.
+/// The local-frame box of the cloth as it is and the colliders at time `t`
+/// ([`cloth::picture::state_bounds`], the GPU pictures' too).
 pub fn state_bounds(cloth: &Cloth, t: f64) -> (DVec3, DVec3) {
-    let mut b = Bounds::new();
-    for i in cloth.particles() {
-        b.add(v3(cloth.pos[i]));
-    }
-    b.add_colliders(cloth, t);
-    b.finish()
+    let (lo, hi) = cloth::picture::state_bounds(cloth, t);
+    (lo.as_dvec3(), hi.as_dvec3())
 }
 
 /// What one image shows.

@@ -38,6 +38,11 @@ impl Backend {
         })
     }
 
+    /// The GPU the solvers run on, where one opened.
+    pub fn gpu(&self) -> Option<&gpgpu_core::Gpu> {
+        self.gpu.as_ref()
+    }
+
     /// The one place the runner and the sweep make a solver. A tearing sheet runs on the CPU
     /// twin, the only solver that splits a torn cloth, and says so.
     pub fn solver(&self, scene: &Scene) -> CliResult<Box<dyn Solver>> {

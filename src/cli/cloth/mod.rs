@@ -6,6 +6,7 @@ use crate::cli::error::CliResult;
 
 mod backend;
 mod options;
+mod pictures;
 pub mod run;
 pub mod sweep;
 

@@ -9,11 +9,12 @@ use std::time::{Duration, Instant};
 use clap::{Args, ValueEnum};
 use cloth::{Cloth, FrameMetrics, Mesh, MeshFormat, Scene, SolverMethod, StatsWriter};
 use glam::DVec3;
-use gpgpu::cloth_raster::{self as raster, Camera, Shot};
+use gpgpu::cloth_raster as raster;
 use gpgpu_core::fsutil::{self, Overwrite};
 
 use super::backend::Backend;
 use super::options::{MethodArg, Overrides, parse_size};
+use super::pictures::{Painter, Still, grow, write_video};
 use crate::cli::error::CliResult;
 use crate::cli::files::prepare_out_dir;
 use crate::cli::progress;
@@ -66,6 +67,10 @@ pub struct RunArgs {
     /// Output folder.
     #[arg(long, value_name = "DIR", required = true)]
     out: Option<PathBuf>,
+    /// Also write the written mesh frames as an animated PNG (480 x 360, one camera, each
+    /// frame shown for the simulated time between them).
+    #[arg(long, value_name = "OUT.png")]
+    video: Option<PathBuf>,
 }
 
 /// Frames 0..=frames at `count` even spacings (the contact sheet's), without repeats.
@@ -87,36 +92,16 @@ fn is_mesh_frame(name: &str) -> bool {
         .is_some_and(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()))
 }
 
-/// The contact sheet: one fixed camera for all its frames, and the tiles rendered so far.
-/// The contact sheet's frames, kept until the run ends so that one camera frames them all.
+/// The contact sheet's frames (or the video's), kept until the run ends so that one camera
+/// frames them all.
 struct Images {
     lo: DVec3,
     hi: DVec3,
-    frames: Vec<SheetFrame>,
-}
-
-struct SheetFrame {
-    mesh: Mesh,
-    colliders: Vec<cloth::model::GpuCollider>,
-    origin: [f64; 3],
-    label: String,
+    frames: Vec<Still>,
 }
 
 const IMAGE: (u32, u32) = (960, 720);
 const TILE: (u32, u32) = (320, 240);
-const SUPERSAMPLE: u32 = 2;
-
-fn shot_of<'a>(
-    cloth: &Cloth,
-    mesh: &'a Mesh,
-    colliders: &'a [cloth::model::GpuCollider],
-) -> Shot<'a> {
-    Shot {
-        mesh,
-        origin: cloth.origin,
-        colliders,
-    }
-}
 
 impl Images {
     fn new() -> Self {
@@ -128,10 +113,12 @@ impl Images {
     }
 
     fn tile(&mut self, cloth: &Cloth, mesh: &Mesh, frame: u64, time: f64) {
-        let (lo, hi) = raster::state_bounds(cloth, time);
-        self.lo = self.lo.min(lo);
-        self.hi = self.hi.max(hi);
-        self.frames.push(SheetFrame {
+        grow(
+            &mut self.lo,
+            &mut self.hi,
+            raster::state_bounds(cloth, time),
+        );
+        self.frames.push(Still {
             mesh: mesh.clone(),
             colliders: cloth.colliders_at(time, cloth.substep_len()),
             origin: cloth.origin,
@@ -140,20 +127,16 @@ impl Images {
     }
 
     /// The frames drawn from one camera that frames every one of them.
-    fn sheet(&self, aspect: f64) -> image::RgbImage {
-        let camera = Camera::framing(self.lo, self.hi, aspect);
-        let tiles: Vec<(image::RgbImage, String)> = (self.frames.iter())
+    fn sheet(&self, painter: &Painter) -> CliResult<image::RgbImage> {
+        let tiles = (self.frames.iter())
             .map(|f| {
-                let shot = Shot {
-                    mesh: &f.mesh,
-                    origin: f.origin,
-                    colliders: &f.colliders,
-                };
-                let img = raster::render(&shot, &camera, TILE.0, TILE.1, SUPERSAMPLE);
-                (img, f.label.clone())
+                Ok((
+                    painter.draw(f, self.lo, self.hi, TILE.0, TILE.1)?,
+                    f.label.clone(),
+                ))
             })
-            .collect();
-        raster::contact_sheet(&tiles, 3)
+            .collect::<CliResult<Vec<_>>>()?;
+        Ok(raster::contact_sheet(&tiles, 3))
     }
 }
 
@@ -228,6 +211,9 @@ pub fn run(a: RunArgs) -> CliResult {
     }
     .apply(&mut scene)?;
     prepare_out_dir(&out, a.force)?;
+    if let Some(v) = &a.video {
+        crate::cli::files::check_output(v, a.force)?;
+    }
     let format = match a.format {
         FormatArg::Obj => MeshFormat::Obj,
         FormatArg::Ply => MeshFormat::Ply,
@@ -238,6 +224,8 @@ pub fn run(a: RunArgs) -> CliResult {
 
     let backend = Backend::new(a.cpu)?;
     let mut solver = backend.solver(&scene)?;
+    let painter = Painter::new(&backend, a.cpu);
+    let mut video = a.video.as_ref().map(|_| Images::new());
     let device = solver.device();
     let overwrite = Overwrite::forced(a.force);
     fsutil::write_atomic(
@@ -250,7 +238,6 @@ pub fn run(a: RunArgs) -> CliResult {
     let frames = a.frames;
     let contact = evenly_spaced(frames, 6);
     let cloth0 = solver.sync()?;
-    let aspect = IMAGE.0 as f64 / IMAGE.1 as f64;
     let mut images = Images::new();
     if contact.first() == Some(&0) {
         images.tile(cloth0, &Mesh::from_cloth(cloth0), 0, 0.0);
@@ -305,6 +292,9 @@ pub fn run(a: RunArgs) -> CliResult {
                 mesh.write(out.join(mesh_name(f, format)), format, overwrite)?;
                 meshes += 1;
                 last_mesh = Some(f);
+                if let Some(v) = video.as_mut() {
+                    v.tile(cloth, &mesh, f, time);
+                }
             }
             if want_tile {
                 images.tile(cloth, &mesh, f, time);
@@ -342,27 +332,32 @@ stopped at frame {f} of {frames}; stats.csv and {meshes} mesh frames written so 
     if last_mesh != Some(f) {
         mesh.write(out.join(mesh_name(f, format)), format, overwrite)?;
         meshes += 1;
+        if let Some(v) = video.as_mut() {
+            v.tile(cloth, &mesh, f, time);
+        }
     }
     if !contact.contains(&f) {
         images.tile(cloth, &mesh, f, time);
     }
-    let colliders = cloth.colliders_at(time, cloth.substep_len());
     // The contact sheet keeps one camera for all its frames; the last image frames its own state.
+    let last = Still {
+        colliders: cloth.colliders_at(time, cloth.substep_len()),
+        mesh,
+        origin: cloth.origin,
+        label: String::new(),
+    };
     let (lo, hi) = raster::state_bounds(cloth, time);
-    let camera = Camera::framing(lo, hi, aspect);
-    let last = raster::render(
-        &shot_of(cloth, &mesh, &colliders),
-        &camera,
-        IMAGE.0,
-        IMAGE.1,
-        SUPERSAMPLE,
-    );
-    raster::write_png(&out.join("last.png"), &last, overwrite)?;
+    let img = painter.draw(&last, lo, hi, IMAGE.0, IMAGE.1)?;
+    raster::write_png(&out.join("last.png"), &img, overwrite)?;
     raster::write_png(
         &out.join("contact_sheet.png"),
-        &images.sheet(aspect),
+        &images.sheet(&painter)?,
         overwrite,
     )?;
+    if let (Some(path), Some(v)) = (&a.video, &video) {
+        let seconds = a.every as f64 * scene.solver.dt;
+        write_video(&painter, path, &v.frames, (v.lo, v.hi), seconds, a.force)?;
+    }
     stats.finish()?;
 
     let c = &scene.cloth;
@@ -396,6 +391,7 @@ stopped at frame {f} of {frames}; stats.csv and {meshes} mesh frames written so 
             None => device,
         },
     );
+    line("pictures", painter.describe());
     line(
         "frames",
         format!("{f} of {frames} ({time:.2} s simulated), {skipped} skipped while sleeping"),
@@ -446,9 +442,12 @@ stopped at frame {f} of {frames}; stats.csv and {meshes} mesh frames written so 
     line(
         "wrote",
         format!(
-            "{meshes} {} frames, stats.csv, last.png, contact_sheet.png, scene.toml, summary.txt in {}",
+            "{meshes} {} frames, stats.csv, last.png, contact_sheet.png, scene.toml, summary.txt in {}{}",
             format.extension().to_uppercase(),
-            out.display()
+            out.display(),
+            a.video
+                .as_ref()
+                .map_or(String::new(), |v| format!("; the video {}", v.display()))
         ),
     );
     fsutil::write_atomic(&out.join("summary.txt"), text.as_bytes(), overwrite)?;
