@@ -25,6 +25,10 @@
 #                 .bin/gpgpu-base, twice each: an A/B of two builds with its own noise
 #   bench:F,G     the same for families F,G only (to split bench-full over calls if it runs long),
 #                 and again with .bin/gpgpu-base where that exists (an A/B of two builds)
+#   pcss          the shadow speed goals: a 1024x1024 drape frame (2M triangles, gpgpu cloth --format
+#                 ply), drawn by gpgpu render at 1920x1080 with 4x MSAA and --repeat 50 (each pass's
+#                 median GPU time): hard and pcss 16/32 with a 2048^2 map, the reference of 32x32
+#                 maps of 1024^2; then gpgpu render sweep of that frame
 #   render        the renderer at 1280x1024, 16 iterations, every method and view, 50 frames each
 #   reduce-sweep  gpgpu bench --only reduce --full under GPGPU_REDUCE_TUNING specs
 #   reduce-repeat the reduce family at 2^28 three times over in one process (capped and uncapped
@@ -164,6 +168,24 @@ for arg in "$@"; do
     bench-full)
         step bench "$B" bench --full --out "$W/$job/bench" --force
         anchors
+        ;;
+    pcss)
+        step cloth "$B" cloth --size 1024x1024 --frames 120 --every 120 --format ply \
+            --out "$W/$job/drape" --force
+        for t in hard pcss; do
+            step "render-$t" "$B" render "$W/$job/drape" --frame 120 --size 1920x1080 \
+                --shadows "$t" --map-size 2048 --blocker-samples 16 --filter-samples 32 \
+                --repeat 50 --out "$W/$job/$t.png" --force
+        done
+        step render-reference "$B" render "$W/$job/drape" --frame 120 --size 1920x1080 \
+            --shadows reference --map-size 1024 --reference-grid 32 --repeat 5 \
+            --out "$W/$job/reference.png" --force
+        step render-compare "$B" render "$W/$job/drape" --frame 120 --size 1920x1080 \
+            --shadows pcss --map-size 2048 --compare-reference --reference-grid 32 \
+            --out "$W/$job/pcss-compare.png" --force
+        step sweep "$B" render sweep "$W/$job/drape" --frame 120 --size 1920x1080 --reps 10 \
+            --out "$W/$job/sweep" --force
+        rm -f "$W/$job"/drape/*.ply
         ;;
     render)
         for m in sphere sphere-bisect relief pom linear cone relaxed-cone parallax bump; do

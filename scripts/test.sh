@@ -45,6 +45,7 @@ gl() {
 gl tests/core.rs .
 gl kernels/src/lib.rs kernels --skip edt
 gl cloth/tests/gpu.rs cloth
+gl cloth/tests/picture.rs cloth
 gl distmap/tests/render.rs distmap
 gl distmap/tests/sdf.rs distmap
 gl raster/tests/render.rs raster

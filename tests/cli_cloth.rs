@@ -66,6 +66,7 @@ fn a_run_writes_meshes_stats_images_and_a_summary() {
         "penetration",
         "skipped while sleeping",
         "CPU",
+        "pictures     CPU rasteriser, no shadows (--cpu)",
     ] {
         assert!(summary.contains(key), "{key:?} not in {summary}");
     }

@@ -98,6 +98,9 @@ fn capsule(a: Vec3, b: Vec3, radius: f32) -> mesh::Mesh {
     }
 }
 
+/// A plane: a point on it and its normal.
+pub type Plane = (Vec3, Vec3);
+
 /// The colliders as meshes, and a plane (the first one) as a floor `half` wide around the point
 /// of it nearest `center`, which the scene's shadows are fitted to.
 pub fn colliders(
@@ -105,7 +108,7 @@ pub fn colliders(
     colliders: &[GpuCollider],
     center: Vec3,
     half: f32,
-) -> Result<(Vec<Drawable>, Option<(Vec3, Vec3)>)> {
+) -> Result<(Vec<Drawable>, Option<Plane>)> {
     let mut draws = Vec::new();
     let mut plane = None;
     let solid = |m: &mesh::Mesh| Drawable::from_mesh(gpu, m, Material::plain(COLLIDER));

@@ -338,7 +338,7 @@ impl Renderer {
         let max = self.gpu.limits().max_texture_dimension_2d;
         if view.width == 0 || view.height == 0 || view.width > max || view.height > max {
             return Err(Error::invalid(format!(
-                "image size {}x{} is outside 1..={max} a side (the adapter's largest texture)",
+                "image size {}x{} is not from 1 to {max} a side (the adapter's largest texture)",
                 view.width, view.height
             )));
         }

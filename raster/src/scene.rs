@@ -155,7 +155,8 @@ fn bounds_of(points: impl Iterator<Item = Vec3>) -> Result<(Vec3, Vec3)> {
     for p in points {
         if !p.is_finite() {
             return Err(Error::invalid(format!(
-                "a mesh vertex is not finite: {p:?}"
+                "a mesh vertex is not finite: {}",
+                crate::shadow::xyz(p)
             )));
         }
         lo = lo.min(p);
@@ -243,7 +244,9 @@ impl Drawable {
         check_indices(triangles, positions.len())?;
         if !(bounds.0.is_finite() && bounds.1.is_finite()) || bounds.0.cmpgt(bounds.1).any() {
             return Err(Error::invalid(format!(
-                "bounds {bounds:?} of a GPU mesh are not a box"
+                "bounds {} to {} of a GPU mesh are not a box",
+                crate::shadow::xyz(bounds.0),
+                crate::shadow::xyz(bounds.1)
             )));
         }
         Self::with_buffers(

@@ -104,7 +104,7 @@ impl ShadowOptions {
         let bad = |m: String| Err(Error::invalid(m));
         if self.map_size < 16 || self.map_size > max_texture {
             return bad(format!(
-                "shadow map size {} is outside 16..={max_texture} (the adapter's largest texture)",
+                "shadow map size {} is not from 16 to {max_texture} (the adapter's largest texture)",
                 self.map_size
             ));
         }
@@ -113,23 +113,23 @@ impl ShadowOptions {
             ("filter samples", self.filter_samples),
         ] {
             if n == 0 || n > MAX_SAMPLES {
-                return bad(format!("{what} {n} is outside 1..={MAX_SAMPLES}"));
+                return bad(format!("{what} {n} is not from 1 to {MAX_SAMPLES}"));
             }
         }
         if self.reference_grid == 0 || self.reference_grid > MAX_REFERENCE_GRID {
             return bad(format!(
-                "reference grid {} is outside 1..={MAX_REFERENCE_GRID}",
+                "reference grid {} is not from 1 to {MAX_REFERENCE_GRID}",
                 self.reference_grid
             ));
         }
         if !(self.pcf_radius.is_finite() && self.pcf_radius >= 0.0 && self.pcf_radius <= 64.0) {
             return bad(format!(
-                "pcf radius {} is outside 0..=64 texels",
+                "pcf radius {} is not from 0 to 64 texels",
                 self.pcf_radius
             ));
         }
         if !(self.bias.is_finite() && (0.0..0.5).contains(&self.bias)) {
-            return bad(format!("depth bias {} is outside 0..0.5", self.bias));
+            return bad(format!("depth bias {} is not from 0 up to 0.5", self.bias));
         }
         Ok(())
     }
@@ -230,9 +230,11 @@ impl LightFrustum {
         }
         if zmin <= 1e-6 * zmax.max(1e-6) {
             return Err(Error::invalid(format!(
-                "the light at {:?} is inside or beside the box of what casts shadows \
-                 ({lo:?}..{hi:?}): move it further out",
-                light.position
+                "the light at {} is inside or beside the box of what casts shadows \
+                 ({} to {}): move it further out",
+                xyz(light.position),
+                xyz(lo),
+                xyz(hi)
             )));
         }
         // The reference's map eyes sit up to size / sqrt(2) off the centre.
@@ -244,6 +246,11 @@ impl LightFrustum {
             far: zmax * 1.02,
         })
     }
+}
+
+/// A point in words: `(x, y, z)`.
+pub(crate) fn xyz(p: Vec3) -> String {
+    format!("({}, {}, {})", p.x, p.y, p.z)
 }
 
 /// Where `gpgpu` draws from: camera, light, technique, image size.

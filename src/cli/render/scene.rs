@@ -51,15 +51,15 @@ pub enum ShapeArg {
 #[derive(Args)]
 pub struct SourceArgs {
     /// A `gpgpu cloth` output folder (with --frame) or a mesh file (.obj, .gltf, .glb, .ply, .stl).
-    #[arg(value_name = "SCENE_OUT_DIR|MESH")]
-    pub input: PathBuf,
+    #[arg(value_name = "SCENE_OUT_DIR|MESH", required = true)]
+    pub input: Option<PathBuf>,
     /// The frame of a cloth output folder to draw (its `frame_NNNNN` mesh); the last one written
     /// by default.
     #[arg(long)]
     pub frame: Option<u64>,
     /// The area light's size (side of a square, diameter of a disc), world units; a tenth of its
     /// distance by default (the light sits four scene radii away).
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", allow_hyphen_values = true)]
     pub light_size: Option<f32>,
     /// The light's shape.
     #[arg(long, value_enum, default_value = "square")]
@@ -123,25 +123,29 @@ fn load_meshes(path: &Path) -> CliResult<Vec<mesh::Mesh>> {
 
 /// Loads `a.input` as a scene on `gpu`.
 pub fn load(gpu: &Gpu, a: &SourceArgs) -> CliResult<Loaded> {
-    if a.input.is_dir() {
-        return load_cloth_dir(gpu, &a.input, a.frame);
+    let input = a
+        .input
+        .as_deref()
+        .ok_or("SCENE_OUT_DIR or MESH is required")?;
+    if input.is_dir() {
+        return load_cloth_dir(gpu, input, a.frame);
     }
     if a.frame.is_some() {
         return Err(format!(
             "--frame picks a frame of a cloth output folder, and {} is a file",
-            a.input.display()
+            input.display()
         )
         .into());
     }
-    if !a.input.exists() {
-        return Err(format!("{}: no such file or folder", a.input.display()).into());
+    if !input.exists() {
+        return Err(format!("{}: no such file or folder", input.display()).into());
     }
-    let meshes = load_meshes(&a.input)?;
+    let meshes = load_meshes(input)?;
     let mut draws = Vec::new();
     for m in &meshes {
         draws.push(
             Drawable::from_mesh(gpu, m, Material::plain(picture::COLLIDER))
-                .map_err(|e| format!("{}: object {:?}: {e}", a.input.display(), m.name))?,
+                .map_err(|e| format!("{}: object {:?}: {e}", input.display(), m.name))?,
         );
     }
     let mut scene = Scene {
@@ -167,7 +171,7 @@ pub fn load(gpu: &Gpu, a: &SourceArgs) -> CliResult<Loaded> {
         hi,
         what: format!(
             "{} ({} objects, {} triangles) over a floor",
-            a.input.display(),
+            input.display(),
             meshes.len(),
             meshes.iter().map(|m| m.triangles.len()).sum::<usize>()
         ),

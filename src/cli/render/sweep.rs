@@ -131,7 +131,11 @@ pub fn run(a: SweepArgs) -> CliResult {
     if !(1..=1000).contains(&a.reps) {
         return Err(format!("--reps {} is out of range: 1 to 1000", a.reps).into());
     }
-    if a.source.input.starts_with(&out) {
+    if a.source
+        .input
+        .as_deref()
+        .is_some_and(|i| i.starts_with(&out))
+    {
         return Err(format!("{} holds the input; pick another folder", out.display()).into());
     }
     let r = open()?;
