@@ -9,7 +9,7 @@ use common::*;
 use glam::{Mat4, Vec2, Vec3};
 use gpgpu_core::testing;
 use raster::shadow::twin;
-use raster::{Drawable, Material, Renderer, Technique, Visibility, metrics};
+use raster::{Drawable, LightShape, Material, Renderer, Technique, Visibility, metrics};
 use std::sync::OnceLock;
 
 fn renderer() -> &'static Renderer {
@@ -20,9 +20,14 @@ fn renderer() -> &'static Renderer {
 /// The penumbra's 10%-90% width along x, from the ground pixels near z = 0 right of x = 0.3:
 /// visibility averaged in bins of `bin` metres, crossings found left to right and interpolated.
 fn penumbra_width(vis: &Visibility, pos: &[[f32; 4]], bin: f32) -> f32 {
+    penumbra_width_in(vis, pos, bin, (-0.2, 0.2))
+}
+
+/// [`penumbra_width`] over the ground pixels whose z is within `z`.
+fn penumbra_width_in(vis: &Visibility, pos: &[[f32; 4]], bin: f32, z: (f32, f32)) -> f32 {
     let mut bins: std::collections::BTreeMap<i64, (f64, u32)> = Default::default();
     for (v, p) in vis.vis.iter().zip(pos) {
-        if p[3] > 0.0 && p[1].abs() < 1e-3 && p[2].abs() < 0.2 && p[0] > 0.3 {
+        if p[3] > 0.0 && p[1].abs() < 1e-3 && p[2] > z.0 && p[2] < z.1 && p[0] > 0.3 {
             let e = bins.entry((p[0] / bin).floor() as i64).or_default();
             e.0 += *v as f64;
             e.1 += 1;
@@ -97,6 +102,59 @@ fn penumbra_width_follows_the_closed_form_and_grows_with_the_occluders_height() 
             );
             last = got;
         }
+    }
+}
+
+#[test]
+fn the_shadow_of_a_plank_leaning_on_the_floor_hardens_towards_the_contact() {
+    let r = renderer();
+    let g = r.gpu();
+    // A plank 1 wide rising from 2 cm over the floor at z = -1 to 1 m at z = 1.
+    let p = [
+        [-0.5, 0.02, -1.0],
+        [0.5, 0.02, -1.0],
+        [0.5, 1.0, 1.0],
+        [-0.5, 1.0, 1.0],
+    ];
+    let plank = Drawable::from_cpu(
+        g,
+        &p,
+        &[[0, 2, 1], [0, 3, 2]],
+        Material::plain([0.8, 0.3, 0.2]),
+    )
+    .unwrap();
+    let mut scene = occluder_scene(g, 0.5, vec![plank]);
+    scene.draws.remove(1);
+    for technique in [Technique::Reference, Technique::Pcss] {
+        let v = view(
+            Vec3::new(0.7, 3.0, 0.0),
+            Vec3::new(0.7, 0.0, 0.0),
+            45.0,
+            light_above(1.0),
+            options(technique, 1024, 16, 64, 16),
+            320,
+            240,
+        );
+        let (vis, b) = r.visibility_buffers(&scene, &v).unwrap();
+        let near = penumbra_width_in(&vis, &b.pos, 0.008, (-0.85, -0.65));
+        let far = penumbra_width_in(&vis, &b.pos, 0.008, (0.65, 0.85));
+        // The flat edge's closed form at the bands' middles (h = 0.12 and 0.9): 0.025 and 0.23;
+        // a slanted edge's penumbra is only near it, as the light's extent along z sees the
+        // edge at other heights.
+        let (want_near, want_far) = (
+            closed_form_10_90(1.0, 0.1176),
+            closed_form_10_90(1.0, 0.902),
+        );
+        assert!(
+            near < 0.4 * far,
+            "{technique:?}: the penumbra near the contact ({near:.4}) is not much narrower than \
+             far from it ({far:.4}); flat-edge closed form {want_near:.4} and {want_far:.4}"
+        );
+        assert!(
+            far > 0.7 * want_far && far < 1.3 * want_far,
+            "{technique:?}: far from the contact the penumbra is {far:.4}, flat-edge closed form \
+             {want_far:.4}"
+        );
     }
 }
 
@@ -231,6 +289,18 @@ fn errors_fall_as_samples_rise() {
         );
         last = e.mae;
     }
+    // A disc light: PCSS's Vogel taps against the reference's Vogel points.
+    let disc = |t| {
+        let mut v = edge_view(0.5, t, 1.0, 32);
+        v.light.shape = LightShape::Disc;
+        r.visibility(&scene, &v).unwrap()
+    };
+    let e = metrics::compare(&disc(Technique::Pcss), &disc(Technique::Reference)).unwrap();
+    assert!(
+        e.rmse < 0.03,
+        "pcss under a disc light is off by RMSE {}",
+        e.rmse
+    );
 }
 
 #[test]
