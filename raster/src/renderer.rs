@@ -134,6 +134,16 @@ impl Renderer {
     /// multisampled where the adapter can, single-sampled otherwise (said in [`Renderer::notes`]);
     /// an adapter that cannot render to R32Uint and Rgba32Uint targets is refused, naming them.
     pub fn new(gpu: &Gpu) -> Result<Renderer> {
+        Self::with_samples(gpu, MSAA)
+    }
+
+    /// [`Renderer::new`] with at most `samples` per pixel of the shaded image (1 or 4).
+    pub fn with_samples(gpu: &Gpu, samples: u32) -> Result<Renderer> {
+        if samples != 1 && samples != MSAA {
+            return Err(Error::invalid(format!(
+                "{samples} samples per pixel: the renderer draws 1 or {MSAA}"
+            )));
+        }
         let adapter = gpu.adapter();
         for (f, what) in [
             (SHADOW, "shadow maps"),
@@ -155,7 +165,9 @@ impl Renderer {
                 .flags
                 .sample_count_supported(MSAA)
         };
-        let msaa = if ms(COLOR) && ms(DEPTH_FORMAT) {
+        let msaa = if samples == 1 {
+            1
+        } else if ms(COLOR) && ms(DEPTH_FORMAT) {
             MSAA
         } else {
             notes.push(format!(
@@ -360,13 +372,13 @@ impl Renderer {
                 Ok(())
             })?;
         }
-        let color = f.texture(
-            w,
-            h,
-            COLOR,
-            self.msaa,
-            wgpu::TextureUsages::RENDER_ATTACHMENT,
-        )?;
+        // Single-sampled, the target itself is read back.
+        let color_usage = if self.msaa > 1 {
+            wgpu::TextureUsages::RENDER_ATTACHMENT
+        } else {
+            wgpu::TextureUsages::COPY_SRC
+        };
+        let color = f.texture(w, h, COLOR, self.msaa, color_usage)?;
         let resolve = if self.msaa > 1 {
             Some(f.texture(w, h, COLOR, 1, wgpu::TextureUsages::COPY_SRC)?)
         } else {

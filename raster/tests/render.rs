@@ -253,7 +253,23 @@ fn shadow_lies_where_the_geometry_puts_it_and_the_picture_is_not_blank() {
             "{technique:?}: only {} colours",
             distinct.len()
         );
+        // One sample a pixel (what an adapter without multisampling gets): the same picture
+        // but along edges.
+        let one = single().render(&scene, &v).unwrap();
+        let differ = (one.rgba.chunks(4).zip(img.rgba.chunks(4)))
+            .filter(|(a, b)| a.iter().zip(*b).any(|(x, y)| x.abs_diff(*y) > 24))
+            .count();
+        assert!(
+            differ * 20 < img.rgba.len() / 4,
+            "{technique:?}: {differ} pixels differ between 1 and {} samples",
+            r.msaa()
+        );
     }
+}
+
+fn single() -> &'static Renderer {
+    static R: OnceLock<Renderer> = OnceLock::new();
+    R.get_or_init(|| Renderer::with_samples(testing::gpu(), 1).unwrap())
 }
 
 #[test]
