@@ -14,16 +14,12 @@ use crate::error::{Error, Result};
 use crate::gpu::Gpu;
 use crate::types::GpuType;
 
-/// Every layer buffer can be bound as storage or uniform, copied both ways, used for indirect
-/// dispatch, and read as vertices or indices by a render pipeline (so a renderer draws what a
-/// kernel wrote without a copy).
+/// Every layer buffer can be bound as storage or uniform, copied both ways and used for indirect dispatch.
 const USAGE: wgpu::BufferUsages = wgpu::BufferUsages::STORAGE
     .union(wgpu::BufferUsages::UNIFORM)
     .union(wgpu::BufferUsages::COPY_SRC)
     .union(wgpu::BufferUsages::COPY_DST)
-    .union(wgpu::BufferUsages::INDIRECT)
-    .union(wgpu::BufferUsages::VERTEX)
-    .union(wgpu::BufferUsages::INDEX);
+    .union(wgpu::BufferUsages::INDIRECT);
 
 /// A typed GPU storage buffer of `len` elements of `T`.
 ///

@@ -95,6 +95,7 @@ pub struct Renderer {
     depth_frame_layout: wgpu::BindGroupLayout,
     draw_layout: wgpu::BindGroupLayout,
     map_layout: wgpu::BindGroupLayout,
+    mesh_layout: wgpu::BindGroupLayout,
     depth: wgpu::RenderPipeline,
     gbuffer: wgpu::RenderPipeline,
     shade: wgpu::RenderPipeline,
@@ -118,16 +119,18 @@ fn uniform_entry(
     }
 }
 
-const POS_LAYOUT: wgpu::VertexBufferLayout<'static> = wgpu::VertexBufferLayout {
-    array_stride: 16,
-    step_mode: wgpu::VertexStepMode::Vertex,
-    attributes: &wgpu::vertex_attr_array![0 => Float32x4],
-};
-const NRM_LAYOUT: wgpu::VertexBufferLayout<'static> = wgpu::VertexBufferLayout {
-    array_stride: 16,
-    step_mode: wgpu::VertexStepMode::Vertex,
-    attributes: &wgpu::vertex_attr_array![1 => Float32x4],
-};
+fn vertex_storage(binding: u32) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::VERTEX,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Storage { read_only: true },
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }
+}
 
 impl Renderer {
     /// Builds the pipelines, checking what the adapter can render: the shaded image is 4x
@@ -177,7 +180,17 @@ impl Renderer {
             ));
             1
         };
-        if gpu.limits().max_storage_buffers_per_shader_stage == 0 {
+        if !adapter
+            .get_downlevel_capabilities()
+            .flags
+            .contains(wgpu::DownlevelFlags::VERTEX_STORAGE)
+        {
+            return Err(Error::invalid(format!(
+                "adapter {} has no storage buffers in vertex shaders, which read the meshes",
+                gpu.info().name
+            )));
+        }
+        if gpu.limits().max_storage_buffers_per_shader_stage < 2 {
             return Err(Error::invalid(format!(
                 "adapter {} has no storage buffers in fragment shaders, which the reference's \
                  shaded image reads",
@@ -186,47 +199,53 @@ impl Renderer {
         }
         let device = gpu.device();
         let vf = wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT;
-        let (frame_layout, depth_frame_layout, draw_layout, map_layout) = gpu.scoped(|| {
-            let frame = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                label: Some("raster frame"),
-                entries: &[
-                    uniform_entry(0, vf, false),
-                    wgpu::BindGroupLayoutEntry {
-                        binding: 1,
-                        visibility: wgpu::ShaderStages::FRAGMENT,
-                        ty: wgpu::BindingType::Texture {
-                            sample_type: wgpu::TextureSampleType::Uint,
-                            view_dimension: wgpu::TextureViewDimension::D2,
-                            multisampled: false,
+        let (frame_layout, depth_frame_layout, draw_layout, map_layout, mesh_layout) =
+            gpu.scoped(|| {
+                let frame = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                    label: Some("raster frame"),
+                    entries: &[
+                        uniform_entry(0, vf, false),
+                        wgpu::BindGroupLayoutEntry {
+                            binding: 1,
+                            visibility: wgpu::ShaderStages::FRAGMENT,
+                            ty: wgpu::BindingType::Texture {
+                                sample_type: wgpu::TextureSampleType::Uint,
+                                view_dimension: wgpu::TextureViewDimension::D2,
+                                multisampled: false,
+                            },
+                            count: None,
                         },
-                        count: None,
-                    },
-                    wgpu::BindGroupLayoutEntry {
-                        binding: 2,
-                        visibility: wgpu::ShaderStages::FRAGMENT,
-                        ty: wgpu::BindingType::Buffer {
-                            ty: wgpu::BufferBindingType::Storage { read_only: true },
-                            has_dynamic_offset: false,
-                            min_binding_size: None,
+                        wgpu::BindGroupLayoutEntry {
+                            binding: 2,
+                            visibility: wgpu::ShaderStages::FRAGMENT,
+                            ty: wgpu::BindingType::Buffer {
+                                ty: wgpu::BufferBindingType::Storage { read_only: true },
+                                has_dynamic_offset: false,
+                                min_binding_size: None,
+                            },
+                            count: None,
                         },
-                        count: None,
-                    },
-                ],
-            });
-            let depth_frame = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                label: Some("raster depth frame"),
-                entries: &[uniform_entry(0, wgpu::ShaderStages::VERTEX, false)],
-            });
-            let draw = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                label: Some("raster draw"),
-                entries: &[uniform_entry(0, wgpu::ShaderStages::FRAGMENT, true)],
-            });
-            let map = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                label: Some("raster map"),
-                entries: &[uniform_entry(0, wgpu::ShaderStages::VERTEX, true)],
-            });
-            (frame, depth_frame, draw, map)
-        })?;
+                    ],
+                });
+                let depth_frame =
+                    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                        label: Some("raster depth frame"),
+                        entries: &[uniform_entry(0, wgpu::ShaderStages::VERTEX, false)],
+                    });
+                let draw = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                    label: Some("raster draw"),
+                    entries: &[uniform_entry(0, wgpu::ShaderStages::FRAGMENT, true)],
+                });
+                let map = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                    label: Some("raster map"),
+                    entries: &[uniform_entry(0, wgpu::ShaderStages::VERTEX, true)],
+                });
+                let mesh = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                    label: Some("raster mesh"),
+                    entries: &[vertex_storage(0), vertex_storage(1)],
+                });
+                (frame, depth_frame, draw, map, mesh)
+            })?;
         let depth_module = gpu.shader_module(&DEPTH_SPEC)?;
         let scene_module = gpu.shader_module(&SCENE_SPEC)?;
         let pipeline = |label: &str,
@@ -234,7 +253,6 @@ impl Renderer {
                         module: &wgpu::ShaderModule,
                         vs: &str,
                         fs: &str,
-                        buffers: &[Option<wgpu::VertexBufferLayout<'static>>],
                         targets: &[Option<wgpu::ColorTargetState>],
                         samples: u32| {
             let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -249,7 +267,7 @@ impl Renderer {
                     module,
                     entry_point: Some(vs),
                     compilation_options: Default::default(),
-                    buffers,
+                    buffers: &[],
                 },
                 primitive: wgpu::PrimitiveState {
                     topology: wgpu::PrimitiveTopology::TriangleList,
@@ -282,31 +300,32 @@ impl Renderer {
             (
                 pipeline(
                     "raster shadow map",
-                    &[Some(&depth_frame_layout), Some(&map_layout)],
+                    &[
+                        Some(&depth_frame_layout),
+                        Some(&map_layout),
+                        Some(&mesh_layout),
+                    ],
                     &depth_module,
                     "vs_depth",
                     "fs_depth",
-                    &[Some(POS_LAYOUT)],
                     &[target(SHADOW)],
                     1,
                 ),
                 pipeline(
                     "raster gbuffer",
-                    &[Some(&frame_layout), Some(&draw_layout)],
+                    &[Some(&frame_layout), Some(&draw_layout), Some(&mesh_layout)],
                     &scene_module,
                     "vs_scene",
                     "fs_gbuffer",
-                    &[Some(POS_LAYOUT), Some(NRM_LAYOUT)],
                     &[target(GBUF), target(GBUF)],
                     1,
                 ),
                 pipeline(
                     "raster shade",
-                    &[Some(&frame_layout), Some(&draw_layout)],
+                    &[Some(&frame_layout), Some(&draw_layout), Some(&mesh_layout)],
                     &scene_module,
                     "vs_scene",
                     "fs_shade",
-                    &[Some(POS_LAYOUT), Some(NRM_LAYOUT)],
                     &[target(COLOR)],
                     msaa,
                 ),
@@ -321,6 +340,7 @@ impl Renderer {
             depth_frame_layout,
             draw_layout,
             map_layout,
+            mesh_layout,
             depth,
             gbuffer,
             shade,
@@ -408,7 +428,7 @@ impl Renderer {
             });
             pass.set_pipeline(&self.shade);
             pass.set_bind_group(0, &f.frame_group, &[]);
-            f.draw_all(&mut pass, scene, true);
+            f.draw_all(&mut pass, scene);
             Ok(())
         })?;
         let out = resolve.as_ref().unwrap_or(&color);
@@ -594,6 +614,8 @@ struct Frame {
     gnrm: wgpu::Texture,
     vis: Buffer<f32>,
     frame_group: wgpu::BindGroup,
+    /// Per draw: its positions and normals.
+    mesh_groups: Vec<wgpu::BindGroup>,
     depth_group: wgpu::BindGroup,
     draw_group: wgpu::BindGroup,
     map_group: wgpu::BindGroup,
@@ -690,6 +712,30 @@ impl Frame {
             });
             (fg, dg, drg, mg)
         })?;
+        let mesh_groups = gpu.scoped(|| {
+            scene
+                .draws
+                .iter()
+                .map(|d| {
+                    // Without normals of its own, the positions stand in (the shader ignores them).
+                    let n = d.normals.as_ref().unwrap_or(&d.positions);
+                    device.create_bind_group(&wgpu::BindGroupDescriptor {
+                        label: Some("raster mesh"),
+                        layout: &r.mesh_layout,
+                        entries: &[
+                            wgpu::BindGroupEntry {
+                                binding: 0,
+                                resource: d.positions.as_entire_binding(),
+                            },
+                            wgpu::BindGroupEntry {
+                                binding: 1,
+                                resource: n.as_entire_binding(),
+                            },
+                        ],
+                    })
+                })
+                .collect::<Vec<_>>()
+        })?;
         Ok(Frame {
             gpu: gpu.clone(),
             uniform,
@@ -702,6 +748,7 @@ impl Frame {
             gnrm,
             vis,
             frame_group,
+            mesh_groups,
             depth_group,
             draw_group,
             map_group,
@@ -733,10 +780,11 @@ impl Frame {
         Ok((b, padded))
     }
 
-    fn draw_all(&self, pass: &mut wgpu::RenderPass<'_>, scene: &Scene, normals: bool) {
+    fn draw_all(&self, pass: &mut wgpu::RenderPass<'_>, scene: &Scene) {
         for (i, d) in scene.draws.iter().enumerate() {
             pass.set_bind_group(1, &self.draw_group, &[(i as u64 * STRIDE) as u32]);
-            draw(pass, d, normals);
+            pass.set_bind_group(2, &self.mesh_groups[i], &[]);
+            draw(pass, d);
         }
     }
 
@@ -768,8 +816,9 @@ impl Frame {
         pass.set_pipeline(&_r.depth);
         pass.set_bind_group(0, &self.depth_group, &[]);
         pass.set_bind_group(1, &self.map_group, &[(k as u64 * STRIDE) as u32]);
-        for d in scene.draws.iter().filter(|d| d.casts) {
-            draw(&mut pass, d, false);
+        for (i, d) in scene.draws.iter().enumerate().filter(|(_, d)| d.casts) {
+            pass.set_bind_group(2, &self.mesh_groups[i], &[]);
+            draw(&mut pass, d);
         }
     }
 
@@ -807,7 +856,7 @@ impl Frame {
             });
             pass.set_pipeline(&r.gbuffer);
             pass.set_bind_group(0, &self.frame_group, &[]);
-            self.draw_all(&mut pass, scene, true);
+            self.draw_all(&mut pass, scene);
             Ok(())
         })
     }
@@ -857,12 +906,7 @@ impl Frame {
     }
 }
 
-fn draw(pass: &mut wgpu::RenderPass<'_>, d: &Drawable, normals: bool) {
-    pass.set_vertex_buffer(0, d.positions.slice(..));
-    if normals {
-        // Without normals of its own, the positions stand in (the shader ignores them).
-        pass.set_vertex_buffer(1, d.normals.as_ref().unwrap_or(&d.positions).slice(..));
-    }
+fn draw(pass: &mut wgpu::RenderPass<'_>, d: &Drawable) {
     pass.set_index_buffer(d.indices.slice(..), wgpu::IndexFormat::Uint32);
     pass.draw_indexed(0..d.index_count, 0, 0..1);
 }

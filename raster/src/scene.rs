@@ -134,7 +134,8 @@ impl Material {
 
 /// A triangle mesh on the GPU: positions as `vec4<f32>` (w ignored), optional normals, `u32`
 /// indices. Buffers are shared, not copied: a mesh made from a kernel's position buffer draws
-/// what the kernel last wrote there.
+/// what the kernel last wrote there (the vertex shaders read positions and normals from
+/// storage buffers by vertex index, so the layer's buffers need no vertex usage).
 #[derive(Clone, Debug)]
 pub struct Drawable {
     pub(crate) positions: wgpu::Buffer,
@@ -273,11 +274,20 @@ impl Drawable {
             ));
         }
         let flat: Vec<u32> = triangles.iter().flatten().copied().collect();
-        let indices = Buffer::from_slice_labelled(gpu, "raster indices", &flat)?;
+        let indices = gpu.scoped(|| {
+            wgpu::util::DeviceExt::create_buffer_init(
+                gpu.device(),
+                &wgpu::util::BufferInitDescriptor {
+                    label: Some("raster indices"),
+                    contents: bytemuck::cast_slice(&flat),
+                    usage: wgpu::BufferUsages::INDEX,
+                },
+            )
+        })?;
         Ok(Drawable {
             positions,
             normals,
-            indices: indices.raw().clone(),
+            indices,
             index_count: flat.len() as u32,
             material,
             bounds,

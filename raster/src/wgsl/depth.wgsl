@@ -4,6 +4,8 @@
 
 @group(0) @binding(0) var<uniform> F: Frame;
 @group(1) @binding(0) var<uniform> map: MapOffset;
+// The mesh's positions (w ignored), read by vertex index: a kernel's buffer, bound as it is.
+@group(2) @binding(0) var<storage, read> positions: array<vec4<f32>>;
 
 struct Out {
     @builtin(position) clip: vec4<f32>,
@@ -11,7 +13,8 @@ struct Out {
 }
 
 @vertex
-fn vs_depth(@location(0) pos: vec4<f32>) -> Out {
+fn vs_depth(@builtin(vertex_index) vi: u32) -> Out {
+    let pos = positions[vi];
     let v = (light_matrix(F) * vec4<f32>(pos.xyz, 1.0)).xyz - vec3<f32>(map.off.xy, 0.0);
     let z = -v.z;
     let near = F.lmap.y;

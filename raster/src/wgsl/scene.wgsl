@@ -18,6 +18,10 @@ struct Material {
 }
 
 @group(1) @binding(0) var<uniform> mat: Material;
+// The mesh's positions (w ignored) and normals, read by vertex index: a kernel's buffer, bound
+// as it is (a mesh without normals binds its positions again; `mat.front.w` says which).
+@group(2) @binding(0) var<storage, read> positions: array<vec4<f32>>;
+@group(2) @binding(1) var<storage, read> normals: array<vec4<f32>>;
 
 struct VOut {
     @builtin(position) clip: vec4<f32>,
@@ -26,7 +30,9 @@ struct VOut {
 }
 
 @vertex
-fn vs_scene(@location(0) pos: vec4<f32>, @location(1) nrm: vec4<f32>) -> VOut {
+fn vs_scene(@builtin(vertex_index) vi: u32) -> VOut {
+    let pos = positions[vi];
+    let nrm = normals[vi];
     var o: VOut;
     o.clip = camera_matrix(F) * vec4<f32>(pos.xyz, 1.0);
     o.world = pos.xyz;
