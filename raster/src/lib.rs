@@ -31,6 +31,7 @@
 //! Every pass is a named timing scope of one submit (`shadow`, `gbuffer`, `reference`,
 //! `visibility`, `shade`): GPU timestamps where the adapter has them.
 
+mod frame;
 pub mod metrics;
 mod renderer;
 mod scene;
