@@ -8,6 +8,7 @@ use crate::cli::error::CliResult;
 mod backend;
 pub mod batch;
 mod options;
+mod pictures;
 pub mod run;
 pub mod sweep;
 mod sweep_selfcol;
