@@ -94,13 +94,13 @@ pack() {
 }
 
 # Runs a command, its output teed to $W/$job/$name.log, notes its status, and packs the results.
-# A step is stopped after STEP_TIMEOUT seconds (300 unless set; exit 124), so that one that hangs
+# A step is stopped after STEP_TIMEOUT seconds (560 unless set, under a device call's ten minutes; exit 124), so that one that hangs
 # or runs long cannot take the whole call with it.
 step() {
     local name=$1
     shift
     echo "+ $(env | grep '^GPGPU_' | tr '\n' ' ')$*" | tee -a "$W/$job/steps.log"
-    timeout "${STEP_TIMEOUT:-300}" "$@" >"$W/$job/$name.log" 2>&1
+    timeout "${STEP_TIMEOUT:-560}" "$@" >"$W/$job/$name.log" 2>&1
     echo "  exit $? after ${SECONDS}s" | tee -a "$W/$job/steps.log"
     pack
 }
