@@ -94,8 +94,8 @@ pack() {
 }
 
 # Runs a command, its output teed to $W/$job/$name.log, notes its status, and packs the results.
-# A step is stopped after STEP_TIMEOUT seconds (560 unless set, under a device call's ten minutes; exit 124), so that one that hangs
-# or runs long cannot take the whole call with it.
+# A step is stopped after STEP_TIMEOUT seconds (560 unless set, under a device call's ten
+# minutes; exit 124), so that one that hangs or runs long cannot take the whole call with it.
 step() {
     local name=$1
     shift
