@@ -82,7 +82,8 @@ fn evenly_spaced(frames: u64, count: u64) -> Vec<u64> {
     v
 }
 
-fn mesh_name(frame: u64, format: MeshFormat) -> String {
+/// The file name of the mesh of `frame`.
+pub(super) fn mesh_name(frame: u64, format: MeshFormat) -> String {
     format!("frame_{frame:05}.{}", format.extension())
 }
 
@@ -473,7 +474,7 @@ stopped at frame {f} of {frames}; stats.csv and {meshes} mesh frames written so 
 }
 
 /// Removes an earlier run's mesh frames, so the folder holds this run's only.
-fn remove_old_frames(dir: &Path) -> CliResult {
+pub(super) fn remove_old_frames(dir: &Path) -> CliResult {
     for e in std::fs::read_dir(dir).map_err(|e| format!("{}: {e}", dir.display()))? {
         let e = e.map_err(|e| format!("{}: {e}", dir.display()))?;
         if e.file_name().to_str().is_some_and(is_mesh_frame) && e.path().is_file() {

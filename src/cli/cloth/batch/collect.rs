@@ -36,14 +36,7 @@ pub struct CollectArgs {
 
 /// Reads `DIR/batch.json`, if the folder has one.
 pub fn read_batch(dir: &Path) -> CliResult<Option<Batch>> {
-    let p = dir.join(BATCH);
-    match std::fs::read(&p) {
-        Ok(b) => serde_json::from_slice(&b)
-            .map(Some)
-            .map_err(|e| format!("{}: not a batch file: {e}", p.display()).into()),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
-        Err(e) => Err(format!("{}: cannot read: {e}", p.display()).into()),
-    }
+    job::read_json(&dir.join(BATCH), "a batch file")
 }
 
 /// Counts of a collected batch.

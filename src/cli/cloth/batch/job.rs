@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 
 use super::manifest::Job;
 use crate::cli::cloth::backend::Backend;
+use crate::cli::cloth::run::{mesh_name, remove_old_frames};
 use crate::cli::error::CliResult;
 
 /// The file of a job's folder that says it finished.
@@ -79,7 +80,7 @@ pub fn run(backend: &Backend, job: &Job, scene: &Scene, dir: &Path) -> CliResult
     };
     let json = serde_json::to_vec_pretty(job).map_err(|e| e.to_string())?;
     write(JOB, &json)?;
-    remove_frames(dir)?;
+    remove_old_frames(dir)?;
     write("scene.toml", scene.to_toml()?.as_bytes())?;
     let format = mesh_format(job);
     let mut rec = Record {
@@ -177,7 +178,7 @@ fn simulate(
         let f = solver.frame();
         if f % job.every == 0 || f == job.frames {
             let mesh = Mesh::from_cloth(solver.sync().map_err(|e| other(&e))?);
-            mesh.write(dir.join(frame_name(f, format)), format, Overwrite::Replace)
+            mesh.write(dir.join(mesh_name(f, format)), format, Overwrite::Replace)
                 .map_err(|e| other(&e))?;
             last_written = Some(f);
         }
@@ -192,7 +193,7 @@ fn simulate(
     {
         let mesh = Mesh::from_cloth(c);
         mesh.write(
-            dir.join(frame_name(rec.frames_run, format)),
+            dir.join(mesh_name(rec.frames_run, format)),
             format,
             Overwrite::Replace,
         )
@@ -204,48 +205,23 @@ fn simulate(
     }
 }
 
-fn frame_name(frame: u64, format: MeshFormat) -> String {
-    format!("frame_{frame:05}.{}", format.extension())
-}
-
-/// Removes the mesh frames an unfinished earlier run of the job left.
-fn remove_frames(dir: &Path) -> CliResult {
-    for e in std::fs::read_dir(dir).map_err(|e| format!("{}: {e}", dir.display()))? {
-        let e = e.map_err(|e| format!("{}: {e}", dir.display()))?;
-        let name = e.file_name();
-        let name = name.to_string_lossy();
-        let frame = name
-            .strip_prefix("frame_")
-            .and_then(|r| r.strip_suffix(".obj").or_else(|| r.strip_suffix(".ply")))
-            .is_some_and(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()));
-        if frame && e.path().is_file() {
-            std::fs::remove_file(e.path())
-                .map_err(|err| format!("{}: {err}", e.path().display()))?;
-        }
-    }
-    Ok(())
-}
-
 /// The record in a job folder, if the job finished there.
 pub fn read_record(dir: &Path) -> CliResult<Option<Record>> {
-    let p = dir.join(SUMMARY);
-    match std::fs::read(&p) {
-        Ok(bytes) => serde_json::from_slice(&bytes)
-            .map(Some)
-            .map_err(|e| format!("{}: not a job summary: {e}", p.display()).into()),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
-        Err(e) => Err(format!("{}: cannot read: {e}", p.display()).into()),
-    }
+    read_json(&dir.join(SUMMARY), "a job summary")
 }
 
 /// The job a folder was started for, if any.
 pub fn read_job(dir: &Path) -> CliResult<Option<Job>> {
-    let p = dir.join(JOB);
-    match std::fs::read(&p) {
+    read_json(&dir.join(JOB), "a job file")
+}
+
+/// The JSON file at `path` as a `T` (`what` names it in errors), or `None` where there is none.
+pub fn read_json<T: serde::de::DeserializeOwned>(path: &Path, what: &str) -> CliResult<Option<T>> {
+    match std::fs::read(path) {
         Ok(bytes) => serde_json::from_slice(&bytes)
             .map(Some)
-            .map_err(|e| format!("{}: not a job file: {e}", p.display()).into()),
+            .map_err(|e| format!("{}: not {what}: {e}", path.display()).into()),
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
-        Err(e) => Err(format!("{}: cannot read: {e}", p.display()).into()),
+        Err(e) => Err(format!("{}: cannot read: {e}", path.display()).into()),
     }
 }

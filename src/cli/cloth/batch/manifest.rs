@@ -163,10 +163,8 @@ const OPTIONS: [&str; 9] = [
 /// Reads a manifest: `.jsonl` (or `.json`) as JSON lines, `.toml` as TOML. Every job is checked
 /// (its scene built and validated) before this returns.
 pub fn read(path: &Path) -> CliResult<Vec<Job>> {
-    let text = std::fs::read_to_string(path).map_err(|e| match e.kind() {
-        std::io::ErrorKind::NotFound => format!("{}: no such file", path.display()),
-        _ => format!("{}: cannot read: {e}", path.display()),
-    })?;
+    let text = String::from_utf8(crate::cli::files::read_file(path)?)
+        .map_err(|_| format!("{}: not UTF-8 text", path.display()))?;
     let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
     let raw = match ext {
         "jsonl" | "json" | "ndjson" => json_lines(&text, path)?,
@@ -183,7 +181,7 @@ pub fn read(path: &Path) -> CliResult<Vec<Job>> {
     if raw.is_empty() {
         return Err(format!("{}: no jobs", path.display()).into());
     }
-    let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    let base = base_of(path);
     let mut jobs = Vec::with_capacity(raw.len());
     let mut names: HashMap<String, String> = HashMap::new();
     let mut folders: HashMap<String, String> = HashMap::new();

@@ -106,7 +106,7 @@ fn run_batch(a: RunArgs) -> CliResult {
             None => (Shard::ALL, "all of the manifest"),
         },
     };
-    prepare(&out, &jobs, a.force)?;
+    let batch = prepare(&out, &jobs, a.force)?;
 
     // What this shard runs: every job of it, less those finished before (checked before any
     // job runs, so that a conflict is found at once, not hours in).
@@ -221,7 +221,6 @@ fn run_batch(a: RunArgs) -> CliResult {
     }
     pb.finish_and_clear();
 
-    let batch = Batch { jobs: jobs.clone() };
     let (counts, missing) = collect::write_summary(&out, &batch, None, true)?;
     let results = results.into_inner().unwrap_or_default();
     let failed: Vec<&Record> = results
@@ -294,7 +293,7 @@ fn run_batch(a: RunArgs) -> CliResult {
 /// Makes DIR the folder of this manifest's batch: a new or empty folder, or one that already
 /// holds this very job list (another shard's, or an earlier run's); another manifest's only
 /// with `force`.
-fn prepare(out: &Path, jobs: &[Job], force: bool) -> CliResult {
+fn prepare(out: &Path, jobs: &[Job], force: bool) -> CliResult<Batch> {
     if out.exists() && !out.is_dir() {
         return Err(format!("{} exists and is not a folder", out.display()).into());
     }
@@ -302,7 +301,7 @@ fn prepare(out: &Path, jobs: &[Job], force: bool) -> CliResult {
         jobs: jobs.to_vec(),
     };
     match collect::read_batch(out)? {
-        Some(old) if old == batch => return Ok(()),
+        Some(old) if old == batch => return Ok(batch),
         Some(_) if !force => {
             return Err(format!(
                 "{} holds a batch of another manifest (its {BATCH} lists other jobs); pass \
@@ -329,7 +328,8 @@ fn prepare(out: &Path, jobs: &[Job], force: bool) -> CliResult {
     let bytes = serde_json::to_vec(&batch).map_err(|e| e.to_string())?;
     let p = out.join(BATCH);
     fsutil::write_atomic(&p, &bytes, Overwrite::Replace)
-        .map_err(|e| format!("{}: cannot write: {e}", p.display()).into())
+        .map_err(|e| format!("{}: cannot write: {e}", p.display()))?;
+    Ok(batch)
 }
 
 /// The solvers' makers: the CPU twin, the adapter the layer picks, or one per adapter found.
