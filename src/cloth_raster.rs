@@ -245,7 +245,7 @@ fn march(c: &GpuCollider, view: &View, dir: DVec3) -> Option<(f64, Color)> {
     let eps = radius.max(1e-6) * 1e-4;
     for _ in 0..128 {
         let p = (view.eye + dir * t).as_vec3();
-        let (sd, n) = cloth::geometry::collider_sdf(c, p);
+        let (sd, n) = cloth::geometry::collider_sdf(c, &[], p);
         let sd = sd as f64;
         if sd < eps {
             let n = n.as_dvec3();

@@ -562,3 +562,90 @@ fn a_sweep_run_equal_to_the_reference_has_zero_error() {
     assert!(rms[0] > 1e-6, "{csv}");
     assert_eq!(rms[1], 0.0, "{csv}");
 }
+
+#[test]
+fn a_scene_with_a_mesh_collider_bakes_it_once_and_names_bad_meshes() {
+    let d = TempDir::new("mesh-collider");
+    // An OBJ next to the scene, named relative to it: a 0.6 m box the cloth falls onto.
+    let m = mesh::shapes::cuboid([0.3, 0.2, 0.3]);
+    let mut obj = String::new();
+    for v in &m.positions {
+        obj += &format!("v {} {} {}\n", v[0], v[1], v[2]);
+    }
+    for t in &m.triangles {
+        obj += &format!("f {} {} {}\n", t[0] + 1, t[1] + 1, t[2] + 1);
+    }
+    std::fs::write(d.path("block.obj"), obj).unwrap();
+    let scene = "[cloth]\nwidth = 8\nheight = 8\nspacing = 0.1\norigin = [0.0, 0.3, 0.0]\n\
+                 [[colliders]]\nshape = \"mesh\"\nmesh = \"block.obj\"\nresolution = 16\n\
+                 sign = \"pseudonormal\"\n";
+    std::fs::write(d.path("scene.toml"), scene).unwrap();
+    let cache = d.path("cache");
+    let env = [("GPGPU_CACHE_DIR", p(&cache))];
+    let scene_file = d.path("scene.toml");
+    let run = |out: &str| {
+        let out = d.path(out);
+        let args = [
+            "cloth",
+            p(&scene_file),
+            "--frames",
+            "12",
+            "--cpu",
+            "--out",
+            p(&out),
+        ];
+        ok(&common::cli::gpgpu_env(&args, &env))
+    };
+    let first = run("a");
+    assert!(
+        first.contains("collider 0") && first.contains("block.obj"),
+        "{first}"
+    );
+    let cached: Vec<_> = std::fs::read_dir(cache.join("sdf")).unwrap().collect();
+    assert_eq!(cached.len(), 1, "one field in the cache");
+    // The second run reads the cached field: the same frames, byte for byte.
+    run("b");
+    assert_eq!(
+        std::fs::read(d.path("a/stats.csv")).unwrap(),
+        std::fs::read(d.path("b/stats.csv")).unwrap()
+    );
+    // The block holds the cloth up: what lies over its top (y = 0.2) rests on it.
+    let last = std::fs::read_to_string(d.path("a/frame_00012.obj")).unwrap();
+    let mut over = 0;
+    for l in last.lines().filter(|l| l.starts_with("v ")) {
+        let v: Vec<f64> = l[2..]
+            .split_whitespace()
+            .map(|x| x.parse().unwrap())
+            .collect();
+        if v[0].abs() < 0.2 && v[2].abs() < 0.2 {
+            over += 1;
+            assert!(
+                v[1] > 0.2 && v[1] < 0.23,
+                "a particle over the block at y = {}",
+                v[1]
+            );
+        }
+    }
+    assert!(over >= 9, "{over} particles over the block");
+    // A mesh file that is not there, and one that is empty, are named with their collider.
+    let bad = scene.replace("block.obj", "nothere.obj");
+    std::fs::write(d.path("bad.toml"), bad).unwrap();
+    let (bad_file, c) = (d.path("bad.toml"), d.path("c"));
+    let bad_run = [
+        "cloth",
+        p(&bad_file),
+        "--frames",
+        "1",
+        "--cpu",
+        "--out",
+        p(&c),
+    ];
+    let o = common::cli::gpgpu_env(&bad_run, &env);
+    fails_with(&o, &["collider 0", "nothere.obj", "cannot read"]);
+    std::fs::write(d.path("empty.obj"), "").unwrap();
+    std::fs::write(d.path("bad.toml"), scene.replace("block.obj", "empty.obj")).unwrap();
+    let o = common::cli::gpgpu_env(&bad_run, &env);
+    fails_with(&o, &["collider 0", "empty.obj"]);
+    let left = std::fs::read_dir(&c).map_or(0, |d| d.count());
+    assert_eq!(left, 0, "a failed run writes nothing");
+}

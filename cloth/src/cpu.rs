@@ -302,6 +302,7 @@ impl CpuSolver {
             kernels::tethers_and_collisions(
                 p,
                 &inp.colliders,
+                &c.volume_data,
                 &c.tether_anchor,
                 &c.tether_length,
                 &c.prev,

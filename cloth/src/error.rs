@@ -45,6 +45,16 @@ pub enum Error {
     #[error("invalid argument: {0}")]
     InvalidArgument(String),
 
+    /// A mesh collider's mesh or field could not be read or baked.
+    #[error("collider {index} ({file}): {message}")]
+    Collider {
+        /// Its index in the scene's `colliders`.
+        index: usize,
+        /// The mesh or field it names.
+        file: String,
+        message: String,
+    },
+
     #[error("I/O error on {}: {source}", path.display())]
     Io {
         path: PathBuf,

@@ -31,9 +31,10 @@ pub(crate) fn neighbour(x: usize, y: usize, d: usize, w: usize, h: usize) -> Opt
     }
 }
 
-/// Signed distance from `x` to a collider's surface and the outward unit normal there.
+/// Signed distance from `x` to a collider's surface and the outward unit normal there; a mesh
+/// collider samples its field in `volumes` (the cloth's volume data).
 #[inline]
-pub fn collider_sdf(c: &GpuCollider, x: Vec3) -> (f32, Vec3) {
+pub fn collider_sdf(c: &GpuCollider, volumes: &[f32], x: Vec3) -> (f32, Vec3) {
     match c.kind {
         collider_kind::SPHERE => round_sdf(x - v3(c.center), c.radius),
         collider_kind::CAPSULE => {
@@ -60,8 +61,34 @@ pub fn collider_sdf(c: &GpuCollider, x: Vec3) -> (f32, Vec3) {
             let (sd, nl) = box_sdf(Vec3::new(r0.dot(q), r1.dot(q), r2.dot(q)), v3(c.axis));
             (sd, r0 * nl.x + r1 * nl.y + r2 * nl.z)
         }
+        collider_kind::MESH => {
+            let (r0, r1, r2) = (v3(c.rot[0]), v3(c.rot[1]), v3(c.rot[2]));
+            let q = x - v3(c.center);
+            let (sd, nb) =
+                crate::volume::sample(c, volumes, Vec3::new(r0.dot(q), r1.dot(q), r2.dot(q)));
+            (sd - c.radius, r0 * nb.x + r1 * nb.y + r2 * nb.z)
+        }
         _ => (f32::INFINITY, Vec3::Y),
     }
+}
+
+/// How far the collider's surface at `x` moved over the substep: a turning body (oriented box,
+/// mesh) moves each point differently (the body point at `x` now was at `R0^T R1 (x - c1) +
+/// c0`), the others by their `delta`.
+#[inline]
+pub fn collider_motion(c: &GpuCollider, x: Vec3) -> Vec3 {
+    if !matches!(c.kind, collider_kind::ORIENTED_BOX | collider_kind::MESH) {
+        return v3(c.delta);
+    }
+    let q = x - v3(c.center);
+    let b = Vec3::new(
+        v3(c.rot[0]).dot(q),
+        v3(c.rot[1]).dot(q),
+        v3(c.rot[2]).dot(q),
+    );
+    let c0 = Vec3::new(c.prev_rot[0][3], c.prev_rot[1][3], c.prev_rot[2][3]);
+    let was = v3(c.prev_rot[0]) * b.x + v3(c.prev_rot[1]) * b.y + v3(c.prev_rot[2]) * b.z + c0;
+    x - was
 }
 
 #[inline]

@@ -177,7 +177,7 @@ pub fn measure(cloth: &Cloth, links: &Links, colliders: &[GpuCollider], h: f64) 
                 a.ke += 0.5 * v2 / wi as f64;
                 a.speed = a.speed.max(v2.sqrt() as f32);
                 for c in colliders {
-                    let (sd, _) = collider_sdf(c, xi);
+                    let (sd, _) = collider_sdf(c, cloth.volume_data(), xi);
                     a.pen = a.pen.max(-sd);
                 }
             }

@@ -6,9 +6,12 @@
 //! offset scaled by the spacing of each axis ([`rest_length`]), and both ends hold the bit (the
 //! mask is kept symmetric).
 
+use std::sync::Arc;
+
 use crate::error::{Error, Result};
 use crate::scene::{self, Keyframe, PinSelect, Plane, Scene, ShapeKind, SolverMethod};
 use crate::topology::{self, Links};
+use crate::volume::Volume;
 
 /// Directions per particle.
 pub const DIRS: usize = 12;
@@ -78,6 +81,8 @@ pub mod collider_kind {
     pub const PLANE: u32 = 2;
     pub const BOX: u32 = 3;
     pub const ORIENTED_BOX: u32 = 4;
+    /// A signed distance field ([`crate::volume`]).
+    pub const MESH: u32 = 5;
 }
 
 gpgpu_core::host_struct! {
@@ -124,24 +129,31 @@ gpgpu_core::host_struct! {
 }
 
 gpgpu_core::host_struct! {
-    /// A collider at one substep, in local coordinates (112 bytes, WGSL-aligned): the twin of
+    /// A collider at one substep, in local coordinates (192 bytes, WGSL-aligned): the twin of
     /// types.wgsl's `Collider`.
     #[derive(Debug, Default, PartialEq)]
     pub struct GpuCollider {
         /// [`collider_kind`].
         pub kind: u32,
         pub friction: f32,
-        /// Sphere and capsule radius.
+        /// Sphere and capsule radius; a mesh's margin.
         pub radius: f32,
         pub _pad: u32,
-        /// Sphere/box centre, capsule end `a`, a point on the plane.
+        /// Sphere/box centre, capsule end `a`, a point on the plane, a mesh's origin.
         pub center: [f32; 4],
-        /// Capsule end `b`, plane normal (unit), box half extents.
+        /// Capsule end `b`, plane normal (unit), box half extents, a mesh field's `lo`.
         pub axis: [f32; 4],
-        /// Oriented box: rows of the world-to-box rotation (identity otherwise).
+        /// Oriented box and mesh: rows of the world-to-body rotation (identity otherwise).
         pub rot: [[f32; 4]; 3],
         /// Displacement of the collider over this substep (friction acts on the relative motion).
         pub delta: [f32; 4],
+        /// Oriented box and mesh: `rot` at the substep's start, with the centre then in the
+        /// rows' w: a turning body's surface moves differently at every point.
+        pub prev_rot: [[f32; 4]; 3],
+        /// Mesh: 1 / voxel size per axis.
+        pub grid: [f32; 4],
+        /// Mesh: voxels per axis, and in w the index of its first value in the volume data.
+        pub dims: [u32; 4],
     }
 }
 
@@ -175,6 +187,12 @@ pub(crate) struct HostCollider {
     pub axis: [f32; 3],
     pub rot: [[f32; 4]; 3],
     pub path: Vec<Keyframe>,
+    /// Oriented box and mesh: the turning axis (unit) and the angle at rest, degrees; the
+    /// path's keyframe angles add to it.
+    pub turn_axis: [f64; 3],
+    pub angle: f64,
+    /// Mesh: its field and where its values start in [`Cloth::volume_data`].
+    pub volume: Option<(Arc<Volume>, u32)>,
 }
 
 #[derive(Clone, Debug)]
@@ -230,6 +248,9 @@ pub struct Cloth {
     pub(crate) scene: Scene,
     pub(crate) pins: Vec<PinGroup>,
     pub(crate) colliders: Vec<HostCollider>,
+    /// The mesh colliders' fields one after another (one zero where there are none: a binding
+    /// is never empty).
+    pub(crate) volume_data: Arc<Vec<f32>>,
     pub(crate) wind: Option<Wind>,
     pub(crate) flags: u32,
 }
@@ -311,7 +332,26 @@ impl Cloth {
             });
         }
 
-        let colliders = scene.colliders.iter().map(host_collider).collect();
+        let mut colliders: Vec<HostCollider> = scene.colliders.iter().map(host_collider).collect();
+        let mut volume_data = Vec::new();
+        for (i, c) in scene.colliders.iter().enumerate() {
+            if c.shape == ShapeKind::Mesh {
+                let v = crate::volume::resolve(c, i, crate::volume::source::reach(scene, c), None)?;
+                let offset = u32::try_from(volume_data.len())
+                    .ok()
+                    .filter(|&o| (o as usize) + v.len() <= u32::MAX as usize / 2)
+                    .ok_or_else(|| Error::Collider {
+                        index: i,
+                        file: v.label.clone(),
+                        message: "the scene's fields together have too many voxels".into(),
+                    })?;
+                volume_data.extend_from_slice(&v.values);
+                colliders[i].volume = Some((v, offset));
+            }
+        }
+        if volume_data.is_empty() {
+            volume_data.push(0.0);
+        }
 
         let wind = scene.wind.as_ref().map(|ws| Wind {
             velocity: ws.velocity,
@@ -408,6 +448,7 @@ impl Cloth {
             scene: scene.clone(),
             pins,
             colliders,
+            volume_data: Arc::new(volume_data),
             wind,
             flags,
         };
@@ -676,8 +717,9 @@ impl Cloth {
         self.colliders
             .iter()
             .map(|c| {
+                let t0 = (t - h).max(0.0);
                 let off = scene::path_offset(&c.path, t);
-                let before = scene::path_offset(&c.path, (t - h).max(0.0));
+                let before = scene::path_offset(&c.path, t0);
                 let delta = [
                     (off[0] - before[0]) as f32,
                     (off[1] - before[1]) as f32,
@@ -688,17 +730,48 @@ impl Cloth {
                     collider_kind::CAPSULE => local(c.b, off),
                     _ => [c.axis[0], c.axis[1], c.axis[2], 0.0],
                 };
-                GpuCollider {
+                let center = local(c.center, off);
+                let mut g = GpuCollider {
                     kind: c.kind,
                     friction: c.friction,
                     radius: c.radius,
                     _pad: 0,
-                    center: local(c.center, off),
+                    center,
                     axis,
                     rot: c.rot,
                     delta,
+                    prev_rot: c.rot,
+                    ..GpuCollider::default()
+                };
+                if matches!(c.kind, collider_kind::ORIENTED_BOX | collider_kind::MESH) {
+                    let rot_at = |t: f64| {
+                        world_to_body(c.turn_axis, c.angle + scene::path_angle(&c.path, t))
+                    };
+                    g.rot = rot_at(t);
+                    g.prev_rot = rot_at(t0);
+                    let c0 = local(c.center, before);
+                    for (row, c) in g.prev_rot.iter_mut().zip(c0) {
+                        row[3] = c;
+                    }
                 }
+                if let Some((v, offset)) = &c.volume {
+                    (g.axis, g.grid, g.dims) = v.header(*offset);
+                }
+                g
             })
+            .collect()
+    }
+
+    /// The mesh colliders' fields, one after another, as [`GpuCollider::dims`] index them.
+    pub fn volume_data(&self) -> &[f32] {
+        &self.volume_data
+    }
+
+    /// Every collider's field (`Some` for the mesh colliders), in the scene's order.
+    pub fn collider_volumes(&self) -> Vec<Option<Arc<Volume>>> {
+        self.colliders
+            .iter()
+            .map(|c| c.volume.as_ref().map(|(v, _)| v.clone()))
             .collect()
     }
 
@@ -865,25 +938,24 @@ fn host_collider(c: &scene::ColliderSpec) -> HostCollider {
             [0.0; 3],
             c.half_extents.unwrap_or([0.5; 3]),
         ),
-        ShapeKind::OrientedBox => {
-            let ax = norm(c.axis.unwrap_or([0.0, 1.0, 0.0]));
-            let ang = c.angle.unwrap_or(0.0).to_radians();
-            // Box-to-world rotation R (Rodrigues); the shader wants world-to-box, R^T, whose
-            // rows are R's columns.
-            let q = glam::Quat::from_axis_angle(glam::Vec3::from(ax), ang);
-            let m = glam::Mat3::from_quat(q);
-            for (r, row) in rot.iter_mut().enumerate() {
-                let col = m.col(r);
-                *row = [col.x, col.y, col.z, 0.0];
-            }
-            (
-                collider_kind::ORIENTED_BOX,
-                c.center.unwrap_or_default(),
-                [0.0; 3],
-                c.half_extents.unwrap_or([0.5; 3]),
-            )
-        }
+        ShapeKind::OrientedBox => (
+            collider_kind::ORIENTED_BOX,
+            c.center.unwrap_or_default(),
+            [0.0; 3],
+            c.half_extents.unwrap_or([0.5; 3]),
+        ),
+        ShapeKind::Mesh => (
+            collider_kind::MESH,
+            c.center.unwrap_or_default(),
+            [0.0; 3],
+            [0.0; 3],
+        ),
     };
+    let turn_axis = norm(c.axis.unwrap_or([0.0, 1.0, 0.0])).map(|v| v as f64);
+    let angle = c.angle.unwrap_or(0.0) as f64;
+    if matches!(c.shape, ShapeKind::OrientedBox | ShapeKind::Mesh) {
+        rot = world_to_body(turn_axis, angle);
+    }
     HostCollider {
         kind,
         friction: c.friction,
@@ -893,7 +965,21 @@ fn host_collider(c: &scene::ColliderSpec) -> HostCollider {
         axis,
         rot,
         path: c.path.clone(),
+        turn_axis,
+        angle,
+        volume: None,
     }
+}
+
+/// Rows of the world-to-body rotation of a body turned by `degrees` about `axis` (unit), made
+/// in f64: the body-to-world rotation's columns.
+fn world_to_body(axis: [f64; 3], degrees: f64) -> [[f32; 4]; 3] {
+    let q = glam::DQuat::from_axis_angle(glam::DVec3::from(axis), degrees.to_radians());
+    let m = glam::DMat3::from_quat(q);
+    [0, 1, 2].map(|r| {
+        let col = m.col(r);
+        [col.x as f32, col.y as f32, col.z as f32, 0.0]
+    })
 }
 
 /// Exact nearest seed by straight-line rest distance (Felzenszwalb-Huttenlocher separable

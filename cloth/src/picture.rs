@@ -11,8 +11,11 @@ use gpgpu_core::{Gpu, Result};
 use mesh::shapes;
 use raster::{Camera, Drawable, Light, Material, Scene, ShadowOptions, View};
 
+use std::sync::Arc;
+
 use crate::export::Mesh;
 use crate::model::{Cloth, GpuCollider, collider_kind};
+use crate::volume::Volume;
 
 /// Linear albedo of the cloth's front faces (counter-clockwise seen from the grid's normal).
 pub const CLOTH_FRONT: [f32; 3] = [0.70, 0.10, 0.05];
@@ -101,18 +104,33 @@ fn capsule(a: Vec3, b: Vec3, radius: f32) -> mesh::Mesh {
 /// A plane: a point on it and its normal.
 pub type Plane = (Vec3, Vec3);
 
-/// The colliders as meshes, and a plane (the first one) as a floor `half` wide around the point
-/// of it nearest `center`, which the scene's shadows are fitted to.
+/// A turning body's body-to-world transform: `rot`'s rows take world to body axes, so the
+/// matrix with them as its columns (the transpose) takes body to world.
+fn body_to_world(c: &GpuCollider) -> Mat4 {
+    let r = Mat4::from_cols(
+        v3(c.rot[0]).extend(0.0),
+        v3(c.rot[1]).extend(0.0),
+        v3(c.rot[2]).extend(0.0),
+        glam::Vec4::W,
+    );
+    Mat4::from_translation(v3(c.center)) * r
+}
+
+/// The colliders as meshes (a mesh collider's field by the mesh it was baked from, from
+/// `volumes`, [`Cloth::collider_volumes`]; one read from a file is not drawn), and a plane (the
+/// first one) as a floor `half` wide around the point of it nearest `center`, which the
+/// scene's shadows are fitted to.
 pub fn colliders(
     gpu: &Gpu,
     colliders: &[GpuCollider],
+    volumes: &[Option<Arc<Volume>>],
     center: Vec3,
     half: f32,
 ) -> Result<(Vec<Drawable>, Option<Plane>)> {
     let mut draws = Vec::new();
     let mut plane = None;
     let solid = |m: &mesh::Mesh| Drawable::from_mesh(gpu, m, Material::plain(COLLIDER));
-    for c in colliders {
+    for (k, c) in colliders.iter().enumerate() {
         let (center_c, axis) = (v3(c.center), v3(c.axis));
         match c.kind {
             collider_kind::PLANE if plane.is_none() => {
@@ -136,31 +154,34 @@ pub fn colliders(
                 draws.push(d);
                 plane = Some((q, n));
             }
-            collider_kind::SPHERE => draws.push(solid(
-                &shapes::icosphere(c.radius, 4).transformed(Mat4::from_translation(center_c)),
-            )?),
-            collider_kind::CAPSULE => draws.push(solid(&capsule(center_c, axis, c.radius))?),
-            collider_kind::BOX => draws.push(solid(
-                &shapes::cuboid(axis.to_array()).transformed(Mat4::from_translation(center_c)),
-            )?),
-            collider_kind::ORIENTED_BOX => {
-                // rot's rows take world to box axes: its transpose takes box to world.
-                let r = Mat4::from_cols(
-                    v3(c.rot[0]).extend(0.0),
-                    v3(c.rot[1]).extend(0.0),
-                    v3(c.rot[2]).extend(0.0),
-                    glam::Vec4::W,
-                )
-                .transpose();
-                draws.push(solid(
-                    &shapes::cuboid(axis.to_array())
-                        .transformed(Mat4::from_translation(center_c) * r),
-                )?)
+            _ => {
+                if let Some(m) = collider_mesh(c, volumes.get(k).and_then(|v| v.as_deref())) {
+                    draws.push(solid(&m)?);
+                }
             }
-            _ => {}
         }
     }
     Ok((draws, plane))
+}
+
+/// A collider's surface as a mesh in the local frame, as the pictures draw it: `None` for a
+/// plane (the floor) and for a mesh collider whose field has no mesh (one read from a file).
+pub fn collider_mesh(c: &GpuCollider, volume: Option<&Volume>) -> Option<mesh::Mesh> {
+    let (center, axis) = (v3(c.center), v3(c.axis));
+    Some(match c.kind {
+        collider_kind::SPHERE => {
+            shapes::icosphere(c.radius, 4).transformed(Mat4::from_translation(center))
+        }
+        collider_kind::CAPSULE => capsule(center, axis, c.radius),
+        collider_kind::BOX => {
+            shapes::cuboid(axis.to_array()).transformed(Mat4::from_translation(center))
+        }
+        collider_kind::ORIENTED_BOX => {
+            shapes::cuboid(axis.to_array()).transformed(body_to_world(c))
+        }
+        collider_kind::MESH => volume?.mesh.as_ref()?.transformed(body_to_world(c)),
+        _ => return None,
+    })
 }
 
 /// Round to 1, 2 or 5 times a power of ten (the floor's checker size).
@@ -181,11 +202,12 @@ pub fn scene(
     gpu: &Gpu,
     cloth: Drawable,
     collider_list: &[GpuCollider],
+    volumes: &[Option<Arc<Volume>>],
     (lo, hi): (Vec3, Vec3),
 ) -> Result<Scene> {
     let center = (lo + hi) * 0.5;
     let half = ((hi - lo).length() * 1.5).max(1e-3);
-    let (mut draws, plane) = colliders(gpu, collider_list, center, half)?;
+    let (mut draws, plane) = colliders(gpu, collider_list, volumes, center, half)?;
     draws.insert(0, cloth);
     Ok(Scene {
         draws,
@@ -235,25 +257,57 @@ pub fn state_bounds(cloth: &Cloth, t: f64) -> (Vec3, Vec3) {
     for i in cloth.particles() {
         add(v3(cloth.pos[i]));
     }
-    for c in cloth.colliders_at(t, cloth.substep_len()) {
-        let (center, r) = (v3(c.center), Vec3::splat(c.radius));
-        let reach = match c.kind {
-            collider_kind::SPHERE => r,
-            collider_kind::CAPSULE => {
-                add(v3(c.axis) - r);
-                add(v3(c.axis) + r);
-                r
-            }
-            collider_kind::BOX => v3(c.axis),
-            collider_kind::ORIENTED_BOX => Vec3::splat(v3(c.axis).length()),
-            _ => continue,
-        };
-        add(center - reach);
-        add(center + reach);
+    let volumes = cloth.collider_volumes();
+    for (c, v) in cloth
+        .colliders_at(t, cloth.substep_len())
+        .iter()
+        .zip(&volumes)
+    {
+        if let Some((a, b)) = collider_box(c, v.as_deref()) {
+            add(a);
+            add(b);
+        }
     }
     if lo.is_finite() && hi.is_finite() {
         (lo, hi)
     } else {
         (Vec3::splat(-1.0), Vec3::splat(1.0))
     }
+}
+
+/// The local box a collider takes up (`None` for a plane, and for a mesh collider whose field
+/// `volume` is not given).
+pub fn collider_box(c: &GpuCollider, volume: Option<&Volume>) -> Option<(Vec3, Vec3)> {
+    let (center, axis, r) = (v3(c.center), v3(c.axis), Vec3::splat(c.radius));
+    Some(match c.kind {
+        collider_kind::SPHERE => (center - r, center + r),
+        collider_kind::CAPSULE => (center.min(axis) - r, center.max(axis) + r),
+        collider_kind::BOX => (center - axis, center + axis),
+        collider_kind::ORIENTED_BOX => (
+            center - Vec3::splat(axis.length()),
+            center + Vec3::splat(axis.length()),
+        ),
+        collider_kind::MESH => {
+            let v = volume?;
+            let (a, b) = match v.mesh.as_ref().and_then(|m| m.bounds()) {
+                Some((a, b)) => (Vec3::from(a), Vec3::from(b)),
+                None => {
+                    let lo = Vec3::from(v.lo);
+                    let n = Vec3::new(v.dims[0] as f32, v.dims[1] as f32, v.dims[2] as f32);
+                    (lo, lo + Vec3::from(v.voxel) * n)
+                }
+            };
+            let m = body_to_world(c);
+            let (mut lo, mut hi) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
+            for k in 0..8 {
+                let corner =
+                    Vec3::select(glam::BVec3::new(k & 1 != 0, k & 2 != 0, k & 4 != 0), b, a);
+                let w = m.transform_point3(corner);
+                lo = lo.min(w);
+                hi = hi.max(w);
+            }
+            (lo - r, hi + r)
+        }
+        _ => return None,
+    })
 }

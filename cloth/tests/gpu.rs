@@ -135,10 +135,12 @@ fn a_tearing_sheet_is_refused_and_a_tearing_rope_matches() {
         cloth::scene::Keyframe {
             t: 0.0,
             offset: [0.0; 3],
+            angle: None,
         },
         cloth::scene::Keyframe {
             t: 0.05,
             offset: [0.0, 0.5, 0.0],
+            angle: None,
         },
     ];
     rope.tearing = Some(cloth::scene::TearingSpec { threshold: 0.05 });

@@ -39,6 +39,13 @@ fn collider(shape: ShapeKind) -> ColliderSpec {
         half_extents: None,
         axis: None,
         angle: None,
+        mesh: None,
+        sdf: None,
+        bounds: None,
+        scale: None,
+        margin: None,
+        resolution: None,
+        sign: None,
         friction: 0.5,
         path: vec![],
     }
@@ -395,10 +402,12 @@ fn hanging_rope_matches_the_catenary() {
                 Keyframe {
                     t: 0.0,
                     offset: [0.0; 3],
+                    angle: None,
                 },
                 Keyframe {
                     t: 0.5,
                     offset: [dir * inward, 0.0, 0.0],
+                    angle: None,
                 },
             ],
             ..pin(PinSelect::List)
@@ -585,10 +594,12 @@ fn moving_collider_pushes_the_cloth() {
         Keyframe {
             t: 0.5,
             offset: [0.0; 3],
+            angle: None,
         },
         Keyframe {
             t: 1.5,
             offset: [0.0, 0.3, 0.0],
+            angle: None,
         },
     ];
     scene.colliders = vec![floor, lift];
@@ -612,10 +623,12 @@ fn moving_pin_and_release() {
             Keyframe {
                 t: 0.0,
                 offset: [0.0; 3],
+                angle: None,
             },
             Keyframe {
                 t: 0.25,
                 offset: [0.0, 0.0, 0.5],
+                angle: None,
             },
         ],
         ..pin(PinSelect::TopRow)
@@ -730,10 +743,12 @@ fn sleeping_stops_stepping_and_a_moving_collider_wakes_it() {
         Keyframe {
             t: 8.0,
             offset: [0.0; 3],
+            angle: None,
         },
         Keyframe {
             t: 9.0,
             offset: [0.0, 0.0, 1.0],
+            angle: None,
         },
     ];
     scene.colliders.push(ball);

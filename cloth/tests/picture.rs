@@ -28,9 +28,16 @@ fn the_solvers_buffer_draws_as_its_mesh_does_and_the_cloth_shades_the_floor() {
     let r = Renderer::new(gpu).unwrap();
 
     let from_mesh = picture::cloth_from_mesh(gpu, &mesh, cloth.origin).unwrap();
-    let a = picture::scene(gpu, from_mesh, &colliders, bounds).unwrap();
+    let a = picture::scene(
+        gpu,
+        from_mesh,
+        &colliders,
+        &cloth.collider_volumes(),
+        bounds,
+    )
+    .unwrap();
     let from_gpu = picture::cloth_from_solver(&solver, &mesh.triangles, bounds).unwrap();
-    let b = picture::scene(gpu, from_gpu, &colliders, bounds).unwrap();
+    let b = picture::scene(gpu, from_gpu, &colliders, &cloth.collider_volumes(), bounds).unwrap();
     let (va, bufs) = r.visibility_buffers(&a, &view).unwrap();
     let vb = r.visibility(&b, &view).unwrap();
     let e = metrics::compare(&va, &vb).unwrap();

@@ -24,6 +24,45 @@ pub fn drape(n: u32, substeps: u32) -> BoxResult<Scene> {
     Ok(s)
 }
 
+/// `drape` with its sphere given as a mesh collider: the built-in sphere mesh (the same centre
+/// and radius), baked at `resolution` voxels a side.
+pub fn drape_mesh(n: u32, substeps: u32, resolution: u32) -> BoxResult<Scene> {
+    let mut s = drape(n, substeps)?;
+    let c = s
+        .colliders
+        .iter_mut()
+        .find(|c| c.shape == cloth::scene::ShapeKind::Sphere)
+        .ok_or("drape has no sphere collider")?;
+    c.shape = cloth::scene::ShapeKind::Mesh;
+    c.radius = None;
+    c.mesh = Some("builtin:sphere".into());
+    c.resolution = Some(resolution);
+    c.sign = Some(cloth::scene::SdfSign::Pseudonormal);
+    s.validate()?;
+    Ok(s)
+}
+
+/// The most a particle lies inside the exact sphere of `drape` (centre, radius) past the
+/// contact thickness, m: what the mesh collider's facets and voxels cost against it.
+fn sphere_penetration(scene: &Scene, positions: &[[f64; 3]]) -> f64 {
+    let Some(c) = scene
+        .colliders
+        .iter()
+        .find(|c| c.shape == cloth::scene::ShapeKind::Sphere)
+    else {
+        return f64::NAN;
+    };
+    let (o, r) = (c.center.unwrap_or_default(), c.radius.unwrap_or(0.0) as f64);
+    let t = scene.collision.thickness as f64;
+    positions
+        .iter()
+        .map(|p| {
+            let d = ((p[0] - o[0]).powi(2) + (p[1] - o[1]).powi(2) + (p[2] - o[2]).powi(2)).sqrt();
+            (r + t - d).max(0.0)
+        })
+        .fold(0.0, f64::max)
+}
+
 /// The self-collision scene: `layers` (4 sheets) at `n` x `n` a sheet, 10 substeps, with
 /// self-collision on or off.
 pub fn layers(n: u32, self_collision: bool) -> BoxResult<Scene> {
@@ -191,6 +230,29 @@ pub fn rows(gpu: &Gpu, s: &Settings, pb: &ProgressBar) -> BoxResult<Vec<Row>> {
         r.gpu_wall = Some(gw);
         r.error = Some(strain as f64);
         r.error_kind = "max strain (CPU)".into();
+        rows.push(r);
+        // The same step with the sphere as a mesh collider (a baked field, sampled
+        // trilinearly): its cost against the analytic sphere's, and how deep its particles
+        // lie inside the exact sphere.
+        let mesh_scene = drape_mesh(n, 30, 64)?;
+        let _field = cloth::volume::prepare(&mesh_scene, Some(gpu))?;
+        let mut gm = GpuSolver::new(gpu, &mesh_scene)?;
+        gm.step_frames(frames, &mut m)?;
+        let (mt, mw) = gpu_frame_time(gpu, &mut gm, frames, reps)?;
+        let mut r = Row::new(
+            "cloth",
+            &format!("drape {n}x{n} frame, 30x1 Jacobi, sphere as a 64^3 mesh field"),
+            (n * n) as u64,
+        );
+        r.gpu = Some(mt);
+        r.gpu_clock = clock.into();
+        r.gpu_wall = Some(mw);
+        r.error = Some(sphere_penetration(&scene, &gm.sync()?.positions_world()));
+        r.error_kind = "deepest particle inside the exact sphere past the thickness, m".into();
+        r.note = format!(
+            "{:.2}x the analytic sphere's GPU time",
+            mt.median / gt.median.max(1e-12)
+        );
         rows.push(r);
         pb.inc(1);
     }

@@ -129,17 +129,7 @@ pub fn run(a: SdfArgs) -> CliResult {
     files::check_output(&a.out, a.force)?;
     let loaded = mesh::load(&a.mesh)?;
     // Every object of the file is one surface.
-    let mut whole = mesh::Mesh {
-        name: a.mesh.display().to_string(),
-        ..mesh::Mesh::default()
-    };
-    for m in &loaded.meshes {
-        let base = whole.positions.len() as u32;
-        whole.positions.extend(&m.positions);
-        whole
-            .triangles
-            .extend(m.triangles.iter().map(|t| t.map(|v| v + base)));
-    }
+    let whole = loaded.merged(a.mesh.display().to_string());
     let weld = match a.weld {
         Some(t) if t.is_finite() && t >= 0.0 => Weld::Absolute(t),
         Some(t) => {

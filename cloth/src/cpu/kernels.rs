@@ -18,7 +18,7 @@
 use glam::Vec3;
 use rayon::prelude::*;
 
-use crate::geometry::{EPS_LEN, EPS_LEN2, collider_sdf, neighbour, v3};
+use crate::geometry::{EPS_LEN, EPS_LEN2, collider_motion, collider_sdf, neighbour, v3};
 use crate::model::{DIRS, GpuCollider, NONE, PinOffset, SimParams, dir_type, rest_length};
 use crate::topology::{self, Links, NE, NW, SE, SW};
 
@@ -576,15 +576,21 @@ pub fn colored_batch(
 /// pull of a stretched constraint can stay under the friction cap, and a stretched region resting
 /// on a collider then stays stretched.
 #[inline]
-pub fn collide_point(p: &SimParams, colliders: &[GpuCollider], x: Vec3, prev: Vec3) -> Vec3 {
+pub fn collide_point(
+    p: &SimParams,
+    colliders: &[GpuCollider],
+    volumes: &[f32],
+    x: Vec3,
+    prev: Vec3,
+) -> Vec3 {
     let mut x = x;
     for c in colliders {
-        let (sd, n) = collider_sdf(c, x);
+        let (sd, n) = collider_sdf(c, volumes, x);
         if sd < p.thickness {
             let pen = p.thickness - sd;
             x += n * pen;
             if c.friction > 0.0 {
-                let rel = (x - prev) - v3(c.delta);
+                let rel = (x - prev) - collider_motion(c, x);
                 let tan = rel - n * rel.dot(n);
                 let tl = tan.length();
                 if tl > EPS_LEN {
@@ -597,10 +603,13 @@ pub fn collide_point(p: &SimParams, colliders: &[GpuCollider], x: Vec3, prev: Ve
 }
 
 /// Pass "constrain" (per particle, `input -> out`): tethers, then collisions. Tether anchors are
-/// pinned, so reading them from `input` is the same as reading them after this pass.
+/// pinned, so reading them from `input` is the same as reading them after this pass. `volumes`
+/// is the cloth's volume data ([`crate::Cloth::volume_data`]).
+#[allow(clippy::too_many_arguments)]
 pub fn tethers_and_collisions(
     p: &SimParams,
     colliders: &[GpuCollider],
+    volumes: &[f32],
     tether_anchor: &[u32],
     tether_length: &[f32],
     prev: &[[f32; 4]],
@@ -632,7 +641,7 @@ pub fn tethers_and_collisions(
                 }
             }
             if !colliders.is_empty() {
-                xi = collide_point(p, colliders, xi, v3(prev[i]));
+                xi = collide_point(p, colliders, volumes, xi, v3(prev[i]));
             }
             orow[x] = v4(xi, pi[3]);
         }

@@ -92,7 +92,7 @@ impl State {
 /// the dynamic-offset alignment), each holding `window` bytes the kernels read.
 ///
 /// The buffer is bytes, bound untyped: a stride that meets the alignment is not in general a
-/// multiple of the element's size (192-byte `SimParams`, 112-byte colliders), so the buffer is no
+/// multiple of the element's size (192-byte `SimParams` and colliders), so the buffer is no
 /// array of them. The kernel specs name the element types, and the kernels check them against
 /// the WGSL structs when they are created.
 pub(super) struct Slots {
@@ -138,6 +138,8 @@ pub(super) struct Inputs {
     params: Slots,
     colliders: Slots,
     pins: Slots,
+    /// The mesh colliders' fields ([`Cloth::volume_data`]), written once.
+    volumes: Buffer<f32>,
 }
 
 impl Inputs {
@@ -157,6 +159,7 @@ impl Inputs {
             // colliders by `p.collider_count`, the pin groups by the window's `arrayLength`).
             colliders: Slots::new(gpu, up(colliders), align, slots)?,
             pins: Slots::new(gpu, up(pins), align, slots)?,
+            volumes: volume_buffer(gpu, cloth)?,
         })
     }
 
@@ -192,6 +195,21 @@ impl Inputs {
         self.pins.buf.write(0, &pins)?;
         Ok(())
     }
+}
+
+/// The fields in one binding, refused with the numbers where they do not fit the device's.
+fn volume_buffer(gpu: &Gpu, cloth: &Cloth) -> Result<Buffer<f32>> {
+    let data = cloth.volume_data();
+    let bytes = std::mem::size_of_val(data) as u64;
+    let limit = gpu.limits().max_storage_buffer_binding_size;
+    if bytes > limit {
+        return Err(gpgpu_core::Error::invalid(format!(
+            "the mesh colliders' fields hold {} voxels ({bytes} bytes), more than one binding of \
+             this adapter holds ({limit} bytes): lower their resolution",
+            data.len()
+        )));
+    }
+    Buffer::from_slice(gpu, data)
 }
 
 /// What the frame kernels keep: the state saved at a frame's start, the metrics and their ring,
@@ -315,6 +333,7 @@ impl Groups {
                 ("p", b.inputs.params.binding()?),
                 ("colliders", b.inputs.colliders.binding()?),
                 ("pins", b.inputs.pins.binding()?),
+                ("volume_data", b.inputs.volumes.binding()),
             ])?,
             batch: b
                 .dispatch

@@ -42,10 +42,11 @@ gpgpu_core::host_struct! {
 
 /// Per-substep inputs (inputs.wgsl), group 1 of the step and frame modules; each dispatch picks
 /// its substep's slot by dynamic offsets.
-const INPUTS: [BindingSpec<'static>; 3] = [
+const INPUTS: [BindingSpec<'static>; 4] = [
     BindingSpec::uniform::<SimParams>("p"),
     BindingSpec::read::<GpuCollider>("colliders"),
     BindingSpec::read::<PinOffset>("pins"),
+    BindingSpec::read::<f32>("volume_data"),
 ];
 const DYNAMIC: &[&str] = &["p", "colliders", "pins"];
 
@@ -65,6 +66,7 @@ const STEP_BINDINGS: &[BindingSpec<'static>] = &[
     INPUTS[0],
     INPUTS[1],
     INPUTS[2],
+    INPUTS[3],
     BindingSpec::uniform::<BatchParams>("batch"),
 ];
 
@@ -83,6 +85,7 @@ const FRAME_BINDINGS: &[BindingSpec<'static>] = &[
     INPUTS[0],
     INPUTS[1],
     INPUTS[2],
+    INPUTS[3],
 ];
 
 const GATE_BINDINGS: &[BindingSpec<'static>] = &[

@@ -18,6 +18,8 @@ const BUILTINS: &[(&str, &str)] = &[
     ("fold", include_str!("../../scenes/fold.toml")),
     ("layers", include_str!("../../scenes/layers.toml")),
     ("pile", include_str!("../../scenes/pile.toml")),
+    ("knot", include_str!("../../scenes/knot.toml")),
+    ("turntable", include_str!("../../scenes/turntable.toml")),
 ];
 
 impl Scene {
@@ -63,7 +65,18 @@ impl Scene {
             path: path.to_path_buf(),
             source,
         })?;
-        Self::from_toml_named(&src, &path.display().to_string())
+        let mut scene = Self::from_toml_named(&src, &path.display().to_string())?;
+        // A mesh collider's file is named relative to the scene file.
+        if let Some(dir) = path.parent() {
+            for c in &mut scene.colliders {
+                for f in [&mut c.mesh, &mut c.sdf].into_iter().flatten() {
+                    if !f.starts_with(crate::volume::BUILTIN_PREFIX) && Path::new(f).is_relative() {
+                        *f = dir.join(&*f).display().to_string();
+                    }
+                }
+            }
+        }
+        Ok(scene)
     }
 
     /// Parse and validate; `source_name` only labels errors.

@@ -291,6 +291,10 @@ pub struct PinSpec {
 pub struct Keyframe {
     pub t: f64,
     pub offset: [f64; 3],
+    /// Turn about the collider's `axis` at time `t`, degrees, added to its `angle` (mesh and
+    /// oriented-box colliders only); absent: 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub angle: Option<f64>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -336,6 +340,22 @@ pub enum ShapeKind {
     Box,
     /// Oriented box: `center`, `half_extents`, rotation `axis` and `angle` (degrees).
     OrientedBox,
+    /// A triangle mesh (`mesh`: a file or `builtin:NAME`) or a baked signed distance field
+    /// (`sdf`: a `.ktx2` from `gpgpu sdf`, or a `.npy` with its `bounds`), placed at `center`,
+    /// scaled by `scale` and turned by `axis` and `angle`; contact by trilinear sampling of
+    /// the field ([`crate::volume`]).
+    Mesh,
+}
+
+/// How a mesh collider's field gets its sign.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SdfSign {
+    /// Generalised winding number: any mesh, open or with holes.
+    #[default]
+    Winding,
+    /// Angle-weighted pseudonormals: closed, consistently wound meshes only.
+    Pseudonormal,
 }
 
 /// A collider. Which keys are used depends on `shape`; a key the shape does not use is an error.
@@ -361,6 +381,29 @@ pub struct ColliderSpec {
     pub axis: Option<[f32; 3]>,
     #[serde(default)]
     pub angle: Option<f32>,
+    /// Mesh collider: the mesh file (OBJ, glTF/GLB, PLY or STL; relative to the scene file),
+    /// or `builtin:NAME` ([`crate::volume::BUILTIN_MESHES`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mesh: Option<String>,
+    /// Mesh collider: a baked field instead of a mesh (`.ktx2` from `gpgpu sdf`, or `.npy`
+    /// with `bounds`), in the units the mesh had.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sdf: Option<String>,
+    /// The box of a `.npy` field: `x0, y0, z0, x1, y1, z1` in its units.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bounds: Option<[f32; 6]>,
+    /// Mesh collider: uniform scale from mesh units to metres; absent: 1.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scale: Option<f32>,
+    /// Mesh collider: the surface is moved out by this much, metres; absent: 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub margin: Option<f32>,
+    /// Mesh collider: voxels along the mesh's longest side, `8..=512`; absent: 64.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub resolution: Option<u32>,
+    /// Mesh collider: how the baked field gets its sign; absent: winding.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sign: Option<SdfSign>,
     /// Coulomb friction coefficient, `[0, 10]`.
     #[serde(default = "default_friction")]
     pub friction: f32,
@@ -541,6 +584,27 @@ pub(crate) fn path_offset(path: &[Keyframe], t: f64) -> [f64; 3] {
 
 /// Whether the path's offset changes anywhere in `(t0, t1]` (a wake-up reason).
 pub(crate) fn path_moves(path: &[Keyframe], t0: f64, t1: f64) -> bool {
-    path.windows(2)
-        .any(|w| w[0].offset != w[1].offset && w[1].t > t0 && w[0].t < t1)
+    path.windows(2).any(|w| {
+        (w[0].offset != w[1].offset || w[0].angle != w[1].angle) && w[1].t > t0 && w[0].t < t1
+    })
+}
+
+/// The path's turn at time `t`, degrees: its keyframes' `angle`s interpolated linearly as the
+/// offsets are.
+pub(crate) fn path_angle(path: &[Keyframe], t: f64) -> f64 {
+    let a = |k: &Keyframe| k.angle.unwrap_or(0.0);
+    let Some(first) = path.first() else {
+        return 0.0;
+    };
+    if t <= first.t {
+        return a(first);
+    }
+    for w in path.windows(2) {
+        if t <= w[1].t {
+            let span = w[1].t - w[0].t;
+            let s = if span > 0.0 { (t - w[0].t) / span } else { 1.0 };
+            return a(&w[0]) + (a(&w[1]) - a(&w[0])) * s;
+        }
+    }
+    path.last().map_or(0.0, a)
 }

@@ -21,7 +21,16 @@ fn every_builtin_parses_validates_and_round_trips() {
     assert_eq!(
         names,
         [
-            "drape", "hang", "curtain", "flag", "tear", "fold", "layers", "pile"
+            "drape",
+            "hang",
+            "curtain",
+            "flag",
+            "tear",
+            "fold",
+            "layers",
+            "pile",
+            "knot",
+            "turntable"
         ]
     );
     for name in names {
@@ -204,6 +213,7 @@ fn paths_interpolate_and_hold() {
     let k = |t: f64, y: f64| Keyframe {
         t,
         offset: [0.0, y, 0.0],
+        angle: None,
     };
     let path = [k(1.0, 0.0), k(3.0, -2.0), k(3.0, 5.0)];
     assert_eq!(path_offset(&path, 0.0)[1], 0.0);
@@ -258,4 +268,92 @@ fn resize_keeps_the_extent_of_each_axis_and_the_mass() {
 fn spacing_y_is_checked() {
     let (line, key, msg) = scene_err(&format!("{GRID}spacing_y = -1.0\n"));
     assert_eq!((line, key.as_str()), (Some(4), "cloth.spacing_y"), "{msg}");
+}
+
+#[test]
+fn mesh_colliders_are_checked_key_by_key() {
+    let col = |body: &str| format!("{GRID}[[colliders]]\nshape = \"mesh\"\n{body}\n");
+    let (_, key, msg) = scene_err(&col("center = [0.0, 0.0, 0.0]"));
+    assert!(
+        key.ends_with("shape") && msg.contains("`mesh`") && msg.contains("`sdf`"),
+        "{msg}"
+    );
+    let (_, key, msg) = scene_err(&col("mesh = \"a.obj\"\nsdf = \"a.ktx2\""));
+    assert!(
+        key.ends_with("sdf") && msg.contains("one of"),
+        "{key}: {msg}"
+    );
+    let (line, key, msg) = scene_err(&col("sdf = \"f.npy\""));
+    assert!(key.ends_with("sdf") && msg.contains("bounds"), "{msg}");
+    assert!(line.is_some());
+    let (_, key, msg) = scene_err(&col(
+        "mesh = \"a.obj\"\nbounds = [0.0, 0.0, 0.0, 1.0, 1.0, 1.0]",
+    ));
+    assert!(key.ends_with("bounds") && msg.contains(".npy"), "{msg}");
+    let (_, key, msg) = scene_err(&col(
+        "sdf = \"f.npy\"\nbounds = [0.0, 0.0, 0.0, 1.0, -1.0, 1.0]",
+    ));
+    assert!(key.ends_with("bounds") && msg.contains("y range"), "{msg}");
+    let (_, key, msg) = scene_err(&col("sdf = \"f.ktx2\"\nresolution = 64"));
+    assert!(
+        key.ends_with("resolution") && msg.contains("as it is"),
+        "{msg}"
+    );
+    let (_, key, msg) = scene_err(&col("mesh = \"a.obj\"\nresolution = 4"));
+    assert!(
+        key.ends_with("resolution") && msg.contains("8 to 512"),
+        "{msg}"
+    );
+    let (_, key, _) = scene_err(&col("mesh = \"a.obj\"\nscale = -1.0"));
+    assert!(key.ends_with("scale"));
+    let (_, key, _) = scene_err(&col("mesh = \"a.obj\"\nmargin = 2.0"));
+    assert!(key.ends_with("margin"));
+    let (_, key, msg) = scene_err(&col("mesh = \"  \""));
+    assert!(key.ends_with("mesh") && msg.contains("no file"), "{msg}");
+    // Mesh keys on another shape, and a turn where nothing turns.
+    let (_, key, msg) = scene_err(&format!(
+        "{GRID}[[colliders]]\nshape = \"sphere\"\ncenter = [0.0, 0.0, 0.0]\nradius = 1.0\nmesh = \"a.obj\"\n"
+    ));
+    assert!(key.ends_with("mesh") && msg.contains("not used"), "{msg}");
+    let (_, key, msg) = scene_err(&format!(
+        "{GRID}[[colliders]]\nshape = \"sphere\"\ncenter = [0.0, 0.0, 0.0]\nradius = 1.0\n\
+         path = [{{ t = 0.0, offset = [0.0, 0.0, 0.0], angle = 10.0 }}]\n"
+    ));
+    assert!(
+        key.ends_with("angle") && msg.contains("does not turn"),
+        "{key}: {msg}"
+    );
+    let (_, key, msg) = scene_err(&format!(
+        "{GRID}[[pins]]\nselect = \"top_corners\"\n\
+         path = [{{ t = 0.0, offset = [0.0, 0.0, 0.0], angle = 10.0 }}]\n"
+    ));
+    assert!(
+        key.ends_with("angle") && msg.contains("a pin"),
+        "{key}: {msg}"
+    );
+    let (_, key, _) = scene_err(&col(
+        "mesh = \"a.obj\"\npath = [{ t = 0.0, offset = [0.0, 0.0, 0.0], angle = inf }]",
+    ));
+    assert!(key.ends_with("angle"));
+    // A valid one parses without reading the file: the file is the build's to read.
+    Scene::from_toml_str(&col("mesh = \"missing.obj\"\nresolution = 32")).unwrap();
+}
+
+#[test]
+fn a_scene_file_names_its_mesh_relative_to_itself() {
+    let dir = std::env::temp_dir().join(format!("gpgpu-scene-mesh-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let f = dir.join("s.toml");
+    std::fs::write(
+        &f,
+        format!("{GRID}[[colliders]]\nshape = \"mesh\"\nmesh = \"knot.obj\"\n[[colliders]]\nshape = \"mesh\"\nmesh = \"builtin:sphere\"\n"),
+    )
+    .unwrap();
+    let s = Scene::from_file(&f).unwrap();
+    assert_eq!(
+        s.colliders[0].mesh.as_deref(),
+        Some(dir.join("knot.obj").to_str().unwrap())
+    );
+    assert_eq!(s.colliders[1].mesh.as_deref(), Some("builtin:sphere"));
+    std::fs::remove_dir_all(&dir).ok();
 }

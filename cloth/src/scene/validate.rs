@@ -192,6 +192,7 @@ impl Scene {
                 });
             }
             check_path(&[&p[..], &[K("path")]].concat(), &pin.path)?;
+            refuse_turns(&[&p[..], &[K("path")]].concat(), &pin.path, "a pin")?;
         }
 
         if let Some(w) = &self.wind {
@@ -338,6 +339,7 @@ fn check_collider(i: usize, col: &ColliderSpec) -> VResult {
         ShapeKind::Plane => "plane",
         ShapeKind::Box => "box",
         ShapeKind::OrientedBox => "oriented_box",
+        ShapeKind::Mesh => "mesh",
     };
     let (needed, used): (&[&'static str], &[&'static str]) = match col.shape {
         ShapeKind::Sphere => (&["center", "radius"], &["center", "radius"]),
@@ -347,6 +349,21 @@ fn check_collider(i: usize, col: &ColliderSpec) -> VResult {
         ShapeKind::OrientedBox => (
             &["center", "half_extents", "axis", "angle"],
             &["center", "half_extents", "axis", "angle"],
+        ),
+        ShapeKind::Mesh => (
+            &[],
+            &[
+                "center",
+                "axis",
+                "angle",
+                "mesh",
+                "sdf",
+                "bounds",
+                "scale",
+                "margin",
+                "resolution",
+                "sign",
+            ],
         ),
     };
     let present = [
@@ -359,6 +376,13 @@ fn check_collider(i: usize, col: &ColliderSpec) -> VResult {
         ("half_extents", col.half_extents.is_some()),
         ("axis", col.axis.is_some()),
         ("angle", col.angle.is_some()),
+        ("mesh", col.mesh.is_some()),
+        ("sdf", col.sdf.is_some()),
+        ("bounds", col.bounds.is_some()),
+        ("scale", col.scale.is_some()),
+        ("margin", col.margin.is_some()),
+        ("resolution", col.resolution.is_some()),
+        ("sign", col.sign.is_some()),
     ];
     for (k, is) in present {
         if is && !used.contains(&k) {
@@ -417,7 +441,114 @@ fn check_collider(i: usize, col: &ColliderSpec) -> VResult {
         range_f32(&at("angle"), a, -3600.0, 3600.0)?;
     }
     range_f32(&at("friction"), col.friction, 0.0, 10.0)?;
-    check_path(&at("path"), &col.path)
+    if col.shape == ShapeKind::Mesh {
+        check_mesh_collider(col, &at)?;
+    }
+    check_path(&at("path"), &col.path)?;
+    if !matches!(col.shape, ShapeKind::Mesh | ShapeKind::OrientedBox) {
+        refuse_turns(&at("path"), &col.path, &format!("a {shape_name} collider"))?;
+    }
+    Ok(())
+}
+
+/// A mesh collider names one source; a `.npy` field needs its box.
+fn check_mesh_collider(col: &ColliderSpec, at: &dyn Fn(&'static str) -> Vec<Seg>) -> VResult {
+    let source = match (&col.mesh, &col.sdf) {
+        (Some(m), None) => m,
+        (None, Some(f)) => f,
+        (m, _) => {
+            return Err(Invalid {
+                path: at(if m.is_some() { "sdf" } else { "shape" }),
+                message: "shape = \"mesh\" takes one of `mesh` (a mesh file or builtin:NAME) \
+                          and `sdf` (a baked field)"
+                    .into(),
+            });
+        }
+    };
+    if source.trim().is_empty() {
+        return Err(Invalid {
+            path: at(if col.mesh.is_some() { "mesh" } else { "sdf" }),
+            message: "names no file".into(),
+        });
+    }
+    let npy = col
+        .sdf
+        .as_deref()
+        .is_some_and(|f| f.to_ascii_lowercase().ends_with(".npy"));
+    match (npy, &col.bounds) {
+        (true, None) => {
+            return Err(Invalid {
+                path: at("sdf"),
+                message: "a .npy field has no box in it: give `bounds = [x0, y0, z0, x1, y1, z1]` \
+                          (the --bounds it was baked with)"
+                    .into(),
+            });
+        }
+        (false, Some(_)) => {
+            return Err(Invalid {
+                path: at("bounds"),
+                message: "`bounds` is for a .npy field only (a mesh's box is fitted, a .ktx2 \
+                          field holds its own)"
+                    .into(),
+            });
+        }
+        (true, Some(b)) => {
+            for k in 0..3 {
+                if !(b[k].is_finite() && b[k + 3].is_finite() && b[k] < b[k + 3]) {
+                    return Err(Invalid {
+                        path: at("bounds"),
+                        message: format!(
+                            "the {} range {}..{} is empty or not finite",
+                            ["x", "y", "z"][k],
+                            b[k],
+                            b[k + 3]
+                        ),
+                    });
+                }
+            }
+        }
+        (false, None) => {}
+    }
+    if col.sdf.is_some() && (col.resolution.is_some() || col.sign.is_some()) {
+        return Err(Invalid {
+            path: at(if col.resolution.is_some() {
+                "resolution"
+            } else {
+                "sign"
+            }),
+            message: "a baked field (`sdf`) is used as it is: `resolution` and `sign` are for a \
+                      `mesh`"
+                .into(),
+        });
+    }
+    if let Some(s) = col.scale {
+        pos_f32(&at("scale"), s, 1e6)?;
+    }
+    if let Some(m) = col.margin {
+        range_f32(&at("margin"), m, 0.0, 1.0)?;
+    }
+    if let Some(r) = col.resolution
+        && !(8..=512).contains(&r)
+    {
+        return Err(Invalid {
+            path: at("resolution"),
+            message: format!("{r} is out of range: allowed 8 to 512 voxels"),
+        });
+    }
+    Ok(())
+}
+
+/// Keyframe `angle`s are refused where nothing can turn.
+fn refuse_turns(p: &[Seg], path: &[Keyframe], what: &str) -> VResult {
+    match path.iter().position(|k| k.angle.is_some()) {
+        Some(j) => Err(Invalid {
+            path: [p, &[Seg::Index(j), Seg::Key("angle")]].concat(),
+            message: format!(
+                "{what} does not turn: keyframe angles are for mesh and oriented_box colliders"
+            ),
+        }),
+        None => Ok(()),
+    }
 }
 
 fn check_path(p: &[Seg], path: &[Keyframe]) -> VResult {
@@ -438,6 +569,14 @@ fn check_path(p: &[Seg], path: &[Keyframe]) -> VResult {
         }
         last = k.t;
         vec_f64(&[&kp[..], &[Seg::Key("offset")]].concat(), &k.offset, 1e9)?;
+        if let Some(a) = k.angle
+            && !(a.is_finite() && a.abs() <= 1e6)
+        {
+            return Err(Invalid {
+                path: [&kp[..], &[Seg::Key("angle")]].concat(),
+                message: format!("{a} is out of range: allowed -1e6 to 1e6 degrees"),
+            });
+        }
     }
     Ok(())
 }

@@ -262,6 +262,132 @@ impl Sdf {
     }
 }
 
+impl Sdf {
+    /// Reads a field written by [`Sdf::ktx2_bytes`] (`gpgpu sdf --out F.ktx2`): R16F or R32F
+    /// texels with the [`KTX2_KEY`] entry that gives the box. The message of an error names
+    /// what is wrong with the file.
+    pub fn from_ktx2(bytes: &[u8]) -> std::result::Result<Sdf, String> {
+        use crate::MapFormat;
+        let reader =
+            ktx2::Reader::new(bytes).map_err(|e| format!("not a readable KTX2 file: {e}"))?;
+        let h = reader.header();
+        let vk = h.format.map(|f| f.value()).unwrap_or(0);
+        let format = MapFormat::from_vk_format(vk)
+            .filter(|f| matches!(f, MapFormat::R16F | MapFormat::R32F))
+            .ok_or_else(|| {
+                format!("KTX2 format {vk} is not a field's (R16_SFLOAT or R32_SFLOAT)")
+            })?;
+        if h.supercompression_scheme.is_some() || h.layer_count > 1 || h.face_count != 1 {
+            return Err("a field is one uncompressed 3D texture".into());
+        }
+        let dims = [
+            h.pixel_width as usize,
+            h.pixel_height.max(1) as usize,
+            h.pixel_depth.max(1) as usize,
+        ];
+        let (mut lo, mut hi) = (None, None);
+        let (mut band, mut far_bound) = (f32::INFINITY, 0.0);
+        for (k, v) in reader.key_value_data() {
+            if k != KTX2_KEY {
+                continue;
+            }
+            let v = std::str::from_utf8(v)
+                .map_err(|_| format!("{KTX2_KEY} metadata is not text"))?
+                .trim_end_matches('\0');
+            for item in v.split(';') {
+                let (key, val) = item
+                    .split_once('=')
+                    .ok_or_else(|| format!("bad {KTX2_KEY} metadata entry {item:?}"))?;
+                let bad = || format!("bad {key} {val:?} in {KTX2_KEY}");
+                let vec3 = || -> std::result::Result<[f32; 3], String> {
+                    let v: Vec<f32> = val
+                        .split(',')
+                        .map(|x| x.parse().map_err(|_| bad()))
+                        .collect::<std::result::Result<_, _>>()?;
+                    v.try_into().map_err(|_| bad())
+                };
+                match key {
+                    "lo" => lo = Some(vec3()?),
+                    "hi" => hi = Some(vec3()?),
+                    "band" => band = val.parse().map_err(|_| bad())?,
+                    "far_bound" => far_bound = val.parse().map_err(|_| bad())?,
+                    _ => {}
+                }
+            }
+        }
+        let (Some(lo), Some(hi)) = (lo, hi) else {
+            return Err(format!(
+                "the KTX2 file has no {KTX2_KEY} entry with the box (lo, hi): not a field from gpgpu sdf"
+            ));
+        };
+        let domain = Domain::new(lo, hi, dims).map_err(|e| e.to_string())?;
+        let level = reader
+            .levels()
+            .next()
+            .ok_or("the KTX2 file has no mip level")?;
+        let need = domain.len() * format.bytes();
+        if level.data.len() != need {
+            return Err(format!(
+                "the texture holds {} bytes where {} x {} x {} texels need {need}",
+                level.data.len(),
+                dims[0],
+                dims[1],
+                dims[2]
+            ));
+        }
+        let values = level
+            .data
+            .chunks_exact(format.bytes())
+            .map(|b| format.decode(b))
+            .collect();
+        Sdf::checked(domain, values, band, far_bound)
+    }
+
+    /// A field from an NPY array (float32 or float64, `[z][y][x]`, as `gpgpu sdf` writes it)
+    /// on the box `lo..hi`, which the file does not hold.
+    pub fn from_npy(bytes: &[u8], lo: [f32; 3], hi: [f32; 3]) -> std::result::Result<Sdf, String> {
+        crate::npy::check_claim(bytes)?;
+        let a =
+            crate::npy::read_any(bytes).map_err(|e| format!("not a readable NPY array: {e}"))?;
+        if a.is_integer() {
+            return Err(format!("a field is float32 or float64, not {}", a.dtype()));
+        }
+        let &[nz, ny, nx] = a.shape() else {
+            return Err(format!(
+                "a field is a 3D array [z][y][x], not one of shape {:?}",
+                a.shape()
+            ));
+        };
+        let domain = Domain::new(lo, hi, [nx, ny, nz]).map_err(|e| e.to_string())?;
+        let values = a.to_f64().into_iter().map(|v| v as f32).collect();
+        Sdf::checked(domain, values, f32::INFINITY, 0.0)
+    }
+
+    fn checked(
+        domain: Domain,
+        values: Vec<f32>,
+        band: f32,
+        far_bound: f32,
+    ) -> std::result::Result<Sdf, String> {
+        if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+            let [nx, ny, _] = domain.dims;
+            return Err(format!(
+                "voxel ({}, {}, {}) holds {}: a field's values must be finite",
+                i % nx,
+                (i / nx) % ny,
+                i / (nx * ny),
+                values[i]
+            ));
+        }
+        Ok(Sdf {
+            domain,
+            values,
+            band,
+            far_bound,
+        })
+    }
+}
+
 /// How a baked field differs from the exact one (the CPU twin's), voxel by voxel.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct TwinErrors {

@@ -59,6 +59,25 @@ pub struct Loaded {
     pub skipped: Vec<String>,
 }
 
+impl Loaded {
+    /// Every object as one mesh named `name` (a surface made of several objects, as a distance
+    /// field or a collider takes it). UVs are dropped.
+    pub fn merged(&self, name: impl Into<String>) -> Mesh {
+        let mut whole = Mesh {
+            name: name.into(),
+            ..Mesh::default()
+        };
+        for m in &self.meshes {
+            let base = whole.positions.len() as u32;
+            whole.positions.extend(&m.positions);
+            whole
+                .triangles
+                .extend(m.triangles.iter().map(|t| t.map(|v| v + base)));
+        }
+        whole
+    }
+}
+
 /// Reads every object of a mesh file, its format from the extension.
 pub fn load(path: &Path) -> Result<Loaded> {
     let format = Format::from_path(path)?;

@@ -62,6 +62,9 @@ impl Backend {
     /// The one place the runner and the sweep make a solver. A tearing sheet runs on the CPU
     /// twin, the only solver that splits a torn cloth, and says so.
     pub fn solver(&self, scene: &Scene) -> CliResult<Box<dyn Solver>> {
+        // Mesh colliders' fields are baked here on the GPU (the cloth's build would bake them
+        // on the CPU), and held until the solver holds them.
+        let _fields = cloth::volume::prepare(scene, self.gpu.as_ref())?;
         let splits = scene.tearing.is_some() && scene.cloth.width >= 2 && scene.cloth.height >= 2;
         Ok(match &self.gpu {
             Some(_) if splits => {

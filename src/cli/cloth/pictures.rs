@@ -21,6 +21,8 @@ const SUPERSAMPLE: u32 = 2;
 pub struct Still {
     pub mesh: Mesh,
     pub colliders: Vec<GpuCollider>,
+    /// The mesh colliders' fields, whose meshes are drawn ([`cloth::Cloth::collider_volumes`]).
+    pub volumes: Vec<Option<std::sync::Arc<cloth::volume::Volume>>>,
     pub origin: [f64; 3],
     pub label: String,
 }
@@ -71,7 +73,7 @@ impl Painter {
                 let (lo, hi) = (lo.as_vec3(), hi.as_vec3());
                 let gpu = r.gpu();
                 let cloth = picture::cloth_from_mesh(gpu, &still.mesh, still.origin)?;
-                let scene = picture::scene(gpu, cloth, &still.colliders, (lo, hi))?;
+                let scene = picture::scene(gpu, cloth, &still.colliders, &still.volumes, (lo, hi))?;
                 let shadows = ShadowOptions {
                     technique: Technique::Pcss,
                     ..ShadowOptions::default()

@@ -122,6 +122,7 @@ impl Images {
         self.frames.push(Still {
             mesh: mesh.clone(),
             colliders: cloth.colliders_at(time, cloth.substep_len()),
+            volumes: cloth.collider_volumes(),
             origin: cloth.origin,
             label: format!("f{frame} t={time:.2}s"),
         });
@@ -347,6 +348,7 @@ stopped at frame {f} of {frames}; stats.csv and {meshes} mesh frames written so 
     // The contact sheet keeps one camera for all its frames; the last image frames its own state.
     let last = Still {
         colliders: cloth.colliders_at(time, cloth.substep_len()),
+        volumes: cloth.collider_volumes(),
         mesh,
         origin: cloth.origin,
         label: String::new(),
@@ -397,6 +399,21 @@ stopped at frame {f} of {frames}; stats.csv and {meshes} mesh frames written so 
         },
     );
     line("pictures", painter.describe());
+    for (k, v) in cloth.collider_volumes().iter().enumerate() {
+        if let Some(v) = v {
+            line(
+                &format!("collider {k}"),
+                format!(
+                    "{}; field of {}x{}x{} voxels of {:.1} mm",
+                    v.label,
+                    v.dims[0],
+                    v.dims[1],
+                    v.dims[2],
+                    v.voxel[0] * 1e3
+                ),
+            );
+        }
+    }
     line(
         "frames",
         format!("{f} of {frames} ({time:.2} s simulated), {skipped} skipped while sleeping"),

@@ -212,6 +212,7 @@ fn load_cloth_dir(gpu: &Gpu, dir: &Path, frame: Option<u64>) -> CliResult<Loaded
             .ok_or_else(|| format!("{}: no frame_NNNNN mesh in it", dir.display()))?,
     };
     let meshes = load_meshes(&path)?;
+    let _fields = cloth::volume::prepare(&scene, Some(gpu))?;
     let cl = cloth::Cloth::build(&scene)?;
     let t = n as f64 * scene.solver.dt;
     let o = cl.origin;
@@ -240,10 +241,11 @@ fn load_cloth_dir(gpu: &Gpu, dir: &Path, frame: Option<u64>) -> CliResult<Loaded
     let colliders = cl.colliders_at(t, cl.substep_len());
     // The cloth as written and the colliders at its time.
     let (mut lo, mut hi) = cloth_draw.bounds;
-    let (clo, chi) = collider_bounds(&colliders);
+    let volumes = cl.collider_volumes();
+    let (clo, chi) = collider_bounds(&colliders, &volumes);
     lo = lo.min(clo);
     hi = hi.max(chi);
-    let s = picture::scene(gpu, cloth_draw, &colliders, (lo, hi))?;
+    let s = picture::scene(gpu, cloth_draw, &colliders, &volumes, (lo, hi))?;
     Ok(Loaded {
         scene: s,
         lo,
@@ -253,25 +255,16 @@ fn load_cloth_dir(gpu: &Gpu, dir: &Path, frame: Option<u64>) -> CliResult<Loaded
 }
 
 /// The box of the colliders other than planes (empty where there are none).
-fn collider_bounds(colliders: &[cloth::model::GpuCollider]) -> (Vec3, Vec3) {
-    use cloth::model::collider_kind as k;
+fn collider_bounds(
+    colliders: &[cloth::model::GpuCollider],
+    volumes: &[Option<std::sync::Arc<cloth::volume::Volume>>],
+) -> (Vec3, Vec3) {
     let (mut lo, mut hi) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
-    for c in colliders {
-        let center = Vec3::from_slice(&c.center[..3]);
-        let axis = Vec3::from_slice(&c.axis[..3]);
-        let r = Vec3::splat(c.radius);
-        let (a, b) = match c.kind {
-            k::SPHERE => (center - r, center + r),
-            k::CAPSULE => (center.min(axis) - r, center.max(axis) + r),
-            k::BOX => (center - axis, center + axis),
-            k::ORIENTED_BOX => (
-                center - Vec3::splat(axis.length()),
-                center + Vec3::splat(axis.length()),
-            ),
-            _ => continue,
-        };
-        lo = lo.min(a);
-        hi = hi.max(b);
+    for (c, v) in colliders.iter().zip(volumes) {
+        if let Some((a, b)) = picture::collider_box(c, v.as_deref()) {
+            lo = lo.min(a);
+            hi = hi.max(b);
+        }
     }
     (lo, hi)
 }

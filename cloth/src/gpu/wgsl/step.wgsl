@@ -494,7 +494,7 @@ fn constrain_at(i: u32, xi_in: vec3<f32>, pv: vec3<f32>, predicted: bool) -> vec
                 let n = s.xyz;
                 xi += n * pen;
                 if c.friction > 0.0 {
-                    let rel = (xi - pv) - c.delta.xyz;
+                    let rel = (xi - pv) - collider_motion(c, xi);
                     let tan = rel - n * dot(rel, n);
                     let tl = length(tan);
                     if tl > EPS_LEN { xi -= tan * min(c.friction * pen / tl, 1.0); }

@@ -20,9 +20,14 @@ struct Collider {
     kind: u32, friction: f32, radius: f32, pad: u32,
     center: vec4<f32>,
     axis: vec4<f32>,
-    // Oriented box: rows of the world-to-box rotation.
+    // Oriented box and mesh: rows of the world-to-body rotation.
     rot: array<vec4<f32>, 3>,
     delta: vec4<f32>,
+    // Oriented box and mesh: rot at the substep's start; w: the centre then.
+    prev_rot: array<vec4<f32>, 3>,
+    // Mesh: 1 / voxel size; voxels per axis and (w) the first value's index in volume_data.
+    grid: vec4<f32>,
+    dims: vec4<u32>,
 }
 
 const NONE: u32 = 0xffffffffu;
@@ -83,31 +88,3 @@ fn box_sdf(q: vec3<f32>, e: vec3<f32>) -> vec4<f32> {
     return vec4<f32>(0.0, 0.0, sg.z, a.z);
 }
 
-// Signed distance (w) and outward normal (xyz) of a collider at x.
-fn collider_sdf(c: Collider, x: vec3<f32>) -> vec4<f32> {
-    switch c.kind {
-        case 0u: { return round_sdf(x - c.center.xyz, c.radius); }
-        case 1u: {
-            let a = c.center.xyz;
-            let ab = c.axis.xyz - a;
-            let l2 = dot(ab, ab);
-            var t = 0.0;
-            if l2 > 1e-20 { t = clamp(dot(x - a, ab) / l2, 0.0, 1.0); }
-            return round_sdf(x - (a + ab * t), c.radius);
-        }
-        case 2u: {
-            let n = c.axis.xyz;
-            return vec4<f32>(n, dot(x - c.center.xyz, n));
-        }
-        case 3u: { return box_sdf(x - c.center.xyz, c.axis.xyz); }
-        case 4u: {
-            let q = x - c.center.xyz;
-            let r0 = c.rot[0].xyz;
-            let r1 = c.rot[1].xyz;
-            let r2 = c.rot[2].xyz;
-            let r = box_sdf(vec3<f32>(dot(r0, q), dot(r1, q), dot(r2, q)), c.axis.xyz);
-            return vec4<f32>(r0 * r.x + r1 * r.y + r2 * r.z, r.w);
-        }
-        default: { return vec4<f32>(0.0, 1.0, 0.0, 3.0e38); }
-    }
-}
