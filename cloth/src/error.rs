@@ -45,6 +45,10 @@ pub enum Error {
     #[error("invalid argument: {0}")]
     InvalidArgument(String),
 
+    /// A USD file could not be read as a cloth run: what is wrong, and the file.
+    #[error("{}: {message}", path.display())]
+    Usd { path: PathBuf, message: String },
+
     #[error("I/O error on {}: {source}", path.display())]
     Io {
         path: PathBuf,

@@ -98,6 +98,7 @@ pub mod scene;
 pub mod selfcol;
 pub mod solver;
 pub mod topology;
+pub mod usd;
 
 pub use cpu::CpuSolver;
 pub use error::{Error, Result};
@@ -107,3 +108,4 @@ pub use metrics::{FrameMetrics, StrainStats};
 pub use model::Cloth;
 pub use scene::{Scene, SolverMethod};
 pub use solver::Solver;
+pub use usd::{UsdAnimation, UsdCloth};

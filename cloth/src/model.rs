@@ -826,7 +826,7 @@ fn pin_particles(
     v
 }
 
-fn host_collider(c: &scene::ColliderSpec) -> HostCollider {
+pub(crate) fn host_collider(c: &scene::ColliderSpec) -> HostCollider {
     let mut rot = [
         [1.0, 0.0, 0.0, 0.0],
         [0.0, 1.0, 0.0, 0.0],
