@@ -7,7 +7,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use clap::{Args, ValueEnum};
-use cloth::{Cloth, FrameMetrics, Mesh, MeshFormat, Scene, SolverMethod, StatsWriter};
+use cloth::{
+    Cloth, FrameMetrics, Mesh, MeshFormat, Scene, SolverMethod, StatsWriter, UsdAnimation,
+};
 use glam::DVec3;
 use gpgpu::cloth_raster as raster;
 use gpgpu_core::fsutil::{self, Overwrite};
@@ -19,13 +21,108 @@ use crate::cli::error::CliResult;
 use crate::cli::files::prepare_out_dir;
 use crate::cli::progress;
 
-/// Mesh file format, as on the command line.
-#[derive(Debug, Clone, Copy, ValueEnum)]
-enum FormatArg {
-    /// Wavefront OBJ (text).
+/// Output format of the cloth's frames, as on the command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub(super) enum FormatArg {
+    /// Wavefront OBJ (text), a file per written frame.
     Obj,
-    /// Binary little-endian PLY.
+    /// Binary little-endian PLY, a file per written frame.
     Ply,
+    /// USD: one `cloth.usda` holding every written frame as a time sample.
+    Usd,
+}
+
+/// What a run writes of the cloth: mesh files per frame, and or a USD file of them all.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub(super) struct Outputs {
+    pub meshes: Vec<MeshFormat>,
+    pub usd: bool,
+}
+
+impl Outputs {
+    pub fn new(formats: &[FormatArg]) -> Outputs {
+        let mut o = Outputs::default();
+        for f in formats {
+            let m = match f {
+                FormatArg::Obj => MeshFormat::Obj,
+                FormatArg::Ply => MeshFormat::Ply,
+                FormatArg::Usd => {
+                    o.usd = true;
+                    continue;
+                }
+            };
+            if !o.meshes.contains(&m) {
+                o.meshes.push(m);
+            }
+        }
+        o
+    }
+
+    /// Refuses what cannot be written of `scene`: USD of a rope (lines, no triangles).
+    pub fn check(&self, scene: &Scene) -> CliResult {
+        if self.usd && (scene.cloth.width < 2 || scene.cloth.height < 2) {
+            return Err(format!(
+                "--format usd writes triangle meshes, and a {}x{} cloth is a rope (lines): use \
+                 obj or ply",
+                scene.cloth.width, scene.cloth.height
+            )
+            .into());
+        }
+        Ok(())
+    }
+
+    /// The USD animation of a run of `scene` from `cloth` (its first state, the first sample),
+    /// if USD is written.
+    pub fn usd(&self, scene: &Scene, cloth: &Cloth) -> CliResult<Option<UsdAnimation>> {
+        if !self.usd {
+            return Ok(None);
+        }
+        self.check(scene)?;
+        let (lo, hi) = raster::state_bounds(cloth, 0.0);
+        let size = (4.0 * (hi - lo).length()).clamp(1.0, 1e4);
+        let mut a = UsdAnimation::for_scene(scene, cloth.origin, size)?;
+        a.push(0.0, &Mesh::from_cloth(cloth))?;
+        Ok(Some(a))
+    }
+
+    /// Writes `mesh` as frame `frame`: its mesh files, and a sample of `usd`.
+    pub fn frame(
+        &self,
+        dir: &Path,
+        frame: u64,
+        mesh: &Mesh,
+        usd: Option<&mut UsdAnimation>,
+        overwrite: Overwrite,
+    ) -> CliResult {
+        for &m in &self.meshes {
+            mesh.write(dir.join(mesh_name(frame, m)), m, overwrite)?;
+        }
+        if let Some(u) = usd
+            && u.last_time() != Some(frame as f64)
+        {
+            u.push(frame as f64, mesh)?;
+        }
+        Ok(())
+    }
+
+    /// Writes `usd` (if any) into `dir`.
+    pub fn finish(usd: Option<&UsdAnimation>, dir: &Path, overwrite: Overwrite) -> CliResult {
+        if let Some(u) = usd {
+            u.write(dir.join(cloth::usd::FILE_NAME), overwrite)?;
+        }
+        Ok(())
+    }
+
+    /// The summary's words for what was written: "12 OBJ frames", "cloth.usda (13 frames)".
+    fn describe(&self, frames: u64, usd: Option<&UsdAnimation>) -> String {
+        let mut v: Vec<String> = (self.meshes.iter())
+            .map(|m| format!("{frames} {} frames", m.extension().to_uppercase()))
+            .collect();
+        if let Some(u) = usd {
+            v.push(format!("{} ({} frames)", cloth::usd::FILE_NAME, u.len()));
+        }
+        v.join(", ")
+    }
 }
 
 /// Arguments of a run.
@@ -58,9 +155,9 @@ pub struct RunArgs {
     /// Write a mesh every K frames (and always the last).
     #[arg(long, value_name = "K", default_value_t = 20, value_parser = crate::cli::range::u64_at_least::<1>)]
     every: u64,
-    /// Mesh file format.
-    #[arg(long, value_enum, default_value = "obj")]
-    format: FormatArg,
+    /// Output format of the cloth, or several, comma-separated (`usd,obj`).
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "obj")]
+    format: Vec<FormatArg>,
     /// Write into a folder that is not empty (mesh frames of an earlier run there are removed).
     #[arg(long)]
     force: bool,
@@ -88,9 +185,11 @@ pub(super) fn mesh_name(frame: u64, format: MeshFormat) -> String {
 }
 
 fn is_mesh_frame(name: &str) -> bool {
-    name.strip_prefix("frame_")
-        .and_then(|r| r.strip_suffix(".obj").or_else(|| r.strip_suffix(".ply")))
-        .is_some_and(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()))
+    name == cloth::usd::FILE_NAME
+        || name
+            .strip_prefix("frame_")
+            .and_then(|r| r.strip_suffix(".obj").or_else(|| r.strip_suffix(".ply")))
+            .is_some_and(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()))
 }
 
 /// The contact sheet's frames (or the video's), kept until the run ends so that one camera
@@ -211,14 +310,12 @@ pub fn run(a: RunArgs) -> CliResult {
         method: a.solver.map(Into::into),
     }
     .apply(&mut scene)?;
+    let outputs = Outputs::new(&a.format);
+    outputs.check(&scene)?;
     prepare_out_dir(&out, a.force)?;
     if let Some(v) = &a.video {
         crate::cli::files::check_output(v, a.force)?;
     }
-    let format = match a.format {
-        FormatArg::Obj => MeshFormat::Obj,
-        FormatArg::Ply => MeshFormat::Ply,
-    };
     if a.force {
         remove_old_frames(&out)?;
     }
@@ -239,6 +336,7 @@ pub fn run(a: RunArgs) -> CliResult {
     let frames = a.frames;
     let contact = evenly_spaced(frames, 6);
     let cloth0 = solver.sync()?;
+    let mut usd = outputs.usd(&scene, cloth0)?;
     let mut images = Images::new();
     if contact.first() == Some(&0) {
         images.tile(cloth0, &Mesh::from_cloth(cloth0), 0, 0.0);
@@ -294,7 +392,7 @@ pub fn run(a: RunArgs) -> CliResult {
             let cloth = solver.sync()?;
             let mesh = Mesh::from_cloth(cloth);
             if want_mesh {
-                mesh.write(out.join(mesh_name(f, format)), format, overwrite)?;
+                outputs.frame(&out, f, &mesh, usd.as_mut(), overwrite)?;
                 meshes += 1;
                 last_mesh = Some(f);
                 if let Some(v) = video.as_mut() {
@@ -318,6 +416,7 @@ pub fn run(a: RunArgs) -> CliResult {
             // The device is gone (lost, or failing): keep what was written, and the stats of
             // the frames that were stepped, and say so.
             stats.finish()?;
+            Outputs::finish(usd.as_ref(), &out, overwrite)?;
             let why = match stop {
                 Some(Stop::Failed(first)) => format!(
                     "{first}
@@ -327,7 +426,7 @@ pub fn run(a: RunArgs) -> CliResult {
             };
             return Err(format!(
                 "{why}
-stopped at frame {f} of {frames}; stats.csv and {meshes} mesh frames written so far are in {}",
+stopped at frame {f} of {frames}; stats.csv and {meshes} frames written so far are in {}",
                 out.display()
             )
             .into());
@@ -335,7 +434,7 @@ stopped at frame {f} of {frames}; stats.csv and {meshes} mesh frames written so 
     };
     let mesh = Mesh::from_cloth(cloth);
     if last_mesh != Some(f) {
-        mesh.write(out.join(mesh_name(f, format)), format, overwrite)?;
+        outputs.frame(&out, f, &mesh, usd.as_mut(), overwrite)?;
         meshes += 1;
         if let Some(v) = video.as_mut() {
             v.tile(cloth, &mesh, f, time);
@@ -364,6 +463,7 @@ stopped at frame {f} of {frames}; stats.csv and {meshes} mesh frames written so 
         write_video(&painter, path, &v.frames, (v.lo, v.hi), seconds, a.force)?;
     }
     stats.finish()?;
+    Outputs::finish(usd.as_ref(), &out, overwrite)?;
 
     let c = &scene.cloth;
     let s = &scene.solver;
@@ -447,8 +547,8 @@ stopped at frame {f} of {frames}; stats.csv and {meshes} mesh frames written so 
     line(
         "wrote",
         format!(
-            "{meshes} {} frames, stats.csv, last.png, contact_sheet.png, scene.toml, summary.txt in {}{}",
-            format.extension().to_uppercase(),
+            "{}, stats.csv, last.png, contact_sheet.png, scene.toml, summary.txt in {}{}",
+            outputs.describe(meshes, usd.as_ref()),
             out.display(),
             a.video
                 .as_ref()
@@ -467,7 +567,11 @@ stopped at frame {f} of {frames}; stats.csv and {meshes} mesh frames written so 
         .into()),
         Some(Stop::Failed(e)) => Err(format!(
             "{e}\nthe last good frame ({f}) is written to {}",
-            out.join(mesh_name(f, format)).display()
+            match outputs.meshes.first() {
+                Some(&m) => out.join(mesh_name(f, m)),
+                None => out.join(cloth::usd::FILE_NAME),
+            }
+            .display()
         )
         .into()),
     }
@@ -515,12 +619,14 @@ mod tests {
     #[test]
     fn only_mesh_frames_are_recognised() {
         assert!(is_mesh_frame("frame_00012.obj") && is_mesh_frame("frame_3.ply"));
+        assert!(is_mesh_frame("cloth.usda"));
         for n in [
             "frame_.obj",
             "frame_1.obj.bak",
             "frame_x.ply",
             "stats.csv",
             "myframe_1.obj",
+            "cloth.usda.bak",
         ] {
             assert!(!is_mesh_frame(n), "{n}");
         }

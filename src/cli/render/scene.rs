@@ -1,6 +1,7 @@
 //! What `gpgpu render` and its sweep draw: a frame of a `gpgpu cloth` output folder (the mesh
-//! file read back with the `mesh` loader, the colliders from its `scene.toml` at the frame's
-//! time) or every object of a mesh file over a floor; and the shadow options they share.
+//! file read back with the `mesh` loader, or the sample of its `cloth.usda`; the colliders from
+//! its `scene.toml` at the frame's time) or every object of a mesh file over a floor; and the
+//! shadow options they share.
 
 use std::path::{Path, PathBuf};
 
@@ -53,8 +54,8 @@ pub struct SourceArgs {
     /// A `gpgpu cloth` output folder (with --frame) or a mesh file (.obj, .gltf, .glb, .ply, .stl).
     #[arg(value_name = "SCENE_OUT_DIR|MESH", required = true)]
     pub input: Option<PathBuf>,
-    /// The frame of a cloth output folder to draw (its `frame_NNNNN` mesh); the last one written
-    /// by default.
+    /// The frame of a cloth output folder to draw (its `frame_NNNNN` mesh, or that time sample
+    /// of its `cloth.usda`); the last one written by default.
     #[arg(long)]
     pub frame: Option<u64>,
     /// The area light's size (side of a square, diameter of a disc), world units; a tenth of its
@@ -188,44 +189,13 @@ fn load_cloth_dir(gpu: &Gpu, dir: &Path, frame: Option<u64>) -> CliResult<Loaded
         .into());
     }
     let scene = cloth::Scene::from_file(&toml)?;
-    let frames = frame_files(dir)?;
-    let (n, path) = match frame {
-        Some(f) => frames
-            .iter()
-            .find(|(n, _)| *n == f)
-            .cloned()
-            .ok_or_else(|| {
-                let have: Vec<String> = frames.iter().map(|(n, _)| n.to_string()).collect();
-                format!(
-                    "{}: no mesh of frame {f} (frames written: {})",
-                    dir.display(),
-                    if have.is_empty() {
-                        "none".into()
-                    } else {
-                        have.join(", ")
-                    }
-                )
-            })?,
-        None => frames
-            .last()
-            .cloned()
-            .ok_or_else(|| format!("{}: no frame_NNNNN mesh in it", dir.display()))?,
-    };
-    let meshes = load_meshes(&path)?;
+    let (n, path, positions, triangles) = cloth_frame(dir, frame)?;
     let cl = cloth::Cloth::build(&scene)?;
     let t = n as f64 * scene.solver.dt;
     let o = cl.origin;
-    let mut positions = Vec::new();
-    let mut triangles = Vec::new();
-    for m in &meshes {
-        let base = positions.len() as u32;
-        positions.extend(
-            m.positions
-                .iter()
-                .map(|p| [0, 1, 2].map(|i| (p[i] as f64 - o[i]) as f32)),
-        );
-        triangles.extend(m.triangles.iter().map(|t| t.map(|i| i + base)));
-    }
+    let positions: Vec<[f32; 3]> = (positions.iter())
+        .map(|p| [0, 1, 2].map(|i| (p[i] - o[i]) as f32))
+        .collect();
     let cloth_draw = Drawable::from_cpu(
         gpu,
         &positions,
@@ -250,6 +220,72 @@ fn load_cloth_dir(gpu: &Gpu, dir: &Path, frame: Option<u64>) -> CliResult<Loaded
         hi,
         what: format!("{} (frame {n}, t = {t:.3} s)", path.display()),
     })
+}
+
+/// World positions and triangles of an output folder's frame `frame` (the last one by
+/// default), with its number and the file it is read from: the `frame_NNNNN` mesh file, else
+/// the time sample of `cloth.usda`.
+fn cloth_frame(
+    dir: &Path,
+    frame: Option<u64>,
+) -> CliResult<(u64, PathBuf, Vec<[f64; 3]>, Vec<[u32; 3]>)> {
+    let usd_path = dir.join(cloth::usd::FILE_NAME);
+    let mut frames: Vec<(u64, Option<PathBuf>)> = (frame_files(dir)?.into_iter())
+        .map(|(n, p)| (n, Some(p)))
+        .collect();
+    let usd = if usd_path.is_file() {
+        let u = cloth::UsdCloth::open(&usd_path)?;
+        for &t in &u.times {
+            // Time codes are frame numbers.
+            if t >= 0.0 && t.fract() == 0.0 && !frames.iter().any(|(n, _)| *n as f64 == t) {
+                frames.push((t as u64, None));
+            }
+        }
+        frames.sort();
+        Some(u)
+    } else {
+        None
+    };
+    let (n, path) = match frame {
+        Some(f) => frames
+            .iter()
+            .find(|(n, _)| *n == f)
+            .cloned()
+            .ok_or_else(|| {
+                let have: Vec<String> = frames.iter().map(|(n, _)| n.to_string()).collect();
+                format!(
+                    "{}: no mesh of frame {f} (frames written: {})",
+                    dir.display(),
+                    if have.is_empty() {
+                        "none".into()
+                    } else {
+                        have.join(", ")
+                    }
+                )
+            })?,
+        None => frames.last().cloned().ok_or_else(|| {
+            format!(
+                "{}: no frame_NNNNN mesh and no {} in it",
+                dir.display(),
+                cloth::usd::FILE_NAME
+            )
+        })?,
+    };
+    if let Some(path) = path {
+        let meshes = load_meshes(&path)?;
+        let mut positions = Vec::new();
+        let mut triangles = Vec::new();
+        for m in &meshes {
+            let base = positions.len() as u32;
+            positions.extend(m.positions.iter().map(|p| p.map(f64::from)));
+            triangles.extend(m.triangles.iter().map(|t| t.map(|i| i + base)));
+        }
+        return Ok((n, path, positions, triangles));
+    }
+    // Frames without a file are the USD file's samples.
+    let u = usd.ok_or_else(|| format!("{}: no file of frame {n}", dir.display()))?;
+    let m = u.mesh_at(n as f64)?;
+    Ok((n, usd_path, m.positions, m.triangles))
 }
 
 /// The box of the colliders other than planes (empty where there are none).

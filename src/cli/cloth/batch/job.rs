@@ -5,13 +5,14 @@
 use std::path::Path;
 use std::time::Instant;
 
-use cloth::{FrameMetrics, Mesh, MeshFormat, Scene, StatsWriter};
+use clap::ValueEnum;
+use cloth::{FrameMetrics, Mesh, Scene, StatsWriter};
 use gpgpu_core::fsutil::{self, Overwrite};
 use serde::{Deserialize, Serialize};
 
 use super::manifest::Job;
 use crate::cli::cloth::backend::Backend;
-use crate::cli::cloth::run::{mesh_name, remove_old_frames};
+use crate::cli::cloth::run::{FormatArg, Outputs, remove_old_frames};
 use crate::cli::error::CliResult;
 
 /// The file of a job's folder that says it finished.
@@ -56,12 +57,11 @@ pub struct Record {
     pub kinetic_energy: f64,
 }
 
-fn mesh_format(job: &Job) -> MeshFormat {
-    if job.format == "ply" {
-        MeshFormat::Ply
-    } else {
-        MeshFormat::Obj
-    }
+/// What the job writes of the cloth (the manifest has checked `format`).
+fn outputs(job: &Job) -> CliResult<Outputs> {
+    let f = FormatArg::from_str(&job.format, false)
+        .map_err(|e| format!("job {}: format {:?}: {e}", job.name, job.format))?;
+    Ok(Outputs::new(&[f]))
 }
 
 /// Frames per `step_frames` call at most: frames are written between calls.
@@ -82,7 +82,7 @@ pub fn run(backend: &Backend, job: &Job, scene: &Scene, dir: &Path) -> CliResult
     write(JOB, &json)?;
     remove_old_frames(dir)?;
     write("scene.toml", scene.to_toml()?.as_bytes())?;
-    let format = mesh_format(job);
+    let outputs = outputs(job)?;
     let mut rec = Record {
         job: job.clone(),
         status: Status::Done,
@@ -101,7 +101,7 @@ pub fn run(backend: &Backend, job: &Job, scene: &Scene, dir: &Path) -> CliResult
         kinetic_energy: 0.0,
     };
     let mut stats = StatsWriter::create(dir.join("stats.csv"), Overwrite::Replace)?;
-    let outcome = simulate(backend, job, scene, dir, format, &mut stats, &mut rec);
+    let outcome = simulate(backend, job, scene, dir, &outputs, &mut stats, &mut rec);
     stats.finish()?;
     if let Err(e) = outcome {
         rec.status = Status::Failed;
@@ -132,14 +132,16 @@ fn simulate(
     job: &Job,
     scene: &Scene,
     dir: &Path,
-    format: MeshFormat,
+    outputs: &Outputs,
     stats: &mut StatsWriter,
     rec: &mut Record,
 ) -> Result<(), Failure> {
     let other = |e: &dyn std::fmt::Display| Failure::Other(e.to_string());
     let mut solver = backend.solver(scene).map_err(|e| other(&e))?;
     rec.device = solver.device();
-    rec.particles = solver.sync().map_err(|e| other(&e))?.particles().len() as u64;
+    let cloth0 = solver.sync().map_err(|e| other(&e))?;
+    rec.particles = cloth0.particles().len() as u64;
+    let mut usd = outputs.usd(scene, cloth0).map_err(|e| other(&e))?;
     let limit = scene.constraints.stretch_limit;
     let mut batch: Vec<FrameMetrics> = Vec::new();
     let mut stepping = std::time::Duration::ZERO;
@@ -178,7 +180,8 @@ fn simulate(
         let f = solver.frame();
         if f % job.every == 0 || f == job.frames {
             let mesh = Mesh::from_cloth(solver.sync().map_err(|e| other(&e))?);
-            mesh.write(dir.join(mesh_name(f, format)), format, Overwrite::Replace)
+            outputs
+                .frame(dir, f, &mesh, usd.as_mut(), Overwrite::Replace)
                 .map_err(|e| other(&e))?;
             last_written = Some(f);
         }
@@ -192,13 +195,11 @@ fn simulate(
         && let Ok(c) = solver.sync()
     {
         let mesh = Mesh::from_cloth(c);
-        mesh.write(
-            dir.join(mesh_name(rec.frames_run, format)),
-            format,
-            Overwrite::Replace,
-        )
-        .map_err(|e| other(&e))?;
+        outputs
+            .frame(dir, rec.frames_run, &mesh, usd.as_mut(), Overwrite::Replace)
+            .map_err(|e| other(&e))?;
     }
+    Outputs::finish(usd.as_ref(), dir, Overwrite::Replace).map_err(|e| other(&e))?;
     match failure {
         Some(f) => Err(f),
         None => Ok(()),

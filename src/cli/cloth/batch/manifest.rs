@@ -199,7 +199,12 @@ pub fn read(path: &Path) -> CliResult<Vec<Job>> {
             )
             .into());
         }
-        job.scene(&base).map_err(|e| format!("{origin}: {e}"))?;
+        let scene = job.scene(&base).map_err(|e| format!("{origin}: {e}"))?;
+        if job.format == "usd" {
+            crate::cli::cloth::run::Outputs::new(&[crate::cli::cloth::run::FormatArg::Usd])
+                .check(&scene)
+                .map_err(|e| format!("{origin}: job {}: {e}", job.name))?;
+        }
         jobs.push(job);
     }
     Ok(jobs)
@@ -405,8 +410,8 @@ fn resolve(index: usize, mut f: Fields) -> Result<Job, String> {
     let iterations = uint("iterations", take("iterations"), 1, 1000)?.map(|v| v as u32);
     let solver = string("solver", take("solver"))?;
     let format = string("format", take("format"))?.unwrap_or_else(|| "obj".into());
-    if format != "obj" && format != "ply" {
-        return Err(format!("format {format:?}: expected obj or ply"));
+    if !["obj", "ply", "usd"].contains(&format.as_str()) {
+        return Err(format!("format {format:?}: expected obj, ply or usd"));
     }
     let mut keys = BTreeMap::new();
     for (k, v) in f {
@@ -480,7 +485,7 @@ mod tests {
         };
         assert!(f(r#"{"frame": 3}"#).contains("unknown key \"frame\""));
         assert!(f(r#"{"frames": 0}"#).contains("frames: 0 is out of range"));
-        assert!(f(r#"{"format": "stl"}"#).contains("expected obj or ply"));
+        assert!(f(r#"{"format": "stl"}"#).contains("expected obj, ply or usd"));
         assert!(f(r#"{"substeps": "4"}"#).contains("substeps: expected a whole number"));
     }
 
