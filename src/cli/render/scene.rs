@@ -189,7 +189,12 @@ fn load_cloth_dir(gpu: &Gpu, dir: &Path, frame: Option<u64>) -> CliResult<Loaded
         .into());
     }
     let scene = cloth::Scene::from_file(&toml)?;
-    let (n, path, positions, triangles) = cloth_frame(dir, frame)?;
+    let ClothFrame {
+        n,
+        path,
+        positions,
+        triangles,
+    } = cloth_frame(dir, frame)?;
     let cl = cloth::Cloth::build(&scene)?;
     let t = n as f64 * scene.solver.dt;
     let o = cl.origin;
@@ -222,13 +227,20 @@ fn load_cloth_dir(gpu: &Gpu, dir: &Path, frame: Option<u64>) -> CliResult<Loaded
     })
 }
 
-/// World positions and triangles of an output folder's frame `frame` (the last one by
-/// default), with its number and the file it is read from: the `frame_NNNNN` mesh file, else
-/// the time sample of `cloth.usda`.
-fn cloth_frame(
-    dir: &Path,
-    frame: Option<u64>,
-) -> CliResult<(u64, PathBuf, Vec<[f64; 3]>, Vec<[u32; 3]>)> {
+/// A frame of a cloth output folder.
+struct ClothFrame {
+    /// The frame's number.
+    n: u64,
+    /// The file it is read from.
+    path: PathBuf,
+    /// World positions.
+    positions: Vec<[f64; 3]>,
+    triangles: Vec<[u32; 3]>,
+}
+
+/// An output folder's frame `frame` (the last one by default): the `frame_NNNNN` mesh file,
+/// else the time sample of `cloth.usda`.
+fn cloth_frame(dir: &Path, frame: Option<u64>) -> CliResult<ClothFrame> {
     let usd_path = dir.join(cloth::usd::FILE_NAME);
     let mut frames: Vec<(u64, Option<PathBuf>)> = (frame_files(dir)?.into_iter())
         .map(|(n, p)| (n, Some(p)))
@@ -280,12 +292,22 @@ fn cloth_frame(
             positions.extend(m.positions.iter().map(|p| p.map(f64::from)));
             triangles.extend(m.triangles.iter().map(|t| t.map(|i| i + base)));
         }
-        return Ok((n, path, positions, triangles));
+        return Ok(ClothFrame {
+            n,
+            path,
+            positions,
+            triangles,
+        });
     }
     // Frames without a file are the USD file's samples.
     let u = usd.ok_or_else(|| format!("{}: no file of frame {n}", dir.display()))?;
     let m = u.mesh_at(n as f64)?;
-    Ok((n, usd_path, m.positions, m.triangles))
+    Ok(ClothFrame {
+        n,
+        path: usd_path,
+        positions: m.positions,
+        triangles: m.triangles,
+    })
 }
 
 /// The box of the colliders other than planes (empty where there are none).
