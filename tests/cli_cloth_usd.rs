@@ -290,3 +290,48 @@ fn render_and_batch_take_usd_folders_and_bad_requests_fail_cleanly() {
     assert!(!again.join("cloth.usda").exists());
     assert!(again.join("frame_00002.obj").is_file());
 }
+
+#[test]
+fn a_run_that_blows_up_writes_a_file_of_the_frames_it_has() {
+    let d = TempDir::new("usd-nan");
+    // Wind drag on a huge-velocity, near-massless sheet diverges within a few frames.
+    let scene = d.path("blow.toml");
+    std::fs::write(
+        &scene,
+        "[cloth]\nwidth = 6\nheight = 6\nmass = 0.001\nplane = \"vertical\"\n\n[solver]\ndt = 0.1\nsubsteps = 1\n\n\
+         [physics]\ndamping = 0\n\n[wind]\nvelocity = [1000, 1000, 1000]\ndrag = 100\nlift = 100\n",
+    )
+    .unwrap();
+    let out = d.path("out");
+    let err = fails_with(
+        &gpgpu(&[
+            "cloth",
+            p(&scene),
+            "--frames",
+            "200",
+            "--every",
+            "1000",
+            "--cpu",
+            "--format",
+            "usd",
+            "--out",
+            p(&out),
+        ]),
+        &["non-finite at frame", "last good frame", "cloth.usda"],
+    );
+    let frame: u64 = err
+        .split("non-finite at frame ")
+        .nth(1)
+        .and_then(|r| r.split_whitespace().next())
+        .and_then(|n| n.parse().ok())
+        .unwrap();
+    let good = (frame - 1) as f64;
+    // The start and the last good frame, and a time range that claims no more.
+    let u = cloth::UsdCloth::open(out.join("cloth.usda")).unwrap();
+    assert_eq!(u.times, [0.0, good], "{err}");
+    assert_eq!((u.start_time_code, u.end_time_code), (0.0, good));
+    let m = u.mesh_at(good).unwrap();
+    assert_eq!(m.positions.len(), 36);
+    assert!(m.positions.iter().flatten().all(|v| v.is_finite()));
+    assert!(m.normals.iter().flatten().all(|v| v.is_finite()));
+}

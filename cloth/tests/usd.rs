@@ -72,6 +72,10 @@ fn a_run_reads_back_sample_for_sample() {
     assert!(e.to_string().contains("exists"), "{e}");
     anim.write(&path, Overwrite::Replace).unwrap();
     let text = std::fs::read_to_string(&path).unwrap();
+    // The same frames make the same bytes.
+    let again = dir.join("again.usda");
+    anim.write(&again, Overwrite::Refuse).unwrap();
+    assert_eq!(std::fs::read_to_string(&again).unwrap(), text);
     for needle in [
         "upAxis = \"Y\"",
         "metersPerUnit = 1",
