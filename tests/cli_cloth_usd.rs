@@ -1,7 +1,7 @@
 //! `gpgpu cloth --format usd`: one `cloth.usda` per run, opened with USD's own library (pxr,
-//! from PyPI's `usd-core`), which every DCC tool reads USD through: its time samples, point
-//! counts, frame rate and units, and points that equal the OBJ frames the same run wrote; torn
-//! cloth too. Then `gpgpu render` of a folder that has only the USD file, `gpgpu cloth batch`
+//! from PyPI's `usd-core`), which every DCC tool reads USD through: no finding of USD's
+//! validators, its time samples, point counts, frame rate and units, and points and faces that
+//! equal the OBJ frames the same run wrote; torn cloth too. Then `gpgpu render` of a folder that has only the USD file, `gpgpu cloth batch`
 //! with `format = "usd"`, and the errors.
 //!
 //! pxr is a dependency of this test, not an option: without it the test fails, saying what to
@@ -15,12 +15,14 @@ use std::process::Command;
 
 use common::cli::{TempDir, fails_with, gpgpu, ok, p};
 
-/// Opens the file with pxr and compares every sample with the OBJ of its frame where there is
-/// one; prints one line of JSON.
+/// Opens the file with pxr, runs USD's validators on it, and compares every sample with the OBJ
+/// of its frame where there is one; prints one line of JSON.
 const PXR: &str = r#"import json, os, sys
-from pxr import Usd, UsdGeom, Gf
+from pxr import Usd, UsdGeom, UsdValidation, Gf
 path, folder = sys.argv[1], sys.argv[2]
 stage = Usd.Stage.Open(path)
+validators = UsdValidation.ValidationRegistry().GetOrLoadAllValidators()
+problems = UsdValidation.ValidationContext(validators).Validate(stage)
 mesh = UsdGeom.Mesh(stage.GetPrimAtPath('/World/Cloth'))
 points = mesh.GetPointsAttr()
 times = points.GetTimeSamples()
@@ -28,7 +30,8 @@ out = {'times': times, 'counts': [], 'compared': 0, 'worst': 0.0,
        'tcps': stage.GetTimeCodesPerSecond(), 'fps': stage.GetFramesPerSecond(),
        'start': stage.GetStartTimeCode(), 'end': stage.GetEndTimeCode(),
        'up': UsdGeom.GetStageUpAxis(stage), 'mpu': UsdGeom.GetStageMetersPerUnit(stage),
-       'colliders': []}
+       'colliders': [], 'validators': len(validators),
+       'problems': [e.GetName() + ': ' + e.GetMessage() for e in problems]}
 colliders = stage.GetPrimAtPath('/World/Colliders')
 if colliders:
     out['colliders'] = sorted(str(c.GetTypeName()) for c in colliders.GetChildren())
@@ -125,6 +128,12 @@ fn pxr_opens_a_run_whose_samples_are_the_obj_frames_of_the_same_run() {
         "{stdout}"
     );
     let r = pxr_report(&out.join("cloth.usda"), &out);
+    assert!(r["validators"].as_u64().unwrap() > 10, "{r}");
+    assert_eq!(
+        r["problems"],
+        serde_json::json!([]),
+        "USD's validators: {r}"
+    );
     // Frame 0 (the start) and every 10th.
     assert_eq!(floats(&r["times"]), [0.0, 10.0, 20.0]);
     assert_eq!(floats(&r["counts"]), [63.0; 3]);
@@ -163,6 +172,11 @@ fn pxr_opens_a_run_whose_samples_are_the_obj_frames_of_the_same_run() {
         p(&torn),
     ]));
     let r = pxr_report(&torn.join("cloth.usda"), &torn);
+    assert_eq!(
+        r["problems"],
+        serde_json::json!([]),
+        "USD's validators: {r}"
+    );
     let counts = floats(&r["counts"]);
     assert_eq!(counts.len(), 4, "{r}");
     assert_eq!(counts[0], 108.0);
