@@ -315,3 +315,16 @@ fn bad_frames_are_refused_with_a_reason() {
     assert!(e.to_string().contains("other.usda"), "{e}");
     assert_eq!(anim.len(), 1);
 }
+
+#[test]
+fn a_cloth_far_from_zero_keeps_its_precision() {
+    // At 1e4 m a float has a step of about 1 mm; points relative to the prim's double-precision
+    // translation keep the cloth's own scale.
+    let mut scene = Scene::minimal(4, 3);
+    scene.cloth.origin = [10000.25, -3.5, -20000.125];
+    let (anim, meshes) = record(&scene, 6, 3);
+    let dir = tmp_dir("far");
+    let path = dir.join(FILE_NAME);
+    anim.write(&path, Overwrite::Refuse).unwrap();
+    check_round_trip(&path, &meshes, 1.0 / scene.solver.dt);
+}
