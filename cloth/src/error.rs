@@ -55,6 +55,10 @@ pub enum Error {
         message: String,
     },
 
+    /// A USD file could not be read as a cloth run: what is wrong, and the file.
+    #[error("{}: {message}", path.display())]
+    Usd { path: PathBuf, message: String },
+
     #[error("I/O error on {}: {source}", path.display())]
     Io {
         path: PathBuf,
