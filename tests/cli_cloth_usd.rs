@@ -184,6 +184,38 @@ fn pxr_opens_a_run_whose_samples_are_the_obj_frames_of_the_same_run() {
     assert_eq!(r["compared"], 3, "{r}");
     assert_eq!(r["colliders"], serde_json::json!([]));
     assert!(r["worst"].as_f64().unwrap() < 1e-5, "{r}");
+
+    // A turning mesh collider: a Mesh prim with its orientation sampled, which USD's
+    // validators accept.
+    let scene = d.path("mesh.toml");
+    std::fs::write(
+        &scene,
+        "[cloth]\nwidth = 6\nheight = 6\norigin = [0.0, 1.5, 0.0]\n[[colliders]]\n\
+         shape = \"mesh\"\nmesh = \"builtin:sphere\"\ncenter = [0.0, 0.5, 0.0]\n\
+         resolution = 16\nsign = \"pseudonormal\"\npath = [\
+         { t = 0.0, offset = [0.0, 0.0, 0.0], angle = 0.0 }, \
+         { t = 1.0, offset = [0.0, 0.0, 0.0], angle = 90.0 }]\n",
+    )
+    .unwrap();
+    let mesh = d.path("mesh");
+    ok(&gpgpu(&[
+        "cloth",
+        p(&scene),
+        "--frames",
+        "6",
+        "--cpu",
+        "--format",
+        "usd",
+        "--out",
+        p(&mesh),
+    ]));
+    let r = pxr_report(&mesh.join("cloth.usda"), &mesh);
+    assert_eq!(
+        r["problems"],
+        serde_json::json!([]),
+        "USD's validators: {r}"
+    );
+    assert_eq!(r["colliders"], serde_json::json!(["Mesh"]));
 }
 
 #[test]

@@ -19,7 +19,7 @@ fn tmp_dir(name: &str) -> PathBuf {
 fn record(scene: &Scene, frames: u64, every: u64) -> (UsdAnimation, Vec<(u64, Mesh)>) {
     let mut s = CpuSolver::new(scene).unwrap();
     let c = s.cloth();
-    let mut anim = UsdAnimation::for_scene(scene, c.origin, 4.0).unwrap();
+    let mut anim = UsdAnimation::for_scene(scene, &c.collider_volumes(), c.origin, 4.0).unwrap();
     let mut meshes = vec![(0, Mesh::from_cloth(c))];
     while s.frame() < frames {
         s.step_frame().unwrap();
@@ -264,6 +264,90 @@ fn colliders_are_prims_placed_and_moved_as_in_the_scene() {
             .map(|t| t.as_str().to_string());
         assert_eq!(t.as_deref(), Some(ty), "{prim}");
     }
+}
+
+#[test]
+fn a_turning_mesh_collider_is_its_mesh_turned_at_every_frame() {
+    let turn = r#"path = [{ t = 0.0, offset = [0.0, 0.0, 0.0], angle = 0.0 }, { t = 0.2, offset = [0.0, 0.1, 0.0], angle = 270.0 }]"#;
+    let scene = Scene::from_toml_str(&format!(
+        r#"
+[cloth]
+width = 4
+height = 4
+origin = [0.0, 2.0, 0.0]
+[[colliders]]
+shape = "mesh"
+mesh = "builtin:sphere"
+center = [0.0, 0.5, 0.0]
+axis = [0.0, 0.6, 0.8]
+angle = 30.0
+resolution = 12
+sign = "pseudonormal"
+{turn}
+[[colliders]]
+shape = "oriented_box"
+center = [1.0, 0.5, 0.0]
+half_extents = [0.5, 0.2, 0.1]
+axis = [0.0, 0.6, 0.8]
+angle = 30.0
+{turn}
+"#
+    ))
+    .unwrap();
+    let (anim, _) = record(&scene, 12, 4);
+    let dir = tmp_dir("mesh-collider");
+    let path = dir.join("cloth.usda");
+    anim.write(&path, Overwrite::Refuse).unwrap();
+    let stage = Stage::open(path.to_str().unwrap()).unwrap();
+    let p = |s: &str| openusd::sdf::path(format!("{COLLIDERS_PRIM}/{s}")).unwrap();
+    let t = stage
+        .prim(p("Mesh_0"))
+        .type_name()
+        .unwrap()
+        .map(|t| t.as_str().to_string());
+    assert_eq!(t.as_deref(), Some("Mesh"));
+    let cloth = cloth::Cloth::build(&scene).unwrap();
+    let v = cloth.collider_volumes()[0].clone().unwrap();
+    let m = v.mesh.as_ref().unwrap();
+    let get = |s: &str| {
+        stage
+            .attribute(p(s))
+            .get_at::<Value>(None::<openusd::usd::TimeCode>)
+            .unwrap()
+            .unwrap()
+    };
+    let Value::Vec3fVec(points) = get("Mesh_0.points") else {
+        panic!()
+    };
+    assert_eq!(points.len(), m.positions.len());
+    let Value::IntVec(idx) = get("Mesh_0.faceVertexIndices") else {
+        panic!()
+    };
+    assert_eq!(idx.len(), 3 * m.triangles.len());
+    // The orientation at every frame of the run, each the solver's turn then (its rows are the
+    // world-to-body rotation, so body axis k in the world is row k).
+    for prim in ["Mesh_0", "Cube_1"] {
+        let samples = stage
+            .time_samples(p(&format!("{prim}.xformOp:orient")))
+            .unwrap()
+            .expect("a turning collider's orientation is sampled");
+        assert_eq!(samples.len(), 13, "{prim}");
+        for (time, q) in samples {
+            let Value::Quatf(q) = q else { panic!() };
+            let q = glam::Quat::from_xyzw(q.x, q.y, q.z, q.w);
+            let k = if prim == "Mesh_0" { 0 } else { 1 };
+            let c = &cloth.colliders_at(time * scene.solver.dt, cloth.substep_len())[k];
+            for axis in 0..3 {
+                let body = glam::Vec3::AXES[axis];
+                let world = glam::Vec3::new(c.rot[axis][0], c.rot[axis][1], c.rot[axis][2]);
+                assert!(
+                    (q * body - world).length() < 1e-5,
+                    "{prim} at {time}: {q:?}"
+                );
+            }
+        }
+    }
+    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]

@@ -24,6 +24,7 @@
 mod read;
 
 use std::path::Path;
+use std::sync::Arc;
 
 use glam::{DQuat, DVec3};
 use openusd::gf;
@@ -33,7 +34,8 @@ pub use read::UsdCloth;
 
 use crate::error::{Error, Result};
 use crate::export::{Mesh, Overwrite};
-use crate::scene::{ColliderSpec, Keyframe, Scene, path_offset};
+use crate::scene::{ColliderSpec, Keyframe, Scene, path_angle, path_offset};
+use crate::volume::Volume;
 
 /// The cloth's prim.
 pub const CLOTH_PRIM: &str = "/World/Cloth";
@@ -69,6 +71,14 @@ pub enum UsdShape {
         half: [f64; 3],
         rotation: DQuat,
     },
+    /// A mesh collider's mesh (body frame, metres), its origin at `center`, turned by
+    /// `rotation` (body to world).
+    Mesh {
+        center: [f64; 3],
+        rotation: DQuat,
+        points: Vec<[f32; 3]>,
+        triangles: Vec<[u32; 3]>,
+    },
 }
 
 /// A collider: its shape and the offsets it moves by over time.
@@ -77,13 +87,23 @@ pub struct UsdCollider {
     pub shape: UsdShape,
     /// The scene's path (offset against time, s); empty for a collider that stays put.
     pub path: Vec<Keyframe>,
+    /// The axis (unit) a turning collider's keyframe angles turn it about; `None` for one
+    /// that does not turn.
+    pub turn_axis: Option<[f64; 3]>,
 }
 
 impl UsdCollider {
     /// The collider of a scene's `[[colliders]]` entry, with the defaults the solver uses; a
-    /// plane is drawn as a square of side `plane_size`.
-    pub fn from_spec(c: &ColliderSpec, plane_size: f64) -> UsdCollider {
+    /// plane is drawn as a square of side `plane_size`, a mesh collider by the mesh its field
+    /// was baked from (`None` for a field read from a file, which has no mesh).
+    pub fn from_spec(
+        c: &ColliderSpec,
+        volume: Option<&Volume>,
+        plane_size: f64,
+    ) -> Option<UsdCollider> {
         let h = crate::model::host_collider(c);
+        let turns = c.path.iter().any(|k| k.angle.is_some_and(|a| a != 0.0));
+        let turn_axis = turns.then_some(h.turn_axis);
         let f = |v: [f32; 3]| v.map(f64::from);
         let shape = match h.kind {
             crate::model::collider_kind::SPHERE => UsdShape::Sphere {
@@ -100,6 +120,15 @@ impl UsdCollider {
                 normal: f(h.axis),
                 size: plane_size,
             },
+            crate::model::collider_kind::MESH => {
+                let m = volume?.mesh.as_ref()?;
+                UsdShape::Mesh {
+                    center: h.center,
+                    rotation: turned(h.turn_axis, h.angle),
+                    points: m.positions.clone(),
+                    triangles: m.triangles.clone(),
+                }
+            }
             kind => {
                 // `rot` holds the rows of world-to-box, so its rows are box-to-world's columns.
                 let rotation = if kind == crate::model::collider_kind::ORIENTED_BOX {
@@ -117,16 +146,26 @@ impl UsdCollider {
                 }
             }
         };
-        UsdCollider {
+        Some(UsdCollider {
             shape,
             path: c.path.clone(),
-        }
+            turn_axis,
+        })
     }
 
-    /// Every collider of `scene`, planes drawn `plane_size` across.
-    pub fn from_scene(scene: &Scene, plane_size: f64) -> Vec<UsdCollider> {
-        (scene.colliders.iter())
-            .map(|c| UsdCollider::from_spec(c, plane_size))
+    /// Every collider of `scene` (the mesh colliders' fields in `volumes`, as
+    /// [`crate::Cloth::collider_volumes`] gives them), planes drawn `plane_size` across; a
+    /// field read from a file has no mesh and is left out.
+    pub fn from_scene(
+        scene: &Scene,
+        volumes: &[Option<Arc<Volume>>],
+        plane_size: f64,
+    ) -> Vec<UsdCollider> {
+        (scene.colliders.iter().enumerate())
+            .filter_map(|(k, c)| {
+                let v = volumes.get(k).and_then(|v| v.as_deref());
+                UsdCollider::from_spec(c, v, plane_size)
+            })
             .collect()
     }
 
@@ -137,17 +176,25 @@ impl UsdCollider {
             UsdShape::Capsule { .. } => "Capsule",
             UsdShape::Plane { .. } => "Plane",
             UsdShape::Box { .. } => "Cube",
+            UsdShape::Mesh { .. } => "Mesh",
         }
     }
 
     /// The point `xformOp:translate` places at offset zero.
     fn anchor(&self) -> DVec3 {
         DVec3::from(match &self.shape {
-            UsdShape::Sphere { center, .. } | UsdShape::Box { center, .. } => *center,
+            UsdShape::Sphere { center, .. }
+            | UsdShape::Box { center, .. }
+            | UsdShape::Mesh { center, .. } => *center,
             UsdShape::Capsule { a, b, .. } => [0, 1, 2].map(|i| (a[i] + b[i]) * 0.5),
             UsdShape::Plane { point, .. } => *point,
         })
     }
+}
+
+/// The body-to-world turn of `degrees` about `axis` (unit).
+fn turned(axis: [f64; 3], degrees: f64) -> DQuat {
+    DQuat::from_axis_angle(DVec3::from(axis), degrees.to_radians())
 }
 
 /// One written frame, as the file stores it.
@@ -208,7 +255,12 @@ impl UsdAnimation {
 
     /// The animation of a cloth scene: frames per second `1 / dt`, the colliders of the scene
     /// (planes drawn `plane_size` across), points relative to `origin`.
-    pub fn for_scene(scene: &Scene, origin: [f64; 3], plane_size: f64) -> Result<UsdAnimation> {
+    pub fn for_scene(
+        scene: &Scene,
+        volumes: &[Option<Arc<Volume>>],
+        origin: [f64; 3],
+        plane_size: f64,
+    ) -> Result<UsdAnimation> {
         // 1 / dt of a dt given to 17 digits (1/60 as 0.016666666666666666) is an integer but
         // for its last bit: keep the integer.
         let fps = 1.0 / scene.solver.dt;
@@ -218,7 +270,7 @@ impl UsdAnimation {
             fps
         };
         let mut a = UsdAnimation::new(fps, origin)?;
-        a.colliders = UsdCollider::from_scene(scene, plane_size);
+        a.colliders = UsdCollider::from_scene(scene, volumes, plane_size);
         Ok(a)
     }
 
@@ -525,7 +577,7 @@ impl UsdAnimation {
                     ));
                 }
                 UsdShape::Box { half, rotation, .. } => {
-                    if *rotation != DQuat::IDENTITY {
+                    if *rotation != DQuat::IDENTITY || c.turn_axis.is_some() {
                         props.push(orient(*rotation));
                         order.push("xformOp:orient");
                     }
@@ -538,6 +590,75 @@ impl UsdAnimation {
                     props.push(Prop::varying("size", "double", f(2.0)));
                     props.push(Prop::varying("extent", "float3[]", extent([1.0; 3])));
                 }
+                UsdShape::Mesh {
+                    rotation,
+                    points,
+                    triangles,
+                    ..
+                } => {
+                    props.push(orient(*rotation));
+                    order.push("xformOp:orient");
+                    let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+                    for p in points {
+                        for k in 0..3 {
+                            lo[k] = lo[k].min(p[k]);
+                            hi[k] = hi[k].max(p[k]);
+                        }
+                    }
+                    let vec3f = |v: &[[f32; 3]]| v.iter().map(|&p| p.into()).collect();
+                    props.push(Prop::varying(
+                        "points",
+                        "point3f[]",
+                        Attr::Default(Value::Vec3fVec(vec3f(points))),
+                    ));
+                    props.push(Prop::varying(
+                        "faceVertexCounts",
+                        "int[]",
+                        Attr::Default(Value::IntVec(vec![3; triangles.len()])),
+                    ));
+                    props.push(Prop::varying(
+                        "faceVertexIndices",
+                        "int[]",
+                        Attr::Default(Value::IntVec(
+                            triangles.iter().flatten().map(|&i| i as i32).collect(),
+                        )),
+                    ));
+                    props.push(Prop::varying(
+                        "extent",
+                        "float3[]",
+                        Attr::Default(Value::Vec3fVec(vec3f(&[lo, hi]))),
+                    ));
+                }
+            }
+            // A turning collider's orientation at every frame: USD interpolates quaternions
+            // the short way, which a turn of more than half a revolution between keyframes is
+            // not.
+            if let Some(axis) = c.turn_axis
+                && let Some(o) = props.iter_mut().find(|p| p.name == "xformOp:orient")
+            {
+                let base = match &c.shape {
+                    UsdShape::Box { rotation, .. } | UsdShape::Mesh { rotation, .. } => *rotation,
+                    _ => DQuat::IDENTITY,
+                };
+                let n = (end - start).max(0.0).round() as usize;
+                let samples = (0..=n)
+                    .map(|k| {
+                        let t = start + k as f64;
+                        let turn = DQuat::from_axis_angle(
+                            DVec3::from(axis),
+                            path_angle(&c.path, t / fps).to_radians(),
+                        );
+                        let q = (turn * base).normalize();
+                        let v = Value::Quatf(gf::Quatf {
+                            w: q.w as f32,
+                            x: q.x as f32,
+                            y: q.y as f32,
+                            z: q.z as f32,
+                        });
+                        (t, v)
+                    })
+                    .collect();
+                *o = Prop::varying("xformOp:orient", "quatf", Attr::Samples(samples));
             }
             props.push(xform_order(&order));
             d.prim(

@@ -80,7 +80,7 @@ impl Outputs {
         self.check(scene)?;
         let (lo, hi) = raster::state_bounds(cloth, 0.0);
         let size = (4.0 * (hi - lo).length()).clamp(1.0, 1e4);
-        let mut a = UsdAnimation::for_scene(scene, cloth.origin, size)?;
+        let mut a = UsdAnimation::for_scene(scene, &cloth.collider_volumes(), cloth.origin, size)?;
         a.push(0.0, &Mesh::from_cloth(cloth))?;
         Ok(Some(a))
     }
