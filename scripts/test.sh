@@ -45,6 +45,7 @@ gl() {
 gl tests/core.rs .
 gl kernels/src/lib.rs kernels --skip edt
 gl cloth/tests/gpu.rs cloth
+gl cloth/tests/worlds.rs cloth
 gl cloth/tests/selfcol.rs cloth
 gl cloth/tests/picture.rs cloth
 gl distmap/tests/render.rs distmap

@@ -42,7 +42,7 @@
 //! 5 (-1,-1) 6 (+1,-1) 7 (-1,+1) shear; 8 (+2,0) 9 (-2,0) 10 (0,+2) 11 (0,-2) bending. `d ^ 1`
 //! is the opposite direction; even bits are the owner ends. Rest lengths are the offsets' lengths
 //! in metres, with a spacing per axis (dx, dy): dx or dy, sqrt(dx^2 + dy^2), 2 dx or 2 dy. Per
-//! substep the host makes a [`SimParams`] uniform (192 bytes), the colliders at the substep's end time ([`GpuCollider`], 112 bytes each, with their
+//! substep the host makes a [`SimParams`] uniform (208 bytes), the colliders at the substep's end time ([`GpuCollider`], 112 bytes each, with their
 //! displacement over the substep) and the pin offsets (`vec4`: offset, w = 1 while held), all via
 //! [`Cloth::substep_inputs`]. At build time free particles get `prev = pos + g h^2 / 2` (a
 //! second-order start: free fall is then exact, not lagging by `g h t / 2`).
@@ -98,11 +98,12 @@ pub mod scene;
 pub mod selfcol;
 pub mod solver;
 pub mod topology;
+pub mod worlds;
 
 pub use cpu::CpuSolver;
 pub use error::{Error, Result};
 pub use export::{Mesh, MeshFormat, Overwrite, StatsWriter, write_stats_csv};
-pub use gpu::{GpuSolver, SHADERS, Tuning};
+pub use gpu::{GpuSolver, GpuWorlds, SHADERS, Tuning, WorldFrames};
 pub use metrics::{FrameMetrics, StrainStats};
 pub use model::Cloth;
 pub use scene::{Scene, SolverMethod};

@@ -81,7 +81,7 @@ pub mod collider_kind {
 }
 
 gpgpu_core::host_struct! {
-    /// Per-substep uniform, laid out for WGSL (`vec4` groups, 16-byte aligned, 192 bytes): the twin
+    /// Per-substep uniform, laid out for WGSL (`vec4` groups, 16-byte aligned, 208 bytes): the twin
     /// of types.wgsl's `SimParams`, checked against it field by field when a kernel is created.
     #[derive(Debug, Default, PartialEq)]
     pub struct SimParams {
@@ -120,6 +120,14 @@ gpgpu_core::host_struct! {
         /// stretch limit (< 0: off), tear threshold (< 0: off), tether length factor
         /// (1 + slack), -.
         pub limits: [f32; 4],
+        /// Worlds in the buffers ([`crate::worlds`]): 1 for a lone cloth, whose parameters are
+        /// these; more, and each world's are its entry of the per-world array.
+        pub world_count: u32,
+        /// Rows per world (`height` for a lone cloth).
+        pub world_rows: u32,
+        /// The world's first collider in the collider array (0 for a lone cloth).
+        pub collider_first: u32,
+        pub _pad_world: u32,
     }
 }
 
@@ -744,6 +752,8 @@ impl Cloth {
                 1.0 + cs.tether_slack,
                 0.0,
             ],
+            world_count: 1,
+            world_rows: self.height,
             ..SimParams::default()
         };
         for (k, t) in types.iter().enumerate() {

@@ -30,9 +30,36 @@ fn cells(cloth: &Cloth) -> usize {
     }
 }
 
-/// Workgroups of `metrics_partial`, each reducing `MWG` particles to one partial slot.
-fn partials(cloth: &Cloth) -> usize {
-    cloth.len().div_ceil(MWG)
+/// Workgroups of `metrics_partial` per world, each reducing `MWG` of its particles to one
+/// partial slot.
+fn partials(cloth: &Cloth, worlds: u32) -> usize {
+    (cloth.len() / worlds as usize).div_ceil(MWG)
+}
+
+/// What the buffers hold besides the cloth: one world (a lone cloth), or several stacked along
+/// the rows ([`crate::worlds`]), each with its parameters, and then inputs that no substep
+/// changes.
+pub(super) struct WorldSetup {
+    /// Each world's parameters (for a lone cloth one entry, unread: its are the substep's).
+    pub(super) params: Vec<SimParams>,
+    /// The inputs of every substep, where they never change (several worlds): written once
+    /// to a single slot that every dispatch reads.
+    pub(super) fixed: Option<SubstepInputs>,
+}
+
+impl WorldSetup {
+    /// A lone cloth.
+    pub(super) fn lone(cloth: &Cloth) -> Self {
+        Self {
+            params: vec![cloth.substep_inputs(0.0, 0).params],
+            fixed: None,
+        }
+    }
+
+    /// Worlds in the buffers.
+    pub(super) fn count(&self) -> u32 {
+        self.params.len() as u32
+    }
 }
 
 /// The cloth's per-particle buffers, bound to the step module's group 0.
@@ -48,10 +75,12 @@ pub(super) struct State {
     pub(super) lambda: Buffer<f32>,
     pub(super) cell_force: Buffer<[f32; 4]>,
     pub(super) split: Buffer<f32>,
+    /// Per-world parameters ([`WorldSetup::params`]).
+    pub(super) worlds: Buffer<SimParams>,
 }
 
 impl State {
-    fn new(gpu: &Gpu, cloth: &Cloth) -> Result<Self> {
+    fn new(gpu: &Gpu, cloth: &Cloth, worlds: &WorldSetup) -> Result<Self> {
         let n = cloth.len();
         let f = cloth.flags();
         // The Verlet step gives a particle in no pin group its inverse mass as pos.w; doing it
@@ -84,6 +113,7 @@ impl State {
             lambda: Buffer::zeroed(gpu, lambda_len)?,
             cell_force: Buffer::zeroed(gpu, cell_len)?,
             split: Buffer::from_slice(gpu, &vec![1.0; n])?,
+            worlds: Buffer::from_slice(gpu, &worlds.params)?,
         })
     }
 }
@@ -92,7 +122,7 @@ impl State {
 /// the dynamic-offset alignment), each holding `window` bytes the kernels read.
 ///
 /// The buffer is bytes, bound untyped: a stride that meets the alignment is not in general a
-/// multiple of the element's size (192-byte `SimParams`, 112-byte colliders), so the buffer is no
+/// multiple of the element's size (208-byte `SimParams`, 112-byte colliders), so the buffer is no
 /// array of them. The kernel specs name the element types, and the kernels check them against
 /// the WGSL structs when they are created.
 pub(super) struct Slots {
@@ -138,30 +168,47 @@ pub(super) struct Inputs {
     params: Slots,
     colliders: Slots,
     pins: Slots,
+    /// One slot, written once, for every substep ([`WorldSetup::fixed`]).
+    fixed: bool,
 }
 
 impl Inputs {
-    fn new(gpu: &Gpu, cloth: &Cloth, cap: u32) -> Result<Self> {
-        let slots = cap as u64 * cloth.scene().solver.substeps as u64;
+    fn new(gpu: &Gpu, cloth: &Cloth, cap: u32, worlds: &WorldSetup) -> Result<Self> {
+        let slots = match worlds.fixed {
+            Some(_) => 1,
+            None => cap as u64 * cloth.scene().solver.substeps as u64,
+        };
         let l = gpu.limits();
         let align = (l
             .min_uniform_buffer_offset_alignment
             .max(l.min_storage_buffer_offset_alignment) as u64)
             .max(16);
         let up = |bytes: usize| (bytes as u64).div_ceil(align) * align;
-        let colliders = cloth.colliders.len().max(1) * size_of::<GpuCollider>();
-        let pins = cloth.pins.len().max(1) * size_of::<PinOffset>();
-        Ok(Self {
+        let (nc, np) = match &worlds.fixed {
+            Some(f) => (f.colliders.len(), f.pin_offsets.len()),
+            None => (cloth.colliders.len(), cloth.pins.len()),
+        };
+        let colliders = nc.max(1) * size_of::<GpuCollider>();
+        let pins = np.max(1) * size_of::<PinOffset>();
+        let mut inputs = Self {
             params: Slots::new(gpu, size_of::<SimParams>() as u64, align, slots)?,
             // The collider and pin windows span their whole slot (the step kernels bound the
             // colliders by `p.collider_count`, the pin groups by the window's `arrayLength`).
             colliders: Slots::new(gpu, up(colliders), align, slots)?,
             pins: Slots::new(gpu, up(pins), align, slots)?,
-        })
+            fixed: false,
+        };
+        if let Some(f) = &worlds.fixed {
+            inputs.write(1, |_| f.clone())?;
+            inputs.fixed = true;
+        }
+        Ok(inputs)
     }
 
-    /// The dynamic offsets of substep slot `slot`, in binding order.
+    /// The dynamic offsets of substep slot `slot`, in binding order (slot 0's for fixed
+    /// inputs).
     pub(super) fn offsets(&self, slot: u64) -> [u32; 3] {
+        let slot = if self.fixed { 0 } else { slot };
         [
             self.params.offset(slot),
             self.colliders.offset(slot),
@@ -175,6 +222,9 @@ impl Inputs {
         slots: usize,
         mut inputs: impl FnMut(usize) -> SubstepInputs,
     ) -> Result<()> {
+        if self.fixed {
+            return Ok(());
+        }
         let mut params = self.params.staging(slots);
         let mut colliders = self.colliders.staging(slots);
         let mut pins = self.pins.staging(slots);
@@ -211,23 +261,26 @@ pub(super) struct Frame {
 }
 
 impl Frame {
-    fn new(gpu: &Gpu, cloth: &Cloth, cap: u32) -> Result<Self> {
+    fn new(gpu: &Gpu, cloth: &Cloth, cap: u32, worlds: u32) -> Result<Self> {
         let sleep = cloth.scene().sleep.as_ref();
         let ctl = Control {
-            n_partials: partials(cloth) as u32,
+            n_partials: partials(cloth, worlds) as u32,
             sleep_enabled: sleep.is_some() as u32,
             sleep_frames: sleep.map_or(u32::MAX, |s| s.frames),
             sleep_speed: sleep.map_or(0.0, |s| s.speed),
             last_slot: cap,
+            worlds,
+            world_len: (cloth.len() / worlds as usize) as u32,
             ..Control::default()
         };
+        let worlds = worlds as usize;
         Ok(Self {
             backup_pos: Buffer::from_slice(gpu, &cloth.pos)?,
             backup_prev: Buffer::from_slice(gpu, &cloth.prev)?,
             backup_alive: Buffer::from_slice(gpu, &cloth.alive)?,
-            partials: Buffer::zeroed(gpu, partials(cloth) * SLOT)?,
-            ring: Buffer::zeroed(gpu, (cap as usize + 1) * SLOT)?,
-            state: Buffer::zeroed(gpu, 8)?,
+            partials: Buffer::zeroed(gpu, partials(cloth, worlds as u32) * worlds * SLOT)?,
+            ring: Buffer::zeroed(gpu, (cap as usize + 1) * SLOT * worlds)?,
+            state: Buffer::zeroed(gpu, 8 + worlds)?,
             frame_flags: Buffer::zeroed(gpu, cap as usize)?,
             ctl: Buffer::from_slice(gpu, &[ctl])?,
         })
@@ -250,15 +303,16 @@ pub(super) struct Dispatch {
 }
 
 impl Dispatch {
-    fn new(gpu: &Gpu, cloth: &Cloth, tuning: Tuning) -> Result<Self> {
+    fn new(gpu: &Gpu, cloth: &Cloth, tuning: Tuning, worlds: u32) -> Result<Self> {
         let (w, h) = (cloth.width as usize, cloth.height as usize);
         let tiles =
             w.div_ceil(tuning.tile_w as usize) as u64 * h.div_ceil(tuning.tile_h as usize) as u64;
         let mut real = Vec::with_capacity(15);
         real.extend(fold(gpu, cloth, (cloth.len() as u64).div_ceil(WG as u64))?);
         real.extend(fold(gpu, cloth, (cells(cloth) as u64).div_ceil(WG as u64))?);
-        real.extend(fold(gpu, cloth, partials(cloth) as u64)?);
-        real.extend([1, 1, 1]);
+        let worlds64 = worlds as u64;
+        real.extend(fold(gpu, cloth, partials(cloth, worlds) as u64 * worlds64)?);
+        real.extend(fold(gpu, cloth, worlds64)?);
         real.extend(fold(gpu, cloth, tiles)?);
         let batches = crate::cpu::kernels::BATCHES
             .iter()
@@ -281,13 +335,21 @@ pub(super) struct Buffers {
 }
 
 impl Buffers {
-    /// Uploads `cloth` and makes the buffers for submits of up to `cap` frames.
-    pub(super) fn new(gpu: &Gpu, cloth: &Cloth, tuning: Tuning, cap: u32) -> Result<Self> {
+    /// Uploads `cloth` (holding the worlds of `worlds`) and makes the buffers for submits of up
+    /// to `cap` frames.
+    pub(super) fn new(
+        gpu: &Gpu,
+        cloth: &Cloth,
+        tuning: Tuning,
+        cap: u32,
+        worlds: &WorldSetup,
+    ) -> Result<Self> {
+        let n = worlds.count();
         Ok(Self {
-            state: State::new(gpu, cloth)?,
-            inputs: Inputs::new(gpu, cloth, cap)?,
-            frame: Frame::new(gpu, cloth, cap)?,
-            dispatch: Dispatch::new(gpu, cloth, tuning)?,
+            state: State::new(gpu, cloth, worlds)?,
+            inputs: Inputs::new(gpu, cloth, cap, worlds)?,
+            frame: Frame::new(gpu, cloth, cap, n)?,
+            dispatch: Dispatch::new(gpu, cloth, tuning, n)?,
         })
     }
 }
@@ -354,6 +416,7 @@ fn step_groups(step: &Kernel, s: &State) -> Result<Vec<wgpu::BindGroup>> {
                 ("lambda", s.lambda.binding()),
                 ("cell_force", s.cell_force.binding()),
                 ("split", s.split.binding()),
+                ("worlds", s.worlds.binding()),
             ])?);
         }
     }
@@ -375,5 +438,6 @@ fn frame_group(save: &Kernel, s: &State, f: &Frame) -> Result<wgpu::BindGroup> {
         ("state", f.state.binding()),
         ("frame_flags", f.frame_flags.binding()),
         ("ctl", f.ctl.binding()),
+        ("worlds", s.worlds.binding()),
     ])
 }

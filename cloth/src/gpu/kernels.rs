@@ -16,7 +16,7 @@ gpgpu_core::host_struct! {
     /// Frame control, shared by the gate and the metrics (control.wgsl's `Control`).
     #[derive(Debug, Default)]
     pub(super) struct Control {
-        /// Workgroups of `metrics_partial`, each leaving one partial slot.
+        /// Workgroups of `metrics_partial` per world, each leaving one partial slot.
         pub(super) n_partials: u32,
         pub(super) sleep_enabled: u32,
         /// Calm frames before the cloth sleeps.
@@ -25,8 +25,11 @@ gpgpu_core::host_struct! {
         pub(super) sleep_speed: f32,
         /// The ring slot holding the last frame's metrics, which sleeping frames repeat.
         pub(super) last_slot: u32,
-        pub(super) pad0: u32,
-        pub(super) pad1: u32,
+        /// Worlds in the buffers (1: a lone cloth); each has `n_partials` partials and
+        /// `last_slot + 1` ring slots.
+        pub(super) worlds: u32,
+        /// Particles per world.
+        pub(super) world_len: u32,
         pub(super) pad2: u32,
     }
 }
@@ -62,6 +65,7 @@ const STEP_BINDINGS: &[BindingSpec<'static>] = &[
     BindingSpec::read_write::<f32>("lambda"),
     BindingSpec::read_write::<[f32; 4]>("cell_force"),
     BindingSpec::read_write::<f32>("split"),
+    BindingSpec::read::<SimParams>("worlds"),
     INPUTS[0],
     INPUTS[1],
     INPUTS[2],
@@ -80,6 +84,7 @@ const FRAME_BINDINGS: &[BindingSpec<'static>] = &[
     BindingSpec::read_write::<u32>("state"),
     BindingSpec::read::<u32>("frame_flags"),
     BindingSpec::uniform::<Control>("ctl"),
+    BindingSpec::read::<SimParams>("worlds"),
     INPUTS[0],
     INPUTS[1],
     INPUTS[2],

@@ -28,16 +28,20 @@ mod plan;
 mod selfcol;
 mod shaders;
 mod tuning;
+mod worlds;
 
 use gpgpu_core::{Gpu, Recorder};
 
-use buffers::{ARG_CELLS, ARG_ONE, ARG_PARTIALS, ARG_PARTICLES, ARG_TILES, Buffers, Groups, fold};
+use buffers::{
+    ARG_CELLS, ARG_ONE, ARG_PARTIALS, ARG_PARTICLES, ARG_TILES, Buffers, Groups, WorldSetup, fold,
+};
 pub use kernels::KernelConfig;
 use kernels::Kernels;
 pub use plan::SelfPlan;
 use plan::{Pass, PassKind, group_index};
 pub use shaders::SHADERS;
 pub use tuning::Tuning;
+pub use worlds::{GpuWorlds, WorldFrames};
 
 use crate::cpu::likely_cause;
 use crate::error::{Error, Result};
@@ -107,6 +111,17 @@ impl GpuSolver {
     }
 
     fn build(gpu: &Gpu, cloth: Cloth, tuning: Tuning) -> gpgpu_core::Result<GpuSolver> {
+        let worlds = WorldSetup::lone(&cloth);
+        Self::build_worlds(gpu, cloth, tuning, worlds)
+    }
+
+    /// Uploads `cloth`, which holds the worlds `worlds` describes (one: a lone cloth).
+    fn build_worlds(
+        gpu: &Gpu,
+        cloth: Cloth,
+        tuning: Tuning,
+        worlds: WorldSetup,
+    ) -> gpgpu_core::Result<GpuSolver> {
         if cloth.splits() {
             return Err(gpgpu_core::Error::invalid(format!(
                 "scene `{}` tears a cloth with cells, and only the CPU twin splits the particles \
@@ -122,26 +137,32 @@ impl GpuSolver {
         let plan = cfg.plan();
         let k = Kernels::build(gpu, &cfg, &plan)?;
         let cap = MAX_FRAMES_PER_SUBMIT;
-        let b = Buffers::new(gpu, &cloth, tuning, cap)?;
+        let b = Buffers::new(gpu, &cloth, tuning, cap, &worlds)?;
         let g = Groups::new(&k, &b)?;
         let selfcol = match crate::selfcol::SelfParams::of(&cloth) {
             Some(sp) => Some(selfcol::SelfGpu::new(gpu, &sp, &b.state)?),
             None => None,
         };
 
-        // The initial metrics seed the slot a sleeping frame repeats.
-        let h_sub = cloth.substep_len();
-        let last = measure(
-            &cloth,
-            &cloth.links(),
-            &cloth.colliders_at(0.0, h_sub),
-            h_sub,
-        );
+        // The initial metrics seed the slot a sleeping frame repeats (several worlds never
+        // sleep, and each world's are its own).
         let initial_constraints = cloth.alive_count().iter().sum();
-        b.frame.ring.write(
-            cap as usize * SLOT,
-            &metrics_slot(&last, initial_constraints),
-        )?;
+        let last = if worlds.count() == 1 {
+            let h_sub = cloth.substep_len();
+            let last = measure(
+                &cloth,
+                &cloth.links(),
+                &cloth.colliders_at(0.0, h_sub),
+                h_sub,
+            );
+            b.frame.ring.write(
+                cap as usize * SLOT,
+                &metrics_slot(&last, initial_constraints),
+            )?;
+            last
+        } else {
+            FrameMetrics::default()
+        };
 
         let solver = GpuSolver {
             gpu: gpu.clone(),

@@ -19,12 +19,24 @@ const MWG: u32 = 256u;
 @group(0) @binding(8) var<storage, read_write> state: array<u32>;
 @group(0) @binding(9) var<storage, read> frame_flags: array<u32>;
 @group(0) @binding(10) var<uniform> ctl: Control;
+// Per-world parameters (step.wgsl's `worlds`): world k is particles k * ctl.world_len.. .
+@group(0) @binding(11) var<storage, read> worlds: array<SimParams>;
+
+// State word set once world k has gone non-finite (several worlds only; a lone cloth halts).
+fn world_failed_word(k: u32) -> u32 { return ST_WORLDS + k; }
+
+fn world_params(k: u32) -> SimParams {
+    if ctl.worlds <= 1u { return p; }
+    return worlds[k];
+}
 
 @compute @workgroup_size(WG)
 fn save(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>,
         @builtin(local_invocation_index) li: u32) {
     let i = gpgpu_linear_index(wid, nwg, li, WG);
     if i >= p.width * p.height { return; }
+    // A failed world keeps the state it had at the start of the frame it failed in.
+    if ctl.worlds > 1u && state[world_failed_word(i / ctl.world_len)] != 0u { return; }
     backup_pos[i] = pos[i];
     backup_prev[i] = prev[i];
     backup_alive[i] = alive[i];
@@ -66,15 +78,20 @@ fn tree(li: u32, mine: array<f32, 16>) -> array<f32, 16> {
 @compute @workgroup_size(MWG)
 fn metrics_partial(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>,
                    @builtin(local_invocation_index) li: u32) {
+    // Each world reduces its own particles, in workgroups of MWG from its first one, so that a
+    // world's metrics are the same whatever else the buffers hold.
     let g = gpgpu_group_index(wid, nwg);
-    let i = g * MWG + li;
+    let world = g / ctl.n_partials;
+    let local = (g % ctl.n_partials) * MWG + li;
+    let i = world * ctl.world_len + local;
     let w = p.width;
     let hh = p.height;
+    let q = world_params(world);
     var a: array<f32, 16>;
-    if i < w * hh {
+    if world < ctl.worlds && local < ctl.world_len {
         let pi = pos[i];
-        let q = prev[i];
-        a[12] = not_finite(pi.x) + not_finite(pi.y) + not_finite(pi.z) + not_finite(q.x) + not_finite(q.y) + not_finite(q.z);
+        let pq = prev[i];
+        a[12] = not_finite(pi.x) + not_finite(pi.y) + not_finite(pi.z) + not_finite(pq.x) + not_finite(pq.y) + not_finite(pq.z);
         let x = i % w;
         let y = i / w;
         let m = alive[i];
@@ -82,7 +99,7 @@ fn metrics_partial(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroup
             if (m & (1u << d)) == 0u { continue; }
             a[15] += 1.0;
             let t = d >> 2u;
-            let r = rest_len(p.spacing, d);
+            let r = rest_len(q.spacing, d);
             if r <= 0.0 { continue; }
             let j = neighbour(x, y, d, w, hh);
             if j == NONE { continue; }
@@ -92,43 +109,55 @@ fn metrics_partial(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroup
             a[6u + t] += 1.0;
         }
         if pi.w > 0.0 {
-            let v = (pi.xyz - q.xyz) / p.h;
+            let v = (pi.xyz - pq.xyz) / q.h;
             let v2 = dot(v, v);
             a[9] = 0.5 * v2 / pi.w;
             a[10] = sqrt(v2);
             if COLLIDERS {
-                for (var k = 0u; k < p.collider_count; k++) {
-                    a[11] = max(a[11], -collider_sdf(colliders[k], pi.xyz).w);
+                for (var k = 0u; k < q.collider_count; k++) {
+                    a[11] = max(a[11], -collider_sdf(colliders[q.collider_first + k], pi.xyz).w);
                 }
             }
         }
     }
     let t = tree(li, a);
     // A folded grid may hold a few more workgroups than partials.
-    if li < 16u && g < ctl.n_partials { partials[g * 16u + li] = t[li]; }
+    if li < 16u && world < ctl.worlds { partials[g * 16u + li] = t[li]; }
 }
 
+// One workgroup per world: its partials into its ring (`last_slot + 1` slots a world).
 @compute @workgroup_size(MWG)
-fn metrics_final(@builtin(local_invocation_index) li: u32) {
+fn metrics_final(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>,
+                 @builtin(local_invocation_index) li: u32) {
+    let world = gpgpu_group_index(wid, nwg);
+    if world >= ctl.worlds { return; }
+    let first = world * ctl.n_partials;
     var a: array<f32, 16>;
     for (var k = li; k < ctl.n_partials; k += MWG) {
         var b: array<f32, 16>;
-        for (var c = 0u; c < 16u; c++) { b[c] = partials[k * 16u + c]; }
+        for (var c = 0u; c < 16u; c++) { b[c] = partials[(first + k) * 16u + c]; }
         combine(&a, b);
     }
     let t = tree(li, a);
     if li != 0u { return; }
     let s = state[ST_SLOT] - 1u;
+    let base = world * (ctl.last_slot + 1u);
     var out = t;
     out[11] = max(out[11], 0.0);
     out[13] = 0.0;
     out[14] = 1.0;
     for (var c = 0u; c < 16u; c++) {
-        ring[s * 16u + c] = out[c];
-        ring[ctl.last_slot * 16u + c] = out[c];
+        ring[(base + s) * 16u + c] = out[c];
+        ring[(base + ctl.last_slot) * 16u + c] = out[c];
     }
     if out[12] > 0.0 {
-        state[ST_FAILED] = 1u;
+        // A lone cloth halts (the gate runs no more frames); one of several worlds is only
+        // marked, and the others go on.
+        if ctl.worlds <= 1u {
+            state[ST_FAILED] = 1u;
+        } else {
+            state[world_failed_word(world)] = 1u;
+        }
         return;
     }
     if ctl.sleep_enabled != 0u {

@@ -33,6 +33,21 @@ override NORM_PREV: u32 = 2u;
 @group(0) @binding(9) var<storage, read_write> lambda: array<f32>;
 @group(0) @binding(10) var<storage, read_write> cell_force: array<vec4<f32>>;
 @group(0) @binding(11) var<storage, read_write> split: array<f32>;
+// Per-world parameters where the buffers hold several worlds (cloth::worlds), world k being rows
+// k * p.world_rows.. of the grid; unread for a lone cloth, whose parameters are `p`.
+@group(0) @binding(12) var<storage, read> worlds: array<SimParams>;
+
+// The parameters of the world that row y belongs to.
+fn params_of_row(y: u32) -> SimParams {
+    if p.world_count <= 1u { return p; }
+    return worlds[y / p.world_rows];
+}
+
+// The parameters of particle i's world.
+fn params_at(i: u32) -> SimParams {
+    if p.world_count <= 1u { return p; }
+    return worlds[(i / p.width) / p.world_rows];
+}
 
 // Coloured Gauss-Seidel batch: owner direction and class.
 struct Batch { dir: u32, cls: u32 }
@@ -61,14 +76,16 @@ fn wind_cells(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nw
     let diag = (m00 & (1u << 4u)) != 0u;
     let t1 = diag && (m00 & 1u) != 0u && (alive[i10] & (1u << 2u)) != 0u;
     let t2 = diag && (alive[i11] & (1u << 1u)) != 0u && (alive[i01] & (1u << 3u)) != 0u;
-    var wv = p.wind.xyz;
+    let q = params_of_row(cy);
+    var wv = q.wind.xyz;
     if TURBULENCE {
-        let u = (f32(cx) + 0.5) * p.spacing.x;
-        let v = (f32(cy) + 0.5) * p.spacing.y;
-        let amp = p.aero.z;
-        wv += amp * sin(p.turb_phase.xyz + p.turb_kx.xyz * u + p.turb_ky.xyz * v);
+        // Rows count from the world's first (a lone cloth's world is the whole grid).
+        let u = (f32(cx) + 0.5) * q.spacing.x;
+        let v = (f32(cy % p.world_rows) + 0.5) * q.spacing.y;
+        let amp = q.aero.z;
+        wv += amp * sin(q.turb_phase.xyz + q.turb_kx.xyz * u + q.turb_ky.xyz * v);
     }
-    let inv_h = 1.0 / p.h;
+    let inv_h = 1.0 / q.h;
     let x00 = pos_in[i00].xyz; let x10 = pos_in[i10].xyz; let x01 = pos_in[i01].xyz; let x11 = pos_in[i11].xyz;
     let v00 = (x00 - prev[i00].xyz) * inv_h;
     let v10 = (x10 - prev[i10].xyz) * inv_h;
@@ -76,8 +93,8 @@ fn wind_cells(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nw
     let v11 = (x11 - prev[i11].xyz) * inv_h;
     var f1 = vec3<f32>(0.0);
     var f2 = vec3<f32>(0.0);
-    if t1 { f1 = aero(x00, x10, x11, (v00 + v10 + v11) / 3.0, wv); }
-    if t2 { f2 = aero(x00, x11, x01, (v00 + v11 + v01) / 3.0, wv); }
+    if t1 { f1 = aero(x00, x10, x11, (v00 + v10 + v11) / 3.0, wv, q.aero); }
+    if t2 { f2 = aero(x00, x11, x01, (v00 + v11 + v01) / 3.0, wv, q.aero); }
     let third = 1.0 / 3.0;
     cell_force[cell * 4u] = vec4<f32>((f1 + f2) * third, 0.0);
     cell_force[cell * 4u + 1u] = vec4<f32>(f1 * third, 0.0);
@@ -85,7 +102,8 @@ fn wind_cells(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nw
     cell_force[cell * 4u + 3u] = vec4<f32>((f1 + f2) * third, 0.0);
 }
 
-fn aero(a: vec3<f32>, b: vec3<f32>, c: vec3<f32>, vel: vec3<f32>, wind: vec3<f32>) -> vec3<f32> {
+fn aero(a: vec3<f32>, b: vec3<f32>, c: vec3<f32>, vel: vec3<f32>, wind: vec3<f32>,
+        coef: vec4<f32>) -> vec3<f32> {
     let cr = cross(b - a, c - a);
     let area2 = length(cr);
     if !(area2 > 1e-20) { return vec3<f32>(0.0); }
@@ -95,8 +113,8 @@ fn aero(a: vec3<f32>, b: vec3<f32>, c: vec3<f32>, vel: vec3<f32>, wind: vec3<f32
     let u2 = dot(u, u);
     if !(u2 > 1e-20) { return vec3<f32>(0.0); }
     let un = dot(u, n);
-    let f_drag = u * (-p.aero.x * area * abs(un));
-    let f_lift = (n - u * (un / u2)) * (p.aero.y * area * sqrt(u2) * -un);
+    let f_drag = u * (-coef.x * area * abs(un));
+    let f_lift = (n - u * (un / u2)) * (coef.y * area * sqrt(u2) * -un);
     return f_drag + f_lift;
 }
 
@@ -131,10 +149,11 @@ fn predict(i: u32) -> vec4<f32> {
         if x < cw && y > 0u { f += cell_force[((y - 1u) * cw + x) * 4u + 2u].xyz; }
         if x > 0u && y > 0u { f += cell_force[((y - 1u) * cw + x - 1u) * 4u + 3u].xyz; }
     }
-    let a = p.gravity.xyz + f * wi;
+    let q = params_at(i);
+    let a = q.gravity.xyz + f * wi;
     let v = old - prev[i].xyz;
-    let h2 = p.h * p.h;
-    return vec4<f32>(old + (v * (1.0 - p.damping) + a * h2), wi);
+    let h2 = q.h * q.h;
+    return vec4<f32>(old + (v * (1.0 - q.damping) + a * h2), wi);
 }
 
 fn clear_lambda(i: u32) {
@@ -243,21 +262,22 @@ fn integrate_jacobi(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgrou
     // compiler can interleave instead of a loop of dependent iterations. A skipped direction
     // adds +0.0, which leaves the sum's bits as they are (it is never -0.0).
     let kwi = own.w;
+    let q = params_at(i);
     var sum = vec3<f32>(0.0);
-    sum += tile_correction(0u, 1, 0, m, c, i, pi, kwi);
-    sum += tile_correction(1u, -1, 0, m, c, i, pi, kwi);
-    sum += tile_correction(2u, 0, 1, m, c, i, pi, kwi);
-    sum += tile_correction(3u, 0, -1, m, c, i, pi, kwi);
-    sum += tile_correction(4u, 1, 1, m, c, i, pi, kwi);
-    sum += tile_correction(5u, -1, -1, m, c, i, pi, kwi);
-    sum += tile_correction(6u, 1, -1, m, c, i, pi, kwi);
-    sum += tile_correction(7u, -1, 1, m, c, i, pi, kwi);
-    sum += tile_correction(8u, 2, 0, m, c, i, pi, kwi);
-    sum += tile_correction(9u, -2, 0, m, c, i, pi, kwi);
-    sum += tile_correction(10u, 0, 2, m, c, i, pi, kwi);
-    sum += tile_correction(11u, 0, -2, m, c, i, pi, kwi);
+    sum += tile_correction(0u, 1, 0, m, c, i, pi, kwi, q);
+    sum += tile_correction(1u, -1, 0, m, c, i, pi, kwi, q);
+    sum += tile_correction(2u, 0, 1, m, c, i, pi, kwi, q);
+    sum += tile_correction(3u, 0, -1, m, c, i, pi, kwi, q);
+    sum += tile_correction(4u, 1, 1, m, c, i, pi, kwi, q);
+    sum += tile_correction(5u, -1, -1, m, c, i, pi, kwi, q);
+    sum += tile_correction(6u, 1, -1, m, c, i, pi, kwi, q);
+    sum += tile_correction(7u, -1, 1, m, c, i, pi, kwi, q);
+    sum += tile_correction(8u, 2, 0, m, c, i, pi, kwi, q);
+    sum += tile_correction(9u, -2, 0, m, c, i, pi, kwi, q);
+    sum += tile_correction(10u, 0, 2, m, c, i, pi, kwi, q);
+    sum += tile_correction(11u, 0, -2, m, c, i, pi, kwi, q);
     var xi = pi.xyz + sum;
-    if FUSE_CONSTRAIN { xi = constrain_at(i, xi, pv, true); }
+    if FUSE_CONSTRAIN { xi = constrain_at(i, xi, pv, true, q); }
     pos_out[i] = vec4<f32>(xi, pi.w);
 }
 
@@ -266,20 +286,20 @@ fn integrate_jacobi(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgrou
 // the constraint is gone. No bit of an alive mask points outside the cloth
 // (Cloth::check_buffers), so its bit alone says whether slot cj holds a particle.
 fn tile_correction(d: u32, ox: i32, oy: i32, m: u32, c: u32, i: u32, pi: vec4<f32>,
-                   kwi: f32) -> vec3<f32> {
+                   kwi: f32, q: SimParams) -> vec3<f32> {
     let cj = u32(i32(c) + oy * i32(SPAN_W) + ox);
     let pj = tile_pred[cj];
     let t = d >> 2u;
     if !XPBD && !STRETCH {
         // No branch: a dead constraint's slot may hold anything (workgroup memory is not
         // zeroed), and the one select drops it.
-        return pbd_correction(pi.xyz, pi.w, kwi, pj.xyz, pj.w, rest_len(p.spacing, d), p.stiffness[t],
-                              p.omega, (m & (1u << d)) != 0u);
+        return pbd_correction(pi.xyz, pi.w, kwi, pj.xyz, pj.w, rest_len(q.spacing, d), q.stiffness[t],
+                              q.omega, (m & (1u << d)) != 0u);
     }
     if (m & (1u << d)) == 0u { return vec3<f32>(0.0); }
-    let cr = correction(pi.xyz, pi.w, kwi, pj.xyz, pj.w, rest_len(p.spacing, d), p.stiffness[t],
-                        p.alpha[t], 0.0, p.limits.x, p.omega);
-    if XPBD && p.alpha[t] >= 0.0 { lambda[i * DIRS + d] = cr.w; }
+    let cr = correction(pi.xyz, pi.w, kwi, pj.xyz, pj.w, rest_len(q.spacing, d), q.stiffness[t],
+                        q.alpha[t], 0.0, q.limits.x, q.omega);
+    if XPBD && q.alpha[t] >= 0.0 { lambda[i * DIRS + d] = cr.w; }
     return cr.xyz;
 }
 
@@ -330,11 +350,11 @@ fn correction(xi: vec3<f32>, wi: f32, kwi: f32, xj: vec3<f32>, kwj: f32, rest: f
     return vec4<f32>(n * (wi * s), dl);
 }
 
-fn split_count(m: u32) -> f32 {
+fn split_count(m: u32, q: SimParams) -> f32 {
     var k = 0.0;
     for (var t = 0u; t < 3u; t++) {
         let n = f32(countOneBits(m & (0xfu << (4u * t))));
-        k += n * select(p.stiffness[t], 1.0, p.alpha[t] >= 0.0);
+        k += n * select(q.stiffness[t], 1.0, q.alpha[t] >= 0.0);
     }
     return max(k, 1.0);
 }
@@ -344,7 +364,7 @@ fn split_counts(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) 
                 @builtin(local_invocation_index) li: u32) {
     let i = particle(wid, nwg, li);
     if i == NONE { return; }
-    split[i] = split_count(alive[i]);
+    split[i] = split_count(alive[i], params_at(i));
 }
 
 // The sum of particle i's Jacobi corrections (pi: its position, w its inverse mass, not 0),
@@ -355,6 +375,7 @@ fn jacobi_sum(i: u32, pi: vec4<f32>) -> vec3<f32> {
     let y = i / w;
     let m = alive[i];
     let ki = split[i];
+    let q = params_at(i);
     var sum = vec3<f32>(0.0);
     for (var d = 0u; d < DIRS; d++) {
         if (m & (1u << d)) == 0u { continue; }
@@ -364,9 +385,9 @@ fn jacobi_sum(i: u32, pi: vec4<f32>) -> vec3<f32> {
         let t = d >> 2u;
         var lam = 0.0;
         if XPBD { lam = lambda[i * DIRS + d]; }
-        let c = correction(pi.xyz, pi.w, ki * pi.w, pj.xyz, split[j] * pj.w, rest_len(p.spacing, d),
-                           p.stiffness[t], p.alpha[t], lam, p.limits.x, p.omega);
-        if XPBD && p.alpha[t] >= 0.0 { lambda[i * DIRS + d] = lam + c.w; }
+        let c = correction(pi.xyz, pi.w, ki * pi.w, pj.xyz, split[j] * pj.w, rest_len(q.spacing, d),
+                           q.stiffness[t], q.alpha[t], lam, q.limits.x, q.omega);
+        if XPBD && q.alpha[t] >= 0.0 { lambda[i * DIRS + d] = lam + c.w; }
         sum += c.xyz;
     }
     return sum;
@@ -412,7 +433,10 @@ fn colored(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: 
     let m = alive[i];
     var j = NONE;
     var dir = 0u;
-    if (m & (1u << d)) != 0u && batch_class(x, y, d) == cls {
+    // Classes count rows from the world's first, as the world alone does (a constraint's ends
+    // are in one world).
+    let wr = p.world_rows;
+    if (m & (1u << d)) != 0u && batch_class(x, y % wr, d) == cls {
         j = neighbour(x, y, d, w, hh);
         dir = d;
     }
@@ -420,7 +444,7 @@ fn colored(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: 
         let o = dir_offset(d);
         let ox = i32(x) - o.x;
         let oy = i32(y) - o.y;
-        if ox >= 0 && oy >= 0 && ox < i32(w) && oy < i32(hh) && batch_class(u32(ox), u32(oy), d) == cls {
+        if ox >= 0 && oy >= 0 && ox < i32(w) && oy < i32(hh) && batch_class(u32(ox), u32(oy) % wr, d) == cls {
             j = u32(oy) * w + u32(ox);
             dir = d ^ 1u;
         }
@@ -430,9 +454,10 @@ fn colored(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: 
     let t = d >> 2u;
     var lam = 0.0;
     if XPBD { lam = lambda[i * DIRS + dir]; }
-    let c = correction(pi.xyz, wi, wi, pj.xyz, pj.w, rest_len(p.spacing, d), p.stiffness[t], p.alpha[t],
-                       lam, p.limits.x, 1.0);
-    if XPBD && p.alpha[t] >= 0.0 { lambda[i * DIRS + dir] = lam + c.w; }
+    let q = params_at(i);
+    let c = correction(pi.xyz, wi, wi, pj.xyz, pj.w, rest_len(q.spacing, d), q.stiffness[t], q.alpha[t],
+                       lam, q.limits.x, 1.0);
+    if XPBD && q.alpha[t] >= 0.0 { lambda[i * DIRS + dir] = lam + c.w; }
     pos_out[i] = vec4<f32>(pi.xyz + c.xyz, wi);
 }
 
@@ -444,7 +469,8 @@ fn stretch_clamp(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups)
     let pi = pos_in[i];
     pos_out[i] = pi;
     let wi = pi.w;
-    let limit = p.limits.x;
+    let q = params_at(i);
+    let limit = q.limits.x;
     if wi == 0.0 || limit < 0.0 { return; }
     let w = p.width;
     let x = i % w;
@@ -460,7 +486,7 @@ fn stretch_clamp(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups)
         let wsum = wi + pj.w;
         let dv = pj.xyz - pi.xyz;
         let len = length(dv);
-        let max_len = rest_len(p.spacing, d) * (1.0 + limit);
+        let max_len = rest_len(q.spacing, d) * (1.0 + limit);
         if wsum > 0.0 && len > max_len && len > EPS_LEN {
             sum += dv * (wi * (len - max_len) / (wsum * len));
             count += 1u;
@@ -472,25 +498,25 @@ fn stretch_clamp(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups)
 // Tethers, then collisions with friction, of particle i at xi (pv: its position before the
 // substep). Tether anchors are permanent pins, which no iteration moves: their position is the
 // predicted one where `predicted` (the fused pass), the last iterate's otherwise.
-fn constrain_at(i: u32, xi_in: vec3<f32>, pv: vec3<f32>, predicted: bool) -> vec3<f32> {
+fn constrain_at(i: u32, xi_in: vec3<f32>, pv: vec3<f32>, predicted: bool, q: SimParams) -> vec3<f32> {
     var xi = xi_in;
     if TETHERS {
         let a = tether_anchor[i];
         if a != NONE && a < p.width * p.height {
             var anchor: vec3<f32>;
             if predicted { anchor = predict(a).xyz; } else { anchor = pos_in[a].xyz; }
-            let len = tether_length[i] * p.limits.z;
+            let len = tether_length[i] * q.limits.z;
             let dv = xi - anchor;
             let l = length(dv);
             if l > len && l > EPS_LEN { xi = anchor + dv * (len / l); }
         }
     }
     if COLLIDERS {
-        for (var k = 0u; k < p.collider_count; k++) {
-            let c = colliders[k];
+        for (var k = 0u; k < q.collider_count; k++) {
+            let c = colliders[q.collider_first + k];
             let s = collider_sdf(c, xi);
-            if s.w < p.thickness {
-                let pen = p.thickness - s.w;
+            if s.w < q.thickness {
+                let pen = q.thickness - s.w;
                 let n = s.xyz;
                 xi += n * pen;
                 if c.friction > 0.0 {
@@ -515,7 +541,7 @@ fn constrain(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg
         pos_out[i] = pi;
         return;
     }
-    pos_out[i] = vec4<f32>(constrain_at(i, pi.xyz, prev[i].xyz, false), pi.w);
+    pos_out[i] = vec4<f32>(constrain_at(i, pi.xyz, prev[i].xyz, false, params_at(i)), pi.w);
 }
 
 const NO_DIR: u32 = 0xfu;
@@ -530,13 +556,14 @@ fn tear_mark(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg
     let y = i / w;
     let m = alive[i] & 0xfffu;
     var best = NO_DIR;
-    var best_strain = p.limits.y;
+    let q = params_at(i);
+    var best_strain = q.limits.y;
     let xi = pos_in[i].xyz;
     for (var d = 0u; d < 8u; d++) {
         if (m & (1u << d)) == 0u { continue; }
         let j = neighbour(x, y, d, w, p.height);
         if j == NONE { continue; }
-        let r = rest_len(p.spacing, d);
+        let r = rest_len(q.spacing, d);
         if r <= 0.0 { continue; }
         let strain = (length(pos_in[j].xyz - xi) - r) / r;
         if strain > best_strain {

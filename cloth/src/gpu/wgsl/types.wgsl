@@ -14,6 +14,7 @@ struct SimParams {
     turb_kx: vec4<f32>,
     turb_ky: vec4<f32>,
     limits: vec4<f32>,
+    world_count: u32, world_rows: u32, collider_first: u32, pad_world: u32,
 }
 
 struct Collider {
