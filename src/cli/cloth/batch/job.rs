@@ -2,8 +2,8 @@
 //! frames, `stats.csv` and `scene.toml`, and `summary.json` (what came of it) last, so that a
 //! folder with a `summary.json` holds a finished job.
 
-use std::path::Path;
-use std::time::Instant;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
 use cloth::{FrameMetrics, Mesh, MeshFormat, Scene, StatsWriter};
 use gpgpu_core::fsutil::{self, Overwrite};
@@ -67,51 +67,148 @@ fn mesh_format(job: &Job) -> MeshFormat {
 /// Frames per `step_frames` call at most: frames are written between calls.
 const MAX_BATCH: u64 = 60;
 
+/// A job's folder while it runs: its stats file, its record so far and what it has written.
+/// The lone runner and the batched one ([`run_worlds`]) feed it the same way, so that a job's
+/// folder is the same whichever ran it.
+struct Open {
+    dir: PathBuf,
+    format: MeshFormat,
+    limit: Option<f32>,
+    started: Instant,
+    stats: StatsWriter,
+    rec: Record,
+    stepping: Duration,
+    failure: Option<Failure>,
+    last_written: Option<u64>,
+}
+
+impl Open {
+    /// Writes `job.json`, clears frames an unfinished earlier run left, writes `scene.toml` and
+    /// opens `stats.csv`, replacing what an earlier run of the same job left.
+    fn start(job: &Job, scene: &Scene, dir: &Path, started: Instant) -> CliResult<Open> {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+        let json = serde_json::to_vec_pretty(job).map_err(|e| e.to_string())?;
+        write(dir, JOB, &json)?;
+        remove_old_frames(dir)?;
+        write(dir, "scene.toml", scene.to_toml()?.as_bytes())?;
+        let rec = Record {
+            job: job.clone(),
+            status: Status::Done,
+            nan: false,
+            error: None,
+            device: String::new(),
+            particles: 0,
+            frames_run: 0,
+            wall_s: 0.0,
+            ms_per_frame: 0.0,
+            max_strain: 0.0,
+            max_strain_frame: 0,
+            final_strain: 0.0,
+            frames_over_limit: 0,
+            max_penetration: 0.0,
+            kinetic_energy: 0.0,
+        };
+        Ok(Open {
+            dir: dir.to_path_buf(),
+            format: mesh_format(job),
+            limit: scene.constraints.stretch_limit,
+            started,
+            stats: StatsWriter::create(dir.join("stats.csv"), Overwrite::Replace)?,
+            rec,
+            stepping: Duration::ZERO,
+            failure: None,
+            last_written: None,
+        })
+    }
+
+    /// Takes in the metrics of frames just stepped.
+    fn absorb(&mut self, metrics: &[FrameMetrics]) -> Result<(), Failure> {
+        let rec = &mut self.rec;
+        for m in metrics {
+            self.stats.push(m).map_err(|e| other(&e))?;
+            if m.max_strain() > rec.max_strain || rec.frames_run == 0 {
+                rec.max_strain = m.max_strain();
+                rec.max_strain_frame = m.frame;
+            }
+            rec.max_penetration = rec.max_penetration.max(m.max_penetration);
+            if self.limit.is_some_and(|l| m.over_stretch_limit(l)) {
+                rec.frames_over_limit += 1;
+            }
+            rec.final_strain = m.max_strain();
+            rec.kinetic_energy = m.kinetic_energy;
+            rec.frames_run = m.frame;
+        }
+        Ok(())
+    }
+
+    /// Records the error that stopped the run.
+    fn fail(&mut self, e: cloth::Error) {
+        self.failure = Some(match e {
+            cloth::Error::NonFinite { .. } => Failure::NonFinite(e.to_string()),
+            e => Failure::Other(e.to_string()),
+        });
+    }
+
+    /// Writes the mesh of frame `f`.
+    fn write_frame(&mut self, f: u64, cloth: &cloth::Cloth) -> Result<(), Failure> {
+        let mesh = Mesh::from_cloth(cloth);
+        mesh.write(
+            self.dir.join(mesh_name(f, self.format)),
+            self.format,
+            Overwrite::Replace,
+        )
+        .map_err(|e| other(&e))?;
+        self.last_written = Some(f);
+        Ok(())
+    }
+
+    /// The end of the run at frame `frames_run`, `cloth` its last good state: that state as a
+    /// frame too where the run stopped early.
+    fn end(&mut self, frames_run: u64, cloth: Option<&cloth::Cloth>) -> Result<(), Failure> {
+        self.rec.frames_run = frames_run;
+        if frames_run > 0 {
+            self.rec.ms_per_frame = self.stepping.as_secs_f64() * 1e3 / frames_run as f64;
+        }
+        if self.last_written != Some(frames_run)
+            && let Some(c) = cloth
+        {
+            self.write_frame(frames_run, c)?;
+        }
+        match self.failure.take() {
+            Some(f) => Err(f),
+            None => Ok(()),
+        }
+    }
+
+    /// Closes `stats.csv`, takes in how the run ended and writes `summary.json`.
+    fn finish(mut self, outcome: Result<(), Failure>) -> CliResult<Record> {
+        self.stats.finish()?;
+        if let Err(e) = outcome {
+            self.rec.status = Status::Failed;
+            self.rec.nan = matches!(e, Failure::NonFinite(_));
+            self.rec.error = Some(e.to_string());
+        }
+        self.rec.wall_s = self.started.elapsed().as_secs_f64();
+        let json = serde_json::to_vec_pretty(&self.rec).map_err(|e| e.to_string())?;
+        write(&self.dir, SUMMARY, &json)?;
+        Ok(self.rec)
+    }
+}
+
+fn write(dir: &Path, name: &str, bytes: &[u8]) -> CliResult {
+    let p = dir.join(name);
+    fsutil::write_atomic(&p, bytes, Overwrite::Replace)
+        .map_err(|e| format!("{}: cannot write: {e}", p.display()).into())
+}
+
 /// Runs `job` (its scene already built) into `dir`, replacing what an unfinished earlier run of
 /// the same job left there. Errors of the run itself are in the record; only a folder that
 /// cannot be written is an `Err`.
 pub fn run(backend: &Backend, job: &Job, scene: &Scene, dir: &Path) -> CliResult<Record> {
-    let started = Instant::now();
-    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
-    let write = |name: &str, bytes: &[u8]| -> CliResult {
-        let p = dir.join(name);
-        fsutil::write_atomic(&p, bytes, Overwrite::Replace)
-            .map_err(|e| format!("{}: cannot write: {e}", p.display()).into())
-    };
-    let json = serde_json::to_vec_pretty(job).map_err(|e| e.to_string())?;
-    write(JOB, &json)?;
-    remove_old_frames(dir)?;
-    write("scene.toml", scene.to_toml()?.as_bytes())?;
-    let format = mesh_format(job);
-    let mut rec = Record {
-        job: job.clone(),
-        status: Status::Done,
-        nan: false,
-        error: None,
-        device: String::new(),
-        particles: 0,
-        frames_run: 0,
-        wall_s: 0.0,
-        ms_per_frame: 0.0,
-        max_strain: 0.0,
-        max_strain_frame: 0,
-        final_strain: 0.0,
-        frames_over_limit: 0,
-        max_penetration: 0.0,
-        kinetic_energy: 0.0,
-    };
-    let mut stats = StatsWriter::create(dir.join("stats.csv"), Overwrite::Replace)?;
-    let outcome = simulate(backend, job, scene, dir, format, &mut stats, &mut rec);
-    stats.finish()?;
-    if let Err(e) = outcome {
-        rec.status = Status::Failed;
-        rec.nan = matches!(e, Failure::NonFinite(_));
-        rec.error = Some(e.to_string());
-    }
-    rec.wall_s = started.elapsed().as_secs_f64();
-    let json = serde_json::to_vec_pretty(&rec).map_err(|e| e.to_string())?;
-    write(SUMMARY, &json)?;
-    Ok(rec)
+    let mut open = Open::start(job, scene, dir, Instant::now())?;
+    let outcome = simulate(backend, job, scene, &mut open);
+    open.finish(outcome)
 }
 
 enum Failure {
@@ -127,82 +224,143 @@ impl std::fmt::Display for Failure {
     }
 }
 
-fn simulate(
-    backend: &Backend,
-    job: &Job,
-    scene: &Scene,
-    dir: &Path,
-    format: MeshFormat,
-    stats: &mut StatsWriter,
-    rec: &mut Record,
-) -> Result<(), Failure> {
-    let other = |e: &dyn std::fmt::Display| Failure::Other(e.to_string());
+fn other(e: &dyn std::fmt::Display) -> Failure {
+    Failure::Other(e.to_string())
+}
+
+/// The frame the stepping from frame `f` stops at: the next written frame, at most
+/// [`MAX_BATCH`] on.
+fn next_stop(job: &Job, f: u64) -> u64 {
+    ((f / job.every + 1) * job.every)
+        .min(f + MAX_BATCH)
+        .min(job.frames)
+}
+
+fn simulate(backend: &Backend, job: &Job, scene: &Scene, open: &mut Open) -> Result<(), Failure> {
     let mut solver = backend.solver(scene).map_err(|e| other(&e))?;
-    rec.device = solver.device();
-    rec.particles = solver.sync().map_err(|e| other(&e))?.particles().len() as u64;
-    let limit = scene.constraints.stretch_limit;
+    open.rec.device = solver.device();
+    open.rec.particles = solver.sync().map_err(|e| other(&e))?.particles().len() as u64;
     let mut batch: Vec<FrameMetrics> = Vec::new();
-    let mut stepping = std::time::Duration::ZERO;
-    let mut failure = None;
-    let mut last_written = None;
     while solver.frame() < job.frames {
         let f = solver.frame();
-        let next = ((f / job.every + 1) * job.every)
-            .min(f + MAX_BATCH)
-            .min(job.frames);
+        let next = next_stop(job, f);
         batch.clear();
         let t = Instant::now();
         let r = solver.step_frames((next - f) as u32, &mut batch);
-        stepping += t.elapsed();
-        for m in &batch {
-            stats.push(m).map_err(|e| other(&e))?;
-            if m.max_strain() > rec.max_strain || rec.frames_run == 0 {
-                rec.max_strain = m.max_strain();
-                rec.max_strain_frame = m.frame;
-            }
-            rec.max_penetration = rec.max_penetration.max(m.max_penetration);
-            if limit.is_some_and(|l| m.over_stretch_limit(l)) {
-                rec.frames_over_limit += 1;
-            }
-            rec.final_strain = m.max_strain();
-            rec.kinetic_energy = m.kinetic_energy;
-            rec.frames_run = m.frame;
-        }
+        open.stepping += t.elapsed();
+        open.absorb(&batch)?;
         if let Err(e) = r {
-            failure = Some(match e {
-                cloth::Error::NonFinite { .. } => Failure::NonFinite(e.to_string()),
-                e => Failure::Other(e.to_string()),
-            });
+            open.fail(e);
             break;
         }
         let f = solver.frame();
         if f % job.every == 0 || f == job.frames {
-            let mesh = Mesh::from_cloth(solver.sync().map_err(|e| other(&e))?);
-            mesh.write(dir.join(mesh_name(f, format)), format, Overwrite::Replace)
-                .map_err(|e| other(&e))?;
-            last_written = Some(f);
+            open.write_frame(f, solver.sync().map_err(|e| other(&e))?)?;
         }
     }
-    rec.frames_run = solver.frame();
-    if rec.frames_run > 0 {
-        rec.ms_per_frame = stepping.as_secs_f64() * 1e3 / rec.frames_run as f64;
+    let frames = solver.frame();
+    let last = solver.sync().ok();
+    open.end(frames, last)
+}
+
+/// Runs `jobs` (compatible: one [`cloth::worlds::batch_key`], the same frames and `every`) as
+/// worlds of one batch on `gpu`, each into its folder as [`run`] would write it. A world that
+/// fails stops alone; only a folder that cannot be written is an `Err`.
+pub fn run_worlds(
+    gpu: &gpgpu_core::Gpu,
+    jobs: &[(&Job, Scene, PathBuf)],
+) -> CliResult<Vec<Record>> {
+    let started = Instant::now();
+    let mut open = Vec::with_capacity(jobs.len());
+    for (job, scene, dir) in jobs {
+        open.push(Open::start(job, scene, dir, started)?);
     }
-    // A run that stopped early keeps its last good state as a frame too.
-    if last_written != Some(rec.frames_run)
-        && let Ok(c) = solver.sync()
-    {
-        let mesh = Mesh::from_cloth(c);
-        mesh.write(
-            dir.join(mesh_name(rec.frames_run, format)),
-            format,
-            Overwrite::Replace,
-        )
-        .map_err(|e| other(&e))?;
+    let outcome = simulate_worlds(gpu, jobs, &mut open);
+    let mut records = Vec::with_capacity(jobs.len());
+    for (o, r) in open.into_iter().zip(outcome) {
+        records.push(o.finish(r)?);
     }
-    match failure {
-        Some(f) => Err(f),
-        None => Ok(()),
+    Ok(records)
+}
+
+fn simulate_worlds(
+    gpu: &gpgpu_core::Gpu,
+    jobs: &[(&Job, Scene, PathBuf)],
+    open: &mut [Open],
+) -> Vec<Result<(), Failure>> {
+    let fail_all = |e: &dyn std::fmt::Display| (0..jobs.len()).map(|_| Err(other(e))).collect();
+    let mut cloths = Vec::with_capacity(jobs.len());
+    for (_, scene, _) in jobs {
+        match cloth::Cloth::build(scene) {
+            Ok(c) => cloths.push(c),
+            Err(e) => return fail_all(&e),
+        }
     }
+    for (o, c) in open.iter_mut().zip(&cloths) {
+        o.rec.particles = c.particles().len() as u64;
+    }
+    let mut worlds = match cloth::GpuWorlds::new(gpu, cloths) {
+        Ok(w) => w,
+        Err(e) => return fail_all(&e),
+    };
+    let device = worlds.device();
+    for o in open.iter_mut() {
+        o.rec.device = device.clone();
+    }
+    let mut done: Vec<Option<Result<(), Failure>>> = (0..jobs.len()).map(|_| None).collect();
+    let job = jobs[0].0;
+    let mut f = 0;
+    while f < job.frames && done.iter().any(Option::is_none) {
+        let next = next_stop(job, f);
+        let t = Instant::now();
+        let steps = match worlds.step_frames((next - f) as u32) {
+            Ok(s) => s,
+            Err(e) => {
+                for d in done.iter_mut().filter(|d| d.is_none()) {
+                    *d = Some(Err(other(&e)));
+                }
+                break;
+            }
+        };
+        let took = t.elapsed();
+        f = next;
+        for (w, step) in steps.into_iter().enumerate() {
+            if done[w].is_some() {
+                continue;
+            }
+            let o = &mut open[w];
+            o.stepping += took;
+            let mut r = o.absorb(&step.metrics);
+            if r.is_ok() {
+                if let Some(e) = step.error {
+                    o.fail(e);
+                    let frame = worlds.frame(w);
+                    done[w] = Some(o.end(frame, worlds.sync(w).ok()));
+                    continue;
+                }
+                if f % job.every == 0 || f == job.frames {
+                    r = match worlds.sync(w) {
+                        Ok(c) => o.write_frame(f, c),
+                        Err(e) => Err(other(&e)),
+                    };
+                }
+            }
+            if r.is_err() {
+                done[w] = Some(r);
+            }
+        }
+    }
+    let mut out = Vec::with_capacity(jobs.len());
+    for (w, d) in done.into_iter().enumerate() {
+        out.push(match d {
+            Some(r) => r,
+            None => {
+                let frame = worlds.frame(w);
+                open[w].end(frame, worlds.sync(w).ok())
+            }
+        });
+    }
+    out
 }
 
 /// The record in a job folder, if the job finished there.

@@ -18,6 +18,7 @@ use crate::cli::error::CliResult;
 use crate::cli::progress;
 
 pub mod collect;
+pub mod group;
 pub mod job;
 pub mod manifest;
 pub mod shard;
@@ -68,9 +69,15 @@ struct RunArgs {
     /// Adapters to run on.
     #[arg(long, value_enum, default_value = "default", conflicts_with = "cpu")]
     devices: Devices,
-    /// Run the CPU twin instead of the GPU solver.
+    /// Run the CPU twin instead of the GPU solver (one job at a time).
     #[arg(long)]
     cpu: bool,
+    /// Run the jobs one at a time, not as batched worlds.
+    #[arg(long)]
+    no_batch: bool,
+    /// GPU memory a batch of worlds may take, MiB (batches of compatible jobs are cut to it).
+    #[arg(long, value_name = "MIB", default_value_t = 1024)]
+    batch_memory: u64,
     /// Redo every job of the shard, finished or not, and take DIR over from another manifest.
     #[arg(long)]
     force: bool,
@@ -155,6 +162,23 @@ fn run_batch(a: RunArgs) -> CliResult {
     } else {
         progress::bar(todo.len() as u64, "jobs")
     };
+    let units = if a.cpu || a.no_batch {
+        todo.iter().map(|&j| vec![j]).collect()
+    } else {
+        group::units(&todo, &base, &backends, a.batch_memory)?
+    };
+    if !a.json && !a.quiet {
+        let batched: Vec<usize> = units.iter().map(Vec::len).filter(|&n| n > 1).collect();
+        let alone = units.len() - batched.len();
+        if !batched.is_empty() {
+            eprintln!(
+                "{} jobs in {} batches of worlds (largest {}), {alone} alone",
+                batched.iter().sum::<usize>(),
+                batched.len(),
+                batched.iter().max().unwrap_or(&0)
+            );
+        }
+    }
     let next = AtomicUsize::new(0);
     let results: Mutex<Vec<Record>> = Mutex::new(Vec::new());
     let failure: Mutex<Option<String>> = Mutex::new(None);
@@ -185,25 +209,24 @@ fn run_batch(a: RunArgs) -> CliResult {
     let worker = |backend: &Backend| {
         loop {
             let i = next.fetch_add(1, Ordering::SeqCst);
-            let Some(j) = todo.get(i) else { break };
+            let Some(unit) = units.get(i) else { break };
             if failure.lock().map(|f| f.is_some()).unwrap_or(true) {
                 break;
             }
-            let dir = out.join(j.folder());
-            let r = j
-                .scene(&base)
-                .and_then(|scene| job::run(backend, j, &scene, &dir));
+            let r = group::run_unit(backend, unit, &base, &out);
             match r {
-                Ok(r) => {
-                    report(&r);
-                    if let Ok(mut v) = results.lock() {
-                        v.push(r);
+                Ok(rs) => {
+                    for r in rs {
+                        report(&r);
+                        if let Ok(mut v) = results.lock() {
+                            v.push(r);
+                        }
                     }
                 }
                 // Only a folder that cannot be written stops the batch.
                 Err(e) => {
                     if let Ok(mut f) = failure.lock() {
-                        f.get_or_insert(format!("job {}: {e}", j.name));
+                        f.get_or_insert(e.to_string());
                     }
                     break;
                 }
