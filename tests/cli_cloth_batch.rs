@@ -301,3 +301,96 @@ fn bad_manifests_are_refused_with_the_line_and_key_at_fault() {
         &["no batch.json"],
     );
 }
+
+/// Every file a job folder holds but its summary (whose times differ), by name.
+fn outputs(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut v: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|f| f.file_name().unwrap() != "summary.json")
+        .map(|f| {
+            let name = f.file_name().unwrap().to_string_lossy().into_owned();
+            (name, std::fs::read(&f).unwrap())
+        })
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn batched_worlds_write_what_one_job_at_a_time_writes() {
+    let d = TempDir::new("batch-worlds");
+    // A sheet in an updraft: nearly massless it blows up (non-finite), with mass it flutters.
+    std::fs::write(
+        d.path("gust.toml"),
+        r#"name = "gust"
+[cloth]
+width = 5
+height = 3
+spacing = 0.1
+mass = 1.0
+[solver]
+dt = 0.1
+substeps = 1
+[wind]
+velocity = [0.0, 100.0, 0.0]
+drag = 100.0
+lift = 0.0
+"#,
+    )
+    .unwrap();
+    let mut jobs = Vec::new();
+    for (i, (b, g)) in [(0.1, -9.81), (0.9, -9.81), (0.5, -4.0)].iter().enumerate() {
+        jobs.push(format!(
+            r#"{{"name": "d{i}", "scene": "drape", "size": "9x7", "frames": 7, "every": 3, "constraints.bending.stiffness": {b}, "physics.gravity": [0.3, {g}, 0.0]}}"#
+        ));
+    }
+    for (i, (m, drag)) in [(1.0, 0.5), (0.001, 100.0), (2.0, 0.2)].iter().enumerate() {
+        jobs.push(format!(
+            r#"{{"name": "g{i}", "scene": "gust.toml", "frames": 30, "every": 4, "cloth.mass": {m}, "wind.drag": {drag}}}"#
+        ));
+    }
+    jobs.push(
+        r#"{"name": "hang", "scene": "hang", "size": "6x6", "frames": 7, "every": 3}"#.into(),
+    );
+    let m = d.path("m.jsonl");
+    std::fs::write(&m, jobs.join("\n")).unwrap();
+    let (a, b) = (d.path("batched"), d.path("alone"));
+    let batched = gpgpu(&["cloth", "batch", p(&m), "--out", p(&a)]);
+    let alone = gpgpu(&["cloth", "batch", p(&m), "--out", p(&b), "--no-batch"]);
+    let err = String::from_utf8_lossy(&batched.stderr);
+    assert!(
+        err.contains("6 jobs in 2 batches of worlds (largest 3), 1 alone"),
+        "{err}"
+    );
+    for o in [&batched, &alone] {
+        // The job that blows up fails, alone or batched, and it alone.
+        assert!(!o.status.success());
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            e.contains("1 jobs failed: g1 (") && e.contains("non-finite"),
+            "{e}"
+        );
+    }
+    for r in rows(&a) {
+        let name = &r[0];
+        assert_eq!(r[1], if name == "g1" { "failed" } else { "done" }, "{name}");
+        let (ja, jb) = (a.join(name), b.join(name));
+        assert_eq!(outputs(&ja), outputs(&jb), "{name}");
+        let sa: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(ja.join("summary.json")).unwrap()).unwrap();
+        let sb: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(jb.join("summary.json")).unwrap()).unwrap();
+        for k in [
+            "status",
+            "nan",
+            "error",
+            "frames_run",
+            "max_strain",
+            "kinetic_energy",
+        ] {
+            assert_eq!(sa[k], sb[k], "{name} {k}");
+        }
+    }
+    assert_eq!(rows(&a).len(), 7);
+}
