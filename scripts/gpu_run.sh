@@ -46,6 +46,10 @@
 #   edt-cube      gpgpu edt --repeat, exact, on 256^3 with 1% scattered seeds and with a spherical
 #                 shell of seeds, beside 64x512x512 with 1%: what makes a cube's EDT slow
 #   edt-passes    gpgpu edt --repeat: each pass's GPU time, exact and 1+jfa, 4096^2 and 512x512x64
+#   batch-worlds  batched worlds' speed goal: gpgpu cloth batch of 4,096 drape jobs of 32x32 (30
+#                 substeps, 60 frames, the last one written), batched, then the first 128 of them
+#                 with --no-batch (one at a time; jobs/s scales), then one 2048x2048 drape of the
+#                 same particle count; each job's summary.json has its ms/frame of stepping
 #   checks        the cloth bench and edt-passes' transforms under GPGPU_RUNTIME_CHECKS=1 (wgpu's
 #                 index clamping and loop counters back in every kernel): what leaving them out gains
 #   mem           the reduce and scan families at 2^24..2^28 (copy kernel, sums, argmax, scans:
@@ -325,6 +329,29 @@ for arg in "$@"; do
         # One mesh (the last) of 262,144 particles is plenty to bring back.
         step layers "$B" cloth --scene layers --size 256x256 --substeps 10 --frames 120 \
             --every 1000 --format ply --out "$W/$job/layers" --force
+        ;;
+    batch-worlds)
+        # 16 x 16 x 16 jobs: bending stiffness, damping and gravity swept; all batchable
+        # together (one grid size, solver and feature set).
+        python3 - "$W/worlds.toml" "$W/worlds128.toml" <<'PY'
+import sys
+def manifest(ns, nd, ng):
+    v = lambda lo, hi, n: [round(lo + (hi - lo) * k / 15, 4) for k in range(n)]
+    grav = [[0.0, g, 0.0] for g in v(-12.0, -6.0, ng)]
+    return ('[defaults]\nframes = 60\nevery = 60\nsize = "32x32"\nsubsteps = 30\n'
+            'format = "ply"\n\n[[sweep]]\nscene = "drape"\n'
+            f'"constraints.bending.stiffness" = {v(0.05, 1.0, ns)}\n'
+            f'"physics.damping" = {v(0.05, 2.0, nd)}\n"physics.gravity" = {grav}\n')
+open(sys.argv[1], "w").write(manifest(16, 16, 16))
+open(sys.argv[2], "w").write(manifest(2, 8, 8))
+PY
+        step batched "$B" cloth batch "$W/worlds.toml" --out "$W/$job/batched" --batch-memory 4096
+        step alone "$B" cloth batch "$W/worlds128.toml" --out "$W/$job/alone" --no-batch
+        step single "$B" cloth --scene drape --size 2048x2048 --substeps 30 --frames 60 \
+            --every 1000 --format ply --out "$W/$job/single" --force
+        # The job folders' meshes are not needed back: the summaries and the logs are.
+        find "$W/$job" -name '*.ply' -delete
+        pack
         ;;
     checks)
         export GPGPU_RUNTIME_CHECKS=1
