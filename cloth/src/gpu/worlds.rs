@@ -152,38 +152,50 @@ impl GpuWorlds {
     }
 
     /// World `w`'s cloth with its current state (a failed world's: its last good frame's),
-    /// reading the batch's state back once for all worlds.
+    /// reading the batch's state back once for all worlds ([`GpuWorlds::sync_all`]).
     pub fn sync(&mut self, w: usize) -> Result<&Cloth> {
-        if !self.synced {
-            let st = &self.solver.b.state;
-            let fr = &self.solver.b.frame;
-            let pos = st.pos[0].read_blocking()?;
-            let prev = st.pos[1].read_blocking()?;
-            let alive = st.alive.read_blocking()?;
-            // A failed world's state is the save made at the start of the frame it failed in
-            // (the save skips it from then on).
-            let saved = if self.worlds.iter().any(|x| x.failed) {
-                Some((
-                    fr.backup_pos.read_blocking()?,
-                    fr.backup_prev.read_blocking()?,
-                    fr.backup_alive.read_blocking()?,
-                ))
-            } else {
-                None
-            };
-            let n = self.n;
-            for (k, world) in self.worlds.iter_mut().enumerate() {
-                let r = k * n..(k + 1) * n;
-                let (p, q, a) = match (&saved, world.failed) {
-                    (Some((p, q, a)), true) => (p, q, a),
-                    _ => (&pos, &prev, &alive),
-                };
-                world.cloth.pos.copy_from_slice(&p[r.clone()]);
-                world.cloth.prev.copy_from_slice(&q[r.clone()]);
-                world.cloth.alive.copy_from_slice(&a[r]);
-            }
-            self.synced = true;
-        }
+        self.sync_all()?;
         Ok(&self.worlds[w].cloth)
+    }
+
+    /// World `w`'s cloth as of the last sync (its state then; no readback).
+    pub fn cloth(&self, w: usize) -> &Cloth {
+        &self.worlds[w].cloth
+    }
+
+    /// Reads every world's state back, where a frame ran since the last time.
+    pub fn sync_all(&mut self) -> Result<()> {
+        if self.synced {
+            return Ok(());
+        }
+        let st = &self.solver.b.state;
+        let fr = &self.solver.b.frame;
+        let pos = st.pos[0].read_blocking()?;
+        let prev = st.pos[1].read_blocking()?;
+        let alive = st.alive.read_blocking()?;
+        // A failed world's state is the save made at the start of the frame it failed in (the
+        // save skips it from then on).
+        let saved = if self.worlds.iter().any(|x| x.failed) {
+            Some((
+                fr.backup_pos.read_blocking()?,
+                fr.backup_prev.read_blocking()?,
+                fr.backup_alive.read_blocking()?,
+            ))
+        } else {
+            None
+        };
+        let n = self.n;
+        for (k, world) in self.worlds.iter_mut().enumerate() {
+            let r = k * n..(k + 1) * n;
+            let (p, q, a) = match (&saved, world.failed) {
+                (Some((p, q, a)), true) => (p, q, a),
+                _ => (&pos, &prev, &alive),
+            };
+            world.cloth.pos.copy_from_slice(&p[r.clone()]);
+            world.cloth.prev.copy_from_slice(&q[r.clone()]);
+            world.cloth.alive.copy_from_slice(&a[r]);
+        }
+        self.synced = true;
+        Ok(())
     }
 }

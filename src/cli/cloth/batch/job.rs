@@ -7,6 +7,7 @@ use std::time::{Duration, Instant};
 
 use cloth::{FrameMetrics, Mesh, MeshFormat, Scene, StatsWriter};
 use gpgpu_core::fsutil::{self, Overwrite};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::manifest::Job;
@@ -265,22 +266,24 @@ fn simulate(backend: &Backend, job: &Job, scene: &Scene, open: &mut Open) -> Res
 
 /// Runs `jobs` (compatible: one [`cloth::worlds::batch_key`], the same frames and `every`) as
 /// worlds of one batch on `gpu`, each into its folder as [`run`] would write it. A world that
-/// fails stops alone; only a folder that cannot be written is an `Err`.
+/// fails stops alone; only a folder that cannot be written is an `Err`. The folders are
+/// written in parallel (thousands of small files, each synced to disk).
 pub fn run_worlds(
     gpu: &gpgpu_core::Gpu,
     jobs: &[(&Job, Scene, PathBuf)],
 ) -> CliResult<Vec<Record>> {
     let started = Instant::now();
-    let mut open = Vec::with_capacity(jobs.len());
-    for (job, scene, dir) in jobs {
-        open.push(Open::start(job, scene, dir, started)?);
-    }
+    // CLI errors are not Send: they cross the threads as text.
+    let mut open = jobs
+        .par_iter()
+        .map(|(job, scene, dir)| Open::start(job, scene, dir, started).map_err(|e| e.to_string()))
+        .collect::<Result<Vec<Open>, String>>()?;
     let outcome = simulate_worlds(gpu, jobs, &mut open);
-    let mut records = Vec::with_capacity(jobs.len());
-    for (o, r) in open.into_iter().zip(outcome) {
-        records.push(o.finish(r)?);
-    }
-    Ok(records)
+    Ok(open
+        .into_par_iter()
+        .zip(outcome)
+        .map(|(o, r)| o.finish(r).map_err(|e| e.to_string()))
+        .collect::<Result<Vec<Record>, String>>()?)
 }
 
 fn simulate_worlds(
@@ -289,13 +292,14 @@ fn simulate_worlds(
     open: &mut [Open],
 ) -> Vec<Result<(), Failure>> {
     let fail_all = |e: &dyn std::fmt::Display| (0..jobs.len()).map(|_| Err(other(e))).collect();
-    let mut cloths = Vec::with_capacity(jobs.len());
-    for (_, scene, _) in jobs {
-        match cloth::Cloth::build(scene) {
-            Ok(c) => cloths.push(c),
-            Err(e) => return fail_all(&e),
-        }
-    }
+    let cloths = match jobs
+        .par_iter()
+        .map(|(_, scene, _)| cloth::Cloth::build(scene))
+        .collect::<cloth::Result<Vec<_>>>()
+    {
+        Ok(c) => c,
+        Err(e) => return fail_all(&e),
+    };
     for (o, c) in open.iter_mut().zip(&cloths) {
         o.rec.particles = c.particles().len() as u64;
     }
@@ -313,7 +317,16 @@ fn simulate_worlds(
     while f < job.frames && done.iter().any(Option::is_none) {
         let next = next_stop(job, f);
         let t = Instant::now();
-        let steps = match worlds.step_frames((next - f) as u32) {
+        let stepped = worlds.step_frames((next - f) as u32);
+        let took = t.elapsed();
+        f = next;
+        let writes = f % job.every == 0 || f == job.frames;
+        let steps = match stepped.and_then(|s| {
+            if writes || s.iter().any(|w| w.error.is_some()) {
+                worlds.sync_all()?;
+            }
+            Ok(s)
+        }) {
             Ok(s) => s,
             Err(e) => {
                 for d in done.iter_mut().filter(|d| d.is_none()) {
@@ -322,45 +335,45 @@ fn simulate_worlds(
                 break;
             }
         };
-        let took = t.elapsed();
-        f = next;
-        for (w, step) in steps.into_iter().enumerate() {
-            if done[w].is_some() {
-                continue;
-            }
-            let o = &mut open[w];
-            o.stepping += took;
-            let mut r = o.absorb(&step.metrics);
-            if r.is_ok() {
-                if let Some(e) = step.error {
-                    o.fail(e);
-                    let frame = worlds.frame(w);
-                    done[w] = Some(o.end(frame, worlds.sync(w).ok()));
-                    continue;
+        let worlds = &worlds;
+        open.par_iter_mut()
+            .zip(steps)
+            .zip(done.par_iter_mut())
+            .enumerate()
+            .for_each(|(w, ((o, step), d))| {
+                if d.is_some() {
+                    return;
                 }
-                if f % job.every == 0 || f == job.frames {
-                    r = match worlds.sync(w) {
-                        Ok(c) => o.write_frame(f, c),
-                        Err(e) => Err(other(&e)),
-                    };
+                o.stepping += took;
+                let mut r = o.absorb(&step.metrics);
+                if r.is_ok() {
+                    if let Some(e) = step.error {
+                        o.fail(e);
+                        *d = Some(o.end(worlds.frame(w), Some(worlds.cloth(w))));
+                        return;
+                    }
+                    if writes {
+                        r = o.write_frame(f, worlds.cloth(w));
+                    }
                 }
-            }
-            if r.is_err() {
-                done[w] = Some(r);
-            }
-        }
+                if r.is_err() {
+                    *d = Some(r);
+                }
+            });
     }
-    let mut out = Vec::with_capacity(jobs.len());
-    for (w, d) in done.into_iter().enumerate() {
-        out.push(match d {
+    let synced = worlds.sync_all();
+    let worlds = &worlds;
+    open.par_iter_mut()
+        .zip(done)
+        .enumerate()
+        .map(|(w, (o, d))| match d {
             Some(r) => r,
             None => {
-                let frame = worlds.frame(w);
-                open[w].end(frame, worlds.sync(w).ok())
+                let c = synced.as_ref().ok().map(|_| worlds.cloth(w));
+                o.end(worlds.frame(w), c)
             }
-        });
-    }
-    out
+        })
+        .collect()
 }
 
 /// The record in a job folder, if the job finished there.
