@@ -49,7 +49,9 @@
 #   batch-worlds  batched worlds' speed goal: gpgpu cloth batch of 4,096 drape jobs of 32x32 (30
 #                 substeps, 60 frames, the last one written), batched, then the first 128 of them
 #                 with --no-batch (one at a time; jobs/s scales), then one 2048x2048 drape of the
-#                 same particle count; each job's summary.json has its ms/frame of stepping
+#                 same particle count; each job's summary.json has its ms/frame of stepping;
+#                 then gpgpu bench --only cloth --sizes 2048: GPU time per frame of the 2048^2
+#                 drape and of 4,096 batched 32x32 worlds, side by side
 #   checks        the cloth bench and edt-passes' transforms under GPGPU_RUNTIME_CHECKS=1 (wgpu's
 #                 index clamping and loop counters back in every kernel): what leaving them out gains
 #   mem           the reduce and scan families at 2^24..2^28 (copy kernel, sums, argmax, scans:
@@ -352,6 +354,7 @@ PY
         # The job folders' meshes are not needed back: the summaries and the logs are.
         find "$W/$job" -name '*.ply' -delete
         pack
+        step bench "$B" bench --only cloth --sizes 2048 --out "$W/$job/bench" --force
         ;;
     checks)
         export GPGPU_RUNTIME_CHECKS=1

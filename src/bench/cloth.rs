@@ -159,6 +159,17 @@ pub fn units(s: &Settings) -> u64 {
     plan(s).0.len() as u64 + 2
 }
 
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn a_batch_of_worlds_times_its_frames() {
+        let gpu = gpgpu_core::testing::gpu();
+        let r = super::worlds_row(gpu, 3, 2, 1, "wall").unwrap();
+        assert_eq!(r.size, 3 * 32 * 32);
+        assert!(r.gpu.unwrap().median > 0.0);
+    }
+}
+
 /// The cloth rows of `gpgpu bench`.
 pub fn rows(gpu: &Gpu, s: &Settings, pb: &ProgressBar) -> BoxResult<Vec<Row>> {
     let (sizes, frames, cpu_frames) = plan(s);
@@ -193,6 +204,15 @@ pub fn rows(gpu: &Gpu, s: &Settings, pb: &ProgressBar) -> BoxResult<Vec<Row>> {
         r.error_kind = "max strain (CPU)".into();
         rows.push(r);
         pb.inc(1);
+    }
+    // Batched worlds: a side of n as (n / 32)^2 worlds of 32x32, beside its one n x n cloth.
+    for &n in sizes
+        .iter()
+        .filter(|&&n| n >= 2 * WORLD_SIDE && n % WORLD_SIDE == 0)
+    {
+        let b = (n / WORLD_SIDE).pow(2);
+        pb.set_message(format!("cloth {b} worlds of {WORLD_SIDE}x{WORLD_SIDE}"));
+        rows.push(worlds_row(gpu, b, frames, reps, clock)?);
     }
     // Self-collision's rows: with --full, at the sizes up to LAYERS_MAX_SIDE.
     if s.mode == Mode::Full {
@@ -240,6 +260,36 @@ pub fn rows(gpu: &Gpu, s: &Settings, pb: &ProgressBar) -> BoxResult<Vec<Row>> {
     rows.push(sleep_row(gpu, if quick { 24 } else { 64 })?);
     pb.inc(1);
     Ok(rows)
+}
+
+/// The side of a batched world in the bench.
+const WORLD_SIDE: u32 = 32;
+
+/// `b` drapes of 32x32 as the worlds of one batch, each with its own bending stiffness and
+/// damping: GPU time per frame of the whole batch (compare the one cloth of as many particles).
+fn worlds_row(gpu: &Gpu, b: u32, frames: u32, reps: usize, clock: &str) -> BoxResult<Row> {
+    let mut worlds = Vec::with_capacity(b as usize);
+    for k in 0..b {
+        let mut s = drape(WORLD_SIDE, 30)?;
+        let t = k as f32 / b as f32;
+        s.constraints.bending.stiffness = 0.05 + 0.9 * t;
+        s.physics.damping = 0.1 + t;
+        worlds.push(cloth::Cloth::build(&s)?);
+    }
+    let mut w = cloth::GpuWorlds::new(gpu, worlds)?;
+    // Let the drapes fall onto the sphere first, as the single cloth's row does.
+    w.step_frames(frames)?;
+    let (gt, gw) = gpu_frame_time(gpu, w.stepper(), frames, reps)?;
+    let mut r = Row::new(
+        "cloth",
+        &format!("drape {b} worlds of {WORLD_SIDE}x{WORLD_SIDE} frame, 30x1 Jacobi, batched"),
+        (b * WORLD_SIDE * WORLD_SIDE) as u64,
+    );
+    r.gpu = Some(gt);
+    r.gpu_clock = clock.into();
+    r.gpu_wall = Some(gw);
+    r.note = "one batch, every world its own bending stiffness and damping".into();
+    Ok(r)
 }
 
 /// What sleeping saves: `hang` at rest, frames while asleep against frames while awake.

@@ -94,6 +94,13 @@ impl GpuWorlds {
         self.worlds[w].failed
     }
 
+    /// The solver that steps the stacked worlds, for benchmarks: its
+    /// [`GpuSolver::prepare`] and [`GpuSolver::record_frames`] time a batch's frames without
+    /// reading anything back (the worlds' frame counters do not move).
+    pub fn stepper(&mut self) -> &mut GpuSolver {
+        &mut self.solver
+    }
+
     /// The adapter, in words.
     pub fn device(&self) -> String {
         crate::Solver::device(&self.solver)

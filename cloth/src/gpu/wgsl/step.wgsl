@@ -46,7 +46,7 @@ fn params_of_row(y: u32) -> SimParams {
 // The parameters of particle i's world.
 fn params_at(i: u32) -> SimParams {
     if p.world_count <= 1u { return p; }
-    return worlds[(i / p.width) / p.world_rows];
+    return worlds[i / (p.width * p.world_rows)];
 }
 
 // Coloured Gauss-Seidel batch: owner direction and class.
