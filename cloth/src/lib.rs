@@ -47,6 +47,9 @@
 //! [`Cloth::substep_inputs`]. At build time free particles get `prev = pos + g h^2 / 2` (a
 //! second-order start: free fall is then exact, not lagging by `g h t / 2`).
 //!
+//! Many small cloths run faster as the worlds of one batch ([`GpuWorlds`], [`worlds`]): stacked
+//! as row blocks like sheets, each with its own parameters, advanced by the same dispatches.
+//!
 //! # Pass order per substep (h = dt / substeps)
 //!
 //! 1. `wind_cells` (only with wind): per cell, drag and lift of its two triangles from the

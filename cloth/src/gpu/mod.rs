@@ -19,8 +19,9 @@
 //! The code follows the parts of a solver: `shaders` registers the WGSL ([`SHADERS`]), `plan`
 //! orders a frame's dispatches, `kernels` declares and builds the kernels (and
 //! [`KernelConfig::for_each_spec`] hands out their specs, for the test that validates them),
-//! `buffers` makes the buffers and bind groups, and this module records frames and reads their
-//! metrics back.
+//! `buffers` makes the buffers and bind groups, `worlds` steps several cloths stacked in one
+//! set of buffers ([`GpuWorlds`], [`crate::worlds`]), and this module records frames and reads
+//! their metrics back.
 
 mod buffers;
 mod kernels;

@@ -6,6 +6,8 @@
 use std::collections::HashMap;
 use std::path::Path;
 
+use rayon::prelude::*;
+
 use super::job::{self, Record};
 use super::manifest::Job;
 use crate::cli::cloth::backend::Backend;
@@ -35,8 +37,9 @@ pub fn units<'a>(
     let mut units: Vec<Vec<&Job>> = Vec::new();
     // Key -> (unit being filled, worlds it may take).
     let mut open: HashMap<String, (usize, usize)> = HashMap::new();
-    for &j in todo {
-        let Some((key, particles)) = key_of(j, base) else {
+    let keys: Vec<Option<(String, u64)>> = todo.par_iter().map(|j| key_of(j, base)).collect();
+    for (&j, key) in todo.iter().zip(keys) {
+        let Some((key, particles)) = key else {
             units.push(vec![j]);
             continue;
         };
@@ -84,10 +87,13 @@ pub fn run_unit(
         }
         return Ok(v);
     };
-    let mut items = Vec::with_capacity(unit.len());
-    for &j in unit {
-        let scene = j.scene(base).map_err(|e| format!("job {}: {e}", j.name))?;
-        items.push((j, scene, out.join(j.folder())));
-    }
+    // CLI errors are not Send: they cross the threads as text.
+    let items = unit
+        .par_iter()
+        .map(|&j| {
+            let scene = j.scene(base).map_err(|e| format!("job {}: {e}", j.name))?;
+            Ok((j, scene, out.join(j.folder())))
+        })
+        .collect::<Result<Vec<_>, String>>()?;
     job::run_worlds(gpu, &items).map_err(|e| format!("batch of {} jobs: {e}", unit.len()).into())
 }
