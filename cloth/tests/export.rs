@@ -23,7 +23,7 @@ fn leftovers(dir: &PathBuf) -> Vec<String> {
 
 #[test]
 fn gpu_structs_have_the_documented_sizes() {
-    assert_eq!(std::mem::size_of::<SimParams>(), 192);
+    assert_eq!(std::mem::size_of::<SimParams>(), 208);
     assert_eq!(std::mem::size_of::<GpuCollider>(), 112);
     assert_eq!(std::mem::size_of::<SimParams>() % 16, 0);
 }
