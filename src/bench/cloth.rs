@@ -159,17 +159,6 @@ pub fn units(s: &Settings) -> u64 {
     plan(s).0.len() as u64 + 2
 }
 
-#[cfg(test)]
-mod tests {
-    #[test]
-    fn a_batch_of_worlds_times_its_frames() {
-        let gpu = gpgpu_core::testing::gpu();
-        let r = super::worlds_row(gpu, 3, 2, 1, "wall").unwrap();
-        assert_eq!(r.size, 3 * 32 * 32);
-        assert!(r.gpu.unwrap().median > 0.0);
-    }
-}
-
 /// The cloth rows of `gpgpu bench`.
 pub fn rows(gpu: &Gpu, s: &Settings, pb: &ProgressBar) -> BoxResult<Vec<Row>> {
     let (sizes, frames, cpu_frames) = plan(s);
@@ -334,4 +323,15 @@ fn sleep_row(gpu: &Gpu, n: u32) -> BoxResult<Row> {
         format!("did not fall asleep within {frames} frames")
     };
     Ok(r)
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn a_batch_of_worlds_times_its_frames() {
+        let gpu = gpgpu_core::testing::gpu();
+        let r = super::worlds_row(gpu, 3, 2, 1, "wall").unwrap();
+        assert_eq!(r.size, 3 * 32 * 32);
+        assert!(r.gpu.unwrap().median > 0.0);
+    }
 }
