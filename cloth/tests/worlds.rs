@@ -165,3 +165,28 @@ fn worlds_that_cannot_share_a_batch_are_refused_with_the_reason() {
         cloth::worlds::batch_key(&Cloth::build(&Scene::builtin("hang").unwrap()).unwrap()).is_err()
     );
 }
+
+/// The CPU twin has no batched layout: a batched world's specification is that world run alone,
+/// on the CPU as on the GPU. Each world of a batch follows its own CPU twin run, within the
+/// rounding tolerance the lone GPU solver is held to over 100 substeps (tests/gpu.rs).
+#[test]
+fn each_batched_world_follows_its_cpu_twin_run_alone() {
+    let scenes = drapes(SolverMethod::Jacobi, 1);
+    let frames = 100u32.div_ceil(scenes[0].solver.substeps);
+    let worlds = scenes.iter().map(|s| Cloth::build(s).unwrap()).collect();
+    let mut batch = GpuWorlds::new(gpu(), worlds).unwrap();
+    batch.step_frames(frames).unwrap();
+    for (w, s) in scenes.iter().enumerate() {
+        let mut cpu = cloth::CpuSolver::new(s).unwrap();
+        let mut m = Vec::new();
+        cpu.step_frames(frames, &mut m).unwrap();
+        let a = cpu.positions_world();
+        let b = batch.sync(w).unwrap().positions_world();
+        let diff = a
+            .iter()
+            .zip(&b)
+            .map(|(p, q)| (0..3).map(|k| (p[k] - q[k]).abs()).fold(0.0, f64::max))
+            .fold(0.0, f64::max);
+        assert!(diff < 1e-4, "world {w}: {diff} m from its CPU twin");
+    }
+}
