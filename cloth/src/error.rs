@@ -45,6 +45,11 @@ pub enum Error {
     #[error("invalid argument: {0}")]
     InvalidArgument(String),
 
+    /// A mesh file could not be read or is not a usable triangle mesh (the mesh crate's error,
+    /// which names the file, the object and the element).
+    #[error("{0}")]
+    Mesh(#[from] mesh::Error),
+
     #[error("I/O error on {}: {source}", path.display())]
     Io {
         path: PathBuf,

@@ -26,7 +26,8 @@ pub struct Mesh {
     pub positions: Vec<[f64; 3]>,
     /// Unit per-vertex normals: area-weighted sums of the triangles' normals.
     pub normals: Vec<[f32; 3]>,
-    /// `(x / (W - 1), y / (H - 1))`; 0 along a side of one particle.
+    /// `(x / (W - 1), y / (H - 1))`; 0 along a side of one particle. Empty for a mesh cloth
+    /// whose file has none (the OBJ then names no texture coordinates).
     pub uvs: Vec<[f32; 2]>,
     /// Counter-clockwise seen from the normal; two per grid cell, torn or not.
     pub triangles: Vec<[u32; 3]>,
@@ -165,9 +166,15 @@ impl Mesh {
             for n in &self.normals {
                 writeln!(f, "vn {} {} {}", n[0], n[1], n[2])?;
             }
+            // A mesh without texture coordinates (a user's file with none) names no `vt`.
+            let uv = !self.uvs.is_empty();
             for t in &self.triangles {
                 let [a, b, c] = t.map(|i| i + 1);
-                writeln!(f, "f {a}/{a}/{a} {b}/{b}/{b} {c}/{c}/{c}")?;
+                if uv {
+                    writeln!(f, "f {a}/{a}/{a} {b}/{b}/{b} {c}/{c}/{c}")?;
+                } else {
+                    writeln!(f, "f {a}//{a} {b}//{b} {c}//{c}")?;
+                }
             }
             for l in &self.lines {
                 writeln!(f, "l {} {}", l[0] + 1, l[1] + 1)?;
@@ -176,8 +183,8 @@ impl Mesh {
         })
     }
 
-    /// Write as binary little-endian PLY: double x y z, float nx ny nz s t, int faces (and
-    /// edges for ropes).
+    /// Write as binary little-endian PLY: double x y z, float nx ny nz s t (s t only where
+    /// the mesh has UVs), int faces (and edges for ropes).
     pub fn write_ply(&self, path: impl AsRef<Path>, overwrite: Overwrite) -> Result<()> {
         atomic_write(path.as_ref(), overwrite, |f| {
             writeln!(f, "ply")?;
@@ -187,7 +194,14 @@ impl Mesh {
             for p in ["x", "y", "z"] {
                 writeln!(f, "property double {p}")?;
             }
-            for p in ["nx", "ny", "nz", "s", "t"] {
+            // Texture coordinates only where the mesh has them.
+            let uv = !self.uvs.is_empty();
+            let props: &[&str] = if uv {
+                &["nx", "ny", "nz", "s", "t"]
+            } else {
+                &["nx", "ny", "nz"]
+            };
+            for p in props {
                 writeln!(f, "property float {p}")?;
             }
             writeln!(f, "element face {}", self.triangles.len())?;
@@ -203,9 +217,14 @@ impl Mesh {
                     f.write_all(&v.to_le_bytes())?;
                 }
                 let n = self.normals.get(i).copied().unwrap_or([0.0; 3]);
-                let uv = self.uvs.get(i).copied().unwrap_or([0.0; 2]);
-                for v in n.iter().chain(uv.iter()) {
+                for v in n {
                     f.write_all(&v.to_le_bytes())?;
+                }
+                if uv {
+                    let t = self.uvs.get(i).copied().unwrap_or([0.0; 2]);
+                    for v in t {
+                        f.write_all(&v.to_le_bytes())?;
+                    }
                 }
             }
             for t in &self.triangles {

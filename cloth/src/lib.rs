@@ -91,6 +91,7 @@ pub mod error;
 pub mod export;
 pub mod geometry;
 pub mod gpu;
+pub mod mesh;
 pub mod metrics;
 pub mod model;
 pub mod picture;

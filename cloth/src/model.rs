@@ -647,59 +647,12 @@ impl Cloth {
 
     /// Pin offsets at time `t` (local, since offsets are translations).
     pub fn pin_offsets_at(&self, t: f64) -> Vec<PinOffset> {
-        self.pins
-            .iter()
-            .map(|p| {
-                let o = scene::path_offset(&p.path, t);
-                let held = p.release_time.is_none_or(|r| t < r);
-                [
-                    o[0] as f32,
-                    o[1] as f32,
-                    o[2] as f32,
-                    if held { 1.0 } else { 0.0 },
-                ]
-            })
-            .collect()
+        pin_offsets(&self.pins, t)
     }
 
     /// Colliders at time `t` in local coordinates, with their displacement since `t - h`.
     pub fn colliders_at(&self, t: f64, h: f64) -> Vec<GpuCollider> {
-        let o = self.origin;
-        let local = |p: [f64; 3], off: [f64; 3]| {
-            [
-                ((p[0] + off[0]) - o[0]) as f32,
-                ((p[1] + off[1]) - o[1]) as f32,
-                ((p[2] + off[2]) - o[2]) as f32,
-                0.0,
-            ]
-        };
-        self.colliders
-            .iter()
-            .map(|c| {
-                let off = scene::path_offset(&c.path, t);
-                let before = scene::path_offset(&c.path, (t - h).max(0.0));
-                let delta = [
-                    (off[0] - before[0]) as f32,
-                    (off[1] - before[1]) as f32,
-                    (off[2] - before[2]) as f32,
-                    0.0,
-                ];
-                let axis = match c.kind {
-                    collider_kind::CAPSULE => local(c.b, off),
-                    _ => [c.axis[0], c.axis[1], c.axis[2], 0.0],
-                };
-                GpuCollider {
-                    kind: c.kind,
-                    friction: c.friction,
-                    radius: c.radius,
-                    _pad: 0,
-                    center: local(c.center, off),
-                    axis,
-                    rot: c.rot,
-                    delta,
-                }
-            })
-            .collect()
+        colliders_local(&self.colliders, self.origin, t, h)
     }
 
     /// Everything substep `s` of the frame starting at `t_frame` needs. Pins and colliders are
@@ -826,7 +779,70 @@ fn pin_particles(
     v
 }
 
-fn host_collider(c: &scene::ColliderSpec) -> HostCollider {
+/// The offsets of pin groups at time `t` (local, since offsets are translations); shared by the
+/// grid and the mesh cloth.
+pub(crate) fn pin_offsets(pins: &[PinGroup], t: f64) -> Vec<PinOffset> {
+    pins.iter()
+        .map(|p| {
+            let o = scene::path_offset(&p.path, t);
+            let held = p.release_time.is_none_or(|r| t < r);
+            [
+                o[0] as f32,
+                o[1] as f32,
+                o[2] as f32,
+                if held { 1.0 } else { 0.0 },
+            ]
+        })
+        .collect()
+}
+
+/// Colliders at time `t` relative to `origin`, with their displacement since `t - h`; shared
+/// by the grid and the mesh cloth.
+pub(crate) fn colliders_local(
+    colliders: &[HostCollider],
+    origin: [f64; 3],
+    t: f64,
+    h: f64,
+) -> Vec<GpuCollider> {
+    let o = origin;
+    let local = |p: [f64; 3], off: [f64; 3]| {
+        [
+            ((p[0] + off[0]) - o[0]) as f32,
+            ((p[1] + off[1]) - o[1]) as f32,
+            ((p[2] + off[2]) - o[2]) as f32,
+            0.0,
+        ]
+    };
+    colliders
+        .iter()
+        .map(|c| {
+            let off = scene::path_offset(&c.path, t);
+            let before = scene::path_offset(&c.path, (t - h).max(0.0));
+            let delta = [
+                (off[0] - before[0]) as f32,
+                (off[1] - before[1]) as f32,
+                (off[2] - before[2]) as f32,
+                0.0,
+            ];
+            let axis = match c.kind {
+                collider_kind::CAPSULE => local(c.b, off),
+                _ => [c.axis[0], c.axis[1], c.axis[2], 0.0],
+            };
+            GpuCollider {
+                kind: c.kind,
+                friction: c.friction,
+                radius: c.radius,
+                _pad: 0,
+                center: local(c.center, off),
+                axis,
+                rot: c.rot,
+                delta,
+            }
+        })
+        .collect()
+}
+
+pub(crate) fn host_collider(c: &scene::ColliderSpec) -> HostCollider {
     let mut rot = [
         [1.0, 0.0, 0.0, 0.0],
         [0.0, 1.0, 0.0, 0.0],

@@ -182,3 +182,137 @@ pub fn grid(nx: u32, ny: u32, width: f32, height: f32) -> Mesh {
         uvs: Some(uvs),
     }
 }
+
+/// A deterministic stream of numbers in `[0, 1)` (SplitMix64), so generated meshes are the same
+/// on every machine without a dependency.
+struct Jitter(u64);
+
+impl Jitter {
+    fn next(&mut self) -> f32 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        ((z ^ (z >> 31)) >> 40) as f32 / (1u64 << 24) as f32
+    }
+}
+
+/// The Delaunay triangulation of points in the xy plane, counter-clockwise seen from +z.
+fn delaunay(name: &str, points: Vec<[f32; 2]>, uv: impl Fn([f32; 2]) -> [f32; 2]) -> Mesh {
+    let pts: Vec<delaunator::Point> = points
+        .iter()
+        .map(|p| delaunator::Point {
+            x: p[0] as f64,
+            y: p[1] as f64,
+        })
+        .collect();
+    let t = delaunator::triangulate(&pts);
+    let triangles = t
+        .triangles
+        .chunks_exact(3)
+        .map(|c| {
+            let [a, b, c] = [c[0], c[1], c[2]].map(|i| i as u32);
+            let [pa, pb, pc] = [a, b, c].map(|i| points[i as usize]);
+            let cross = (pb[0] - pa[0]) * (pc[1] - pa[1]) - (pb[1] - pa[1]) * (pc[0] - pa[0]);
+            if cross >= 0.0 { [a, b, c] } else { [a, c, b] }
+        })
+        .collect();
+    Mesh {
+        name: name.into(),
+        positions: points.iter().map(|p| [p[0], p[1], 0.0]).collect(),
+        uvs: Some(points.iter().map(|&p| uv(p)).collect()),
+        triangles,
+    }
+}
+
+/// An irregular triangulation of the square `[0, side]^2` in the xy plane (open, normal +z):
+/// the Delaunay triangulation of `n` points a side on the border and a jittered `n` x `n` grid
+/// inside, warped so that the spacing grows by `grading` from the x = 0 and y = 0 sides to the
+/// far ones (triangle areas then vary by about `grading^2`; 1 keeps them even). `seed` picks the
+/// jitter. UVs from 0 to 1.
+pub fn delaunay_square(side: f32, n: u32, grading: f32, seed: u64) -> Mesh {
+    let n = n.max(2);
+    let g = grading.max(1.0);
+    // Warp of [0, 1] onto itself whose slope grows by g from 0 to 1.
+    let warp = |s: f32| {
+        if g <= 1.0 + 1e-6 {
+            s
+        } else {
+            (g.powf(s) - 1.0) / (g - 1.0)
+        }
+    };
+    let mut rng = Jitter(seed);
+    let mut pts = Vec::new();
+    let last = (n - 1) as f32;
+    for y in 0..n {
+        for x in 0..n {
+            let border = x == 0 || y == 0 || x == n - 1 || y == n - 1;
+            let (mut u, mut v) = (x as f32 / last, y as f32 / last);
+            if !border {
+                u += (rng.next() - 0.5) * 0.7 / last;
+                v += (rng.next() - 0.5) * 0.7 / last;
+            }
+            pts.push([warp(u) * side, warp(v) * side]);
+        }
+    }
+    delaunay("delaunay-square", pts, |p| [p[0] / side, p[1] / side])
+}
+
+/// An irregular triangulation of the disc of `radius` about the origin in the xy plane (open,
+/// normal +z): `rings` rings of points, ring k of about `6 k` jittered points, the outer ring on
+/// the circle, Delaunay-triangulated. UVs map the disc's square of bounds onto `[0, 1]^2`.
+pub fn delaunay_disc(radius: f32, rings: u32, seed: u64) -> Mesh {
+    let rings = rings.max(1);
+    let mut rng = Jitter(seed);
+    let mut pts = vec![[0.0, 0.0]];
+    let tau = std::f32::consts::TAU;
+    for k in 1..=rings {
+        let count = 6 * k;
+        let outer = k == rings;
+        let phase = rng.next() * tau;
+        for j in 0..count {
+            let (mut r, mut a) = (k as f32 / rings as f32, phase + tau * j as f32 / count as f32);
+            if !outer {
+                r += (rng.next() - 0.5) * 0.6 / rings as f32;
+                a += (rng.next() - 0.5) * 0.6 * tau / count as f32;
+            }
+            pts.push([radius * r * a.cos(), radius * r * a.sin()]);
+        }
+    }
+    delaunay("delaunay-disc", pts, |p| {
+        [0.5 + 0.5 * p[0] / radius, 0.5 + 0.5 * p[1] / radius]
+    })
+}
+
+/// An open tube (no caps) of `radius` about the y axis from y = 0 up to `height`: `rows` rings
+/// of `around` vertices, ring 0 at the bottom, wound outward. UVs: u around (the seam is shared,
+/// so u jumps from (around-1)/around back to 0), v up.
+pub fn cylinder(radius: f32, height: f32, around: u32, rows: u32) -> Mesh {
+    let (around, rows) = (around.max(3), rows.max(2));
+    let tau = std::f32::consts::TAU;
+    let mut positions = Vec::with_capacity((around * rows) as usize);
+    let mut uvs = Vec::with_capacity(positions.capacity());
+    for r in 0..rows {
+        let v = r as f32 / (rows - 1) as f32;
+        for j in 0..around {
+            let u = j as f32 / around as f32;
+            let a = tau * u;
+            positions.push([radius * a.cos(), v * height, -radius * a.sin()]);
+            uvs.push([u, v]);
+        }
+    }
+    let mut triangles = Vec::with_capacity((2 * around * (rows - 1)) as usize);
+    for r in 0..rows - 1 {
+        for j in 0..around {
+            let v = |r: u32, j: u32| r * around + j % around;
+            let (a, b, c, d) = (v(r, j), v(r, j + 1), v(r + 1, j + 1), v(r + 1, j));
+            triangles.extend([[a, b, c], [a, c, d]]);
+        }
+    }
+    Mesh {
+        name: "cylinder".into(),
+        positions,
+        triangles,
+        uvs: Some(uvs),
+    }
+}

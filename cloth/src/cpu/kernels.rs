@@ -577,11 +577,18 @@ pub fn colored_batch(
 /// on a collider then stays stretched.
 #[inline]
 pub fn collide_point(p: &SimParams, colliders: &[GpuCollider], x: Vec3, prev: Vec3) -> Vec3 {
+    collide_at(p.thickness, colliders, x, prev)
+}
+
+/// [`collide_point`] with the thickness given, for solvers without a [`SimParams`] (the mesh
+/// cloth's).
+#[inline]
+pub fn collide_at(thickness: f32, colliders: &[GpuCollider], x: Vec3, prev: Vec3) -> Vec3 {
     let mut x = x;
     for c in colliders {
         let (sd, n) = collider_sdf(c, x);
-        if sd < p.thickness {
-            let pen = p.thickness - sd;
+        if sd < thickness {
+            let pen = thickness - sd;
             x += n * pen;
             if c.friction > 0.0 {
                 let rel = (x - prev) - v3(c.delta);

@@ -30,6 +30,7 @@ mod toml_span;
 mod validate;
 
 pub use schema::*;
+pub(crate) use validate::{check_colliders, check_pin_path};
 
 #[cfg(test)]
 mod tests;

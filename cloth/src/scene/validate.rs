@@ -328,6 +328,21 @@ impl Scene {
     }
 }
 
+/// The collider checks alone, for scenes that share the grid cloth's `[[colliders]]` (the mesh
+/// cloth's): the failing key and what is wrong.
+pub(crate) fn check_colliders(colliders: &[ColliderSpec]) -> std::result::Result<(), (String, String)> {
+    for (i, col) in colliders.iter().enumerate() {
+        check_collider(i, col).map_err(|inv| (key_string(&inv.path), inv.message))?;
+    }
+    Ok(())
+}
+
+/// The path check of pin entry `i` (`pins[i].path`), for the mesh cloth's pins.
+pub(crate) fn check_pin_path(i: usize, path: &[Keyframe]) -> std::result::Result<(), (String, String)> {
+    let at = [Seg::Key("pins"), Seg::Index(i), Seg::Key("path")];
+    check_path(&at, path).map_err(|inv| (key_string(&inv.path), inv.message))
+}
+
 fn check_collider(i: usize, col: &ColliderSpec) -> VResult {
     use Seg::{Index as I, Key as K};
     let base = [K("colliders"), I(i)];
