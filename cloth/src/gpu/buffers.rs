@@ -95,14 +95,14 @@ impl State {
 /// multiple of the element's size (192-byte `SimParams`, 112-byte colliders), so the buffer is no
 /// array of them. The kernel specs name the element types, and the kernels check them against
 /// the WGSL structs when they are created.
-pub(super) struct Slots {
-    buf: Buffer<u32>,
+pub(crate) struct Slots {
+    pub(crate) buf: Buffer<u32>,
     stride: u64,
     window: u64,
 }
 
 impl Slots {
-    fn new(gpu: &Gpu, window: u64, align: u64, slots: u64) -> Result<Self> {
+    pub(crate) fn new(gpu: &Gpu, window: u64, align: u64, slots: u64) -> Result<Self> {
         let stride = window.div_ceil(align) * align;
         Ok(Self {
             buf: Buffer::zeroed(gpu, (stride * slots / 4) as usize)?,
@@ -112,22 +112,22 @@ impl Slots {
     }
 
     /// Slot 0's window; each dispatch moves it to its substep's slot by a dynamic offset.
-    fn binding(&self) -> Result<Binding<'_>> {
+    pub(crate) fn binding(&self) -> Result<Binding<'_>> {
         self.buf.bytes_binding_window(0, self.window)
     }
 
     /// The dynamic offset of slot `slot`, bytes.
-    fn offset(&self, slot: u64) -> u32 {
+    pub(crate) fn offset(&self, slot: u64) -> u32 {
         (slot * self.stride) as u32
     }
 
     /// Zeroed host words for the first `slots` slots (a stride is a multiple of 16 bytes).
-    fn staging(&self, slots: usize) -> Vec<u32> {
+    pub(crate) fn staging(&self, slots: usize) -> Vec<u32> {
         vec![0; slots * self.stride as usize / 4]
     }
 
     /// Copies `bytes` to the start of slot `slot` of `staging`.
-    fn put(&self, staging: &mut [u32], slot: usize, bytes: &[u8]) {
+    pub(crate) fn put(&self, staging: &mut [u32], slot: usize, bytes: &[u8]) {
         let at = slot * self.stride as usize;
         bytemuck::cast_slice_mut::<u32, u8>(staging)[at..at + bytes.len()].copy_from_slice(bytes);
     }

@@ -22,11 +22,11 @@
 //! `buffers` makes the buffers and bind groups, and this module records frames and reads their
 //! metrics back.
 
-mod buffers;
+pub(crate) mod buffers;
 mod kernels;
 mod plan;
 mod selfcol;
-mod shaders;
+pub(crate) mod shaders;
 mod tuning;
 
 use gpgpu_core::{Gpu, Recorder};
