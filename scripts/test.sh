@@ -47,6 +47,7 @@ gl kernels/src/lib.rs kernels --skip edt
 gl cloth/tests/gpu.rs cloth
 gl cloth/tests/selfcol.rs cloth
 gl cloth/tests/picture.rs cloth
+gl cloth/tests/mesh_gpu.rs cloth
 gl distmap/tests/render.rs distmap
 gl distmap/tests/sdf.rs distmap
 gl raster/tests/render.rs raster

@@ -134,7 +134,19 @@ fn every_kernel_of_every_configuration_validates() {
     ] {
         assert_eq!(found.entries[&format!("cloth/selfcol.wgsl {entry}")], 1);
     }
-    validate::coverage(&SHADERS, &found.files).unwrap();
+    // The mesh cloth's module: every entry point, with the host twins of its structs.
+    let mut files = found.files;
+    let mut mesh_entries = Vec::new();
+    cloth::mesh::gpu::for_each_spec(|spec| {
+        files.extend(validate::spec(spec).map_err(|e| {
+            cloth::Error::InvalidArgument(format!("{}: {e}", key(spec)))
+        })?);
+        mesh_entries.push(spec.entry.to_string());
+        Ok(())
+    })
+    .unwrap();
+    assert_eq!(mesh_entries, cloth::mesh::gpu::ENTRIES);
+    validate::coverage(&SHADERS, &files).unwrap();
 }
 
 #[test]

@@ -27,7 +27,7 @@ pub fn dihedral(x: [Vec3; 4]) -> Option<(f32, [Vec3; 4])> {
         return None;
     }
     let le = le2.sqrt();
-    let theta = (na.cross(nb).dot(e) / le).atan2(na.dot(nb));
+    let theta = (nb.cross(na).dot(e) / le).atan2(na.dot(nb));
     let (ua, ub) = (na / la, nb / lb);
     let ga = ua * le;
     let gb = ub * le;

@@ -86,7 +86,7 @@ fn stretch_colour(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups
 }
 
 // The dihedral angle of the hinge (e0, e1, a, b) and its gradients (cloth::mesh::bending):
-// out[0..4] the gradients, the angle in out_theta; false for a degenerate hinge.
+// its four gradients and the angle, `ok` false for a degenerate hinge.
 struct Hinge { ok: bool, theta: f32, g0: vec3<f32>, g1: vec3<f32>, ga: vec3<f32>, gb: vec3<f32> }
 
 fn dihedral(x0: vec3<f32>, x1: vec3<f32>, xa: vec3<f32>, xb: vec3<f32>) -> Hinge {
@@ -100,7 +100,7 @@ fn dihedral(x0: vec3<f32>, x1: vec3<f32>, xa: vec3<f32>, xb: vec3<f32>) -> Hinge
     let le2 = dot(e, e);
     if !(la > 1e-24) || !(lb > 1e-24) || !(le2 > 1e-24) { return h; }
     let le = sqrt(le2);
-    h.theta = atan2(dot(cross(na, nb), e) / le, dot(na, nb));
+    h.theta = atan2(dot(cross(nb, na), e) / le, dot(na, nb));
     let ua = na / la;
     let ub = nb / lb;
     h.ga = ua * le;
