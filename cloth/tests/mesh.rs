@@ -43,7 +43,11 @@ fn free_fall_by_g_t2_over_2_keeps_the_shape() {
         let r0 = MeshCloth::build(&s).unwrap();
         for i in 0..c.len() {
             let (a, b) = (c.world(i), r0.world(i));
-            assert!((b[1] - a[1] - drop).abs() < 2e-4, "{method}: {} vs {drop}", b[1] - a[1]);
+            assert!(
+                (b[1] - a[1] - drop).abs() < 2e-4,
+                "{method}: {} vs {drop}",
+                b[1] - a[1]
+            );
             assert!((a[0] - b[0]).abs() < 1e-5 && (a[2] - b[2]).abs() < 1e-5);
         }
         let m = cloth::mesh::metrics::measure(c, frames as u64, t);
@@ -96,7 +100,11 @@ fn pins_hold_their_vertices_at_rest_and_on_their_path() {
         let t = 0.5f32;
         for k in 0..3 {
             let want = rest.pos[v0][k] + [0.2 * t, 0.1 * t, 0.0][k];
-            assert!((c.pos[v0][k] - want).abs() < 1e-6, "{method}: {:?}", c.pos[v0]);
+            assert!(
+                (c.pos[v0][k] - want).abs() < 1e-6,
+                "{method}: {:?}",
+                c.pos[v0]
+            );
         }
         let m = cloth::mesh::metrics::measure(c, 30, 0.5);
         assert!(m.max_strain < 0.2, "{m:?}");
@@ -241,7 +249,8 @@ fn irregular_mesh_with_graded_areas_hangs_stably() {
         .iter()
         .map(|t| mesh::triangle_area(m.corners(t)))
         .collect();
-    let ratio = areas.iter().cloned().fold(0.0, f32::max) / areas.iter().cloned().fold(f32::MAX, f32::min);
+    let ratio =
+        areas.iter().cloned().fold(0.0, f32::max) / areas.iter().cloned().fold(f32::MAX, f32::min);
     let mut valence = vec![std::collections::BTreeSet::new(); m.positions.len()];
     for t in &m.triangles {
         for k in 0..3 {
@@ -254,7 +263,10 @@ fn irregular_mesh_with_graded_areas_hangs_stably() {
         valence.iter().map(|v| v.len()).max().unwrap(),
     );
     assert!(ratio >= 100.0, "areas vary {ratio}x");
-    assert!(vmin >= 2 && vmax <= 12 && vmax >= 7, "valence {vmin}..{vmax}");
+    assert!(
+        vmin >= 2 && vmax <= 12 && vmax >= 7,
+        "valence {vmin}..{vmax}"
+    );
     let s = scene(
         r#"
         [cloth]
@@ -273,7 +285,10 @@ fn irregular_mesh_with_graded_areas_hangs_stably() {
     // Held along one side of a horizontal sheet, it swings down and folds at the hinges.
     let solver = run(&s, 90);
     let m = cloth::mesh::metrics::measure(solver.cloth(), 90, 1.5);
-    assert!(m.max_strain < 0.15 && m.min_y < -0.2 && m.max_bend > 0.05, "{m:?}");
+    assert!(
+        m.max_strain < 0.15 && m.min_y < -0.2 && m.max_bend > 0.05,
+        "{m:?}"
+    );
 }
 
 /// The same material sags alike at two resolutions: a 1 m square hammock held along two
@@ -313,8 +328,14 @@ fn sag_of_a_hanging_sheet_does_not_depend_on_the_resolution() {
     };
     let (coarse, fine) = (sag(9), sag(33));
     let estimate = (3.0 * 0.2 * 9.81 / (64.0 * 20.0 * 5.0 / 12.0f64)).cbrt();
-    assert!((coarse - fine).abs() < 0.02 * fine, "coarse {coarse} m, fine {fine} m");
-    assert!((fine - estimate).abs() < 0.1 * estimate, "fine {fine} m, estimate {estimate} m");
+    assert!(
+        (coarse - fine).abs() < 0.02 * fine,
+        "coarse {coarse} m, fine {fine} m"
+    );
+    assert!(
+        (fine - estimate).abs() < 0.1 * estimate,
+        "fine {fine} m, estimate {estimate} m"
+    );
 }
 
 /// Every colour is a set of constraints no two of which share a particle, and the Jacobi
@@ -328,7 +349,12 @@ fn colours_are_independent_and_adjacency_is_complete() {
         "#,
     );
     let c = MeshCloth::build(&s).unwrap().constraints;
-    assert!(c.edge_colours.len() >= 6 && c.bend_colours.len() >= 6, "{} {}", c.edge_colours.len(), c.bend_colours.len());
+    assert!(
+        c.edge_colours.len() >= 6 && c.bend_colours.len() >= 6,
+        "{} {}",
+        c.edge_colours.len(),
+        c.bend_colours.len()
+    );
     for r in &c.edge_colours {
         let mut seen = std::collections::HashSet::new();
         for e in &c.edges[r[0] as usize..(r[0] + r[1]) as usize] {
@@ -393,7 +419,11 @@ fn output_keeps_the_file_topology_across_a_welded_seam() {
     assert_eq!(out.uvs.len(), 8);
     assert_eq!(out.positions[1], out.positions[4]);
     assert_eq!(out.positions[2], out.positions[7]);
-    assert!(out.positions[1][1] < -1e-3, "the free corner fell: {:?}", out.positions[1]);
+    assert!(
+        out.positions[1][1] < -1e-3,
+        "the free corner fell: {:?}",
+        out.positions[1]
+    );
     let path = d.join("frame.obj");
     out.write_obj(&path, cloth::Overwrite::Replace).unwrap();
     let back = mesh::load(&path).unwrap();
@@ -420,7 +450,10 @@ fn bad_meshes_and_pins_are_clear_errors() {
         "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 -1 0\nv 0 0 1\nf 1 2 3\nf 2 1 4\nf 1 2 5\n",
     );
     let e = build("[cloth]\nmesh = \"fin.obj\"\n");
-    assert!(e.contains("non-manifold") && e.contains("file vertices 0 and 1"), "{e}");
+    assert!(
+        e.contains("non-manifold") && e.contains("file vertices 0 and 1"),
+        "{e}"
+    );
     write(&d, "nan.obj", "v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n");
     let e = build("[cloth]\nmesh = \"nan.obj\"\n");
     assert!(e.contains("finite"), "{e}");
@@ -439,13 +472,17 @@ fn bad_meshes_and_pins_are_clear_errors() {
     assert!(e.contains("vertex 7"), "{e}");
     let e = build("[cloth]\nmesh = \"lone.ply\"\n[[pins]]\nvertices = [3]\n");
     assert!(e.contains("no particle"), "{e}");
-    let e = build("[cloth]\nmesh = \"tri.obj\"\n[[pins]]\nsphere = { center = [9, 9, 9], radius = 0.1 }\n");
+    let e = build(
+        "[cloth]\nmesh = \"tri.obj\"\n[[pins]]\nsphere = { center = [9, 9, 9], radius = 0.1 }\n",
+    );
     assert!(e.contains("holds no vertex"), "{e}");
     let e = build("[cloth]\nmesh = \"tri.obj\"\n[material]\ndensity = -1\n");
     assert!(e.contains("material.density"), "{e}");
     let e = build("[cloth]\nmesh = \"tri.obj\"\nwidth = 3\n");
     assert!(e.contains("line 3"), "{e}");
-    let e = build("[cloth]\nmesh = \"tri.obj\"\nbuiltin = { shape = \"disc\", size = 1, resolution = 3 }\n");
+    let e = build(
+        "[cloth]\nmesh = \"tri.obj\"\nbuiltin = { shape = \"disc\", size = 1, resolution = 3 }\n",
+    );
     assert!(e.contains("exactly one"), "{e}");
     std::fs::remove_dir_all(&d).ok();
 }

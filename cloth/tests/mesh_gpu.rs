@@ -19,7 +19,11 @@ fn compare(s: &MeshScene, frames: u32) -> (f32, f32) {
     let b = g.sync().unwrap().pos.clone();
     let d = |p: &[f32; 4], q: &[f32; 4]| (0..3).map(|k| (p[k] - q[k]).abs()).fold(0.0, f32::max);
     let diff = a.iter().zip(&b).map(|(p, q)| d(p, q)).fold(0.0, f32::max);
-    let moved = a.iter().zip(&rest).map(|(p, q)| d(p, q)).fold(0.0, f32::max);
+    let moved = a
+        .iter()
+        .zip(&rest)
+        .map(|(p, q)| d(p, q))
+        .fold(0.0, f32::max);
     // The inverse masses (w) agree exactly: the same particles are held.
     assert!(a.iter().zip(&b).all(|(p, q)| p[3] == q[3]));
     (diff, moved)
@@ -94,6 +98,9 @@ fn gpu_matches_cpu_with_colliders() {
         );
         let (diff, moved) = compare(&s, 20);
         assert!(moved > 0.1, "{method}: moved {moved}");
-        assert!(diff < TOL_CONTACT, "{method}: GPU and CPU differ by {diff} m");
+        assert!(
+            diff < TOL_CONTACT,
+            "{method}: GPU and CPU differ by {diff} m"
+        );
     }
 }

@@ -138,9 +138,10 @@ fn every_kernel_of_every_configuration_validates() {
     let mut files = found.files;
     let mut mesh_entries = Vec::new();
     cloth::mesh::gpu::for_each_spec(|spec| {
-        files.extend(validate::spec(spec).map_err(|e| {
-            cloth::Error::InvalidArgument(format!("{}: {e}", key(spec)))
-        })?);
+        files.extend(
+            validate::spec(spec)
+                .map_err(|e| cloth::Error::InvalidArgument(format!("{}: {e}", key(spec))))?,
+        );
         mesh_entries.push(spec.entry.to_string());
         Ok(())
     })

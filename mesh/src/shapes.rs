@@ -271,7 +271,10 @@ pub fn delaunay_disc(radius: f32, rings: u32, seed: u64) -> Mesh {
         let outer = k == rings;
         let phase = rng.next() * tau;
         for j in 0..count {
-            let (mut r, mut a) = (k as f32 / rings as f32, phase + tau * j as f32 / count as f32);
+            let (mut r, mut a) = (
+                k as f32 / rings as f32,
+                phase + tau * j as f32 / count as f32,
+            );
             if !outer {
                 r += (rng.next() - 0.5) * 0.6 / rings as f32;
                 a += (rng.next() - 0.5) * 0.6 * tau / count as f32;

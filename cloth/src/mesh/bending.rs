@@ -60,7 +60,9 @@ mod tests {
     fn gradient_matches_finite_differences() {
         let mut seed = 1u64;
         let mut rnd = || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((seed >> 40) as f32 / (1u64 << 24) as f32) - 0.5
         };
         for fold in [-150.0f32, -90.0, -20.0, 0.0, 10.0, 60.0, 150.0] {
@@ -76,10 +78,17 @@ mod tests {
             for _ in 0..8 {
                 let d: [Vec3; 4] = std::array::from_fn(|_| Vec3::new(rnd(), rnd(), rnd()));
                 let h = 1e-3;
-                let at = |s: f32| dihedral(std::array::from_fn(|k| x[k] + d[k] * s)).unwrap().0;
+                let at = |s: f32| {
+                    dihedral(std::array::from_fn(|k| x[k] + d[k] * s))
+                        .unwrap()
+                        .0
+                };
                 let fd = angle_diff(at(h), at(-h)) / (2.0 * h);
                 let an: f32 = (0..4).map(|k| g[k].dot(d[k])).sum();
-                assert!((fd - an).abs() < 2e-3 * (1.0 + an.abs()), "fold {fold}: {fd} vs {an}");
+                assert!(
+                    (fd - an).abs() < 2e-3 * (1.0 + an.abs()),
+                    "fold {fold}: {fd} vs {an}"
+                );
             }
             let sum: Vec3 = g.iter().copied().sum();
             assert!(sum.length() < 1e-4, "{sum}");

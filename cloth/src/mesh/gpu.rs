@@ -112,7 +112,11 @@ pub struct MeshGpuSolver {
 }
 
 /// A buffer of at least one element (wgpu binds no empty buffer).
-fn nonempty<T: bytemuck::Pod + Default + gpgpu_core::GpuType>(gpu: &Gpu, label: &str, v: &[T]) -> Result<Buffer<T>> {
+fn nonempty<T: bytemuck::Pod + Default + gpgpu_core::GpuType>(
+    gpu: &Gpu,
+    label: &str,
+    v: &[T],
+) -> Result<Buffer<T>> {
     if v.is_empty() {
         Ok(Buffer::from_slice_labelled(gpu, label, &[T::default()])?)
     } else {
@@ -145,8 +149,10 @@ impl MeshGpuSolver {
         let bend_adj_start = Buffer::from_slice_labelled(gpu, "bend_adj_start", &c.bend_adj_start)?;
         let bend_adj = nonempty(gpu, "bend_adj", &c.bend_adj)?;
         let split = Buffer::from_slice_labelled(gpu, "split", &c.split)?;
-        let lambda_e = Buffer::zeroed_labelled(gpu, "lambda_e", c.edge_adj.len().max(c.edges.len()).max(1))?;
-        let lambda_b = Buffer::zeroed_labelled(gpu, "lambda_b", c.bend_adj.len().max(c.bends.len()).max(1))?;
+        let lambda_e =
+            Buffer::zeroed_labelled(gpu, "lambda_e", c.edge_adj.len().max(c.edges.len()).max(1))?;
+        let lambda_b =
+            Buffer::zeroed_labelled(gpu, "lambda_b", c.bend_adj.len().max(c.bends.len()).max(1))?;
 
         let l = gpu.limits();
         let align = (l
@@ -156,13 +162,28 @@ impl MeshGpuSolver {
         let up = |bytes: usize| (bytes as u64).div_ceil(align) * align;
         let substeps = cloth.scene.solver.substeps as u64;
         let params = Slots::new(gpu, size_of::<MeshParams>() as u64, align, substeps)?;
-        let colliders = Slots::new(gpu, up(cloth.colliders.len().max(1) * size_of::<GpuCollider>()), align, substeps)?;
-        let pins = Slots::new(gpu, up(cloth.pins.len().max(1) * size_of::<PinOffset>()), align, substeps)?;
+        let colliders = Slots::new(
+            gpu,
+            up(cloth.colliders.len().max(1) * size_of::<GpuCollider>()),
+            align,
+            substeps,
+        )?;
+        let pins = Slots::new(
+            gpu,
+            up(cloth.pins.len().max(1) * size_of::<PinOffset>()),
+            align,
+            substeps,
+        )?;
         // Slot 0: every particle; then each stretch colour, then each bending colour.
         let mut items = vec![[0, cloth.len() as u32]];
         items.extend(c.edge_colours.iter().copied());
         items.extend(c.bend_colours.iter().copied());
-        let ranges = Slots::new(gpu, size_of::<RangeParams>() as u64, align, items.len() as u64)?;
+        let ranges = Slots::new(
+            gpu,
+            size_of::<RangeParams>() as u64,
+            align,
+            items.len() as u64,
+        )?;
         let mut staging = ranges.staging(items.len());
         for (k, r) in items.iter().enumerate() {
             let rp = RangeParams {
@@ -227,12 +248,18 @@ impl MeshGpuSolver {
     /// Uploads the substep inputs of the frame starting at `t`.
     fn write_inputs(&self, t: f64) -> Result<()> {
         let n = self.cloth.scene.solver.substeps as usize;
-        let (mut p, mut c, mut q) = (self.params.staging(n), self.colliders.staging(n), self.pins.staging(n));
+        let (mut p, mut c, mut q) = (
+            self.params.staging(n),
+            self.colliders.staging(n),
+            self.pins.staging(n),
+        );
         for s in 0..n {
             let inp = self.cloth.substep_inputs(t, s as u32);
             self.params.put(&mut p, s, bytemuck::bytes_of(&inp.params));
-            self.colliders.put(&mut c, s, bytemuck::cast_slice(&inp.colliders));
-            self.pins.put(&mut q, s, bytemuck::cast_slice(&inp.pin_offsets));
+            self.colliders
+                .put(&mut c, s, bytemuck::cast_slice(&inp.colliders));
+            self.pins
+                .put(&mut q, s, bytemuck::cast_slice(&inp.pin_offsets));
         }
         self.params.buf.write(0, &p)?;
         self.colliders.buf.write(0, &c)?;
@@ -241,7 +268,14 @@ impl MeshGpuSolver {
     }
 
     /// Records the dispatch of `pass` on substep `s` over the items of range slot `r`.
-    fn dispatch(&self, rec: &mut gpgpu_core::Recorder, pass: Pass, s: u64, r: u64, count: u32) -> Result<()> {
+    fn dispatch(
+        &self,
+        rec: &mut gpgpu_core::Recorder,
+        pass: Pass,
+        s: u64,
+        r: u64,
+        count: u32,
+    ) -> Result<()> {
         let offsets = [
             self.params.offset(s),
             self.colliders.offset(s),

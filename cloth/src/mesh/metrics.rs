@@ -28,8 +28,7 @@ pub struct MeshFrameMetrics {
 
 impl MeshFrameMetrics {
     /// The CSV header of [`MeshFrameMetrics::csv_row`].
-    pub const CSV_HEADER: &'static str =
-        "frame,time_s,max_strain,mean_strain,max_bend_rad,kinetic_energy_j,max_speed_m_s,min_y_m,max_penetration_m";
+    pub const CSV_HEADER: &'static str = "frame,time_s,max_strain,mean_strain,max_bend_rad,kinetic_energy_j,max_speed_m_s,min_y_m,max_penetration_m";
 
     /// One CSV row.
     pub fn csv_row(&self) -> String {
@@ -63,7 +62,9 @@ pub fn measure(cloth: &MeshCloth, frame: u64, time: f64) -> MeshFrameMetrics {
     let max_bend = c
         .bends
         .iter()
-        .filter_map(|b| dihedral(b.v.map(|k| v(k as usize))).map(|(t, _)| angle_diff(t, b.rest).abs()))
+        .filter_map(|b| {
+            dihedral(b.v.map(|k| v(k as usize))).map(|(t, _)| angle_diff(t, b.rest).abs())
+        })
         .fold(0.0f32, f32::max);
     let h = cloth.substep_len();
     let (mut ke, mut vmax) = (0.0f64, 0.0f32);

@@ -92,14 +92,19 @@ impl Constraints {
     pub fn new(n: usize, edges: Vec<Edge>, bends: Vec<Bend>) -> Constraints {
         let (edges, edge_colours) = colour(n, edges, |e| vec![e.i, e.j]);
         let (bends, bend_colours) = colour(n, bends, |b| b.v.to_vec());
-        let (edge_adj_start, edge_adj) = csr(n, edges.iter().enumerate().flat_map(|(k, e)| {
-            [(e.i, [e.j, k as u32]), (e.j, [e.i, k as u32])]
-        }));
+        let (edge_adj_start, edge_adj) = csr(
+            n,
+            edges
+                .iter()
+                .enumerate()
+                .flat_map(|(k, e)| [(e.i, [e.j, k as u32]), (e.j, [e.i, k as u32])]),
+        );
         let (bend_adj_start, bend_adj) = csr(
             n,
-            bends.iter().enumerate().flat_map(|(k, b)| {
-                (0..4).map(move |r| (b.v[r], k as u32 * 4 + r as u32))
-            }),
+            bends
+                .iter()
+                .enumerate()
+                .flat_map(|(k, b)| (0..4).map(move |r| (b.v[r], k as u32 * 4 + r as u32))),
         );
         let split = (0..n)
             .map(|i| {
@@ -129,7 +134,11 @@ impl Constraints {
 
 /// Greedy colouring: each item takes the smallest colour none of its particles has yet; the
 /// items come back sorted by colour with each colour's `(first, count)`.
-fn colour<T: Copy>(n: usize, items: Vec<T>, verts: impl Fn(&T) -> Vec<u32>) -> (Vec<T>, Vec<[u32; 2]>) {
+fn colour<T: Copy>(
+    n: usize,
+    items: Vec<T>,
+    verts: impl Fn(&T) -> Vec<u32>,
+) -> (Vec<T>, Vec<[u32; 2]>) {
     let mut used: Vec<Vec<u32>> = vec![Vec::new(); n];
     let mut colour_of = Vec::with_capacity(items.len());
     let mut count: Vec<u32> = Vec::new();
@@ -159,11 +168,19 @@ fn colour<T: Copy>(n: usize, items: Vec<T>, verts: impl Fn(&T) -> Vec<u32>) -> (
         out[at[c as usize] as usize] = Some(it);
         at[c as usize] += 1;
     }
-    (out.into_iter().map(|x| x.expect("every slot filled")).collect(), ranges)
+    (
+        out.into_iter()
+            .map(|x| x.expect("every slot filled"))
+            .collect(),
+        ranges,
+    )
 }
 
 /// A compressed adjacency list of `n` rows from `(row, value)` pairs, each row in pair order.
-fn csr<V: Copy + Default>(n: usize, pairs: impl Iterator<Item = (u32, V)> + Clone) -> (Vec<u32>, Vec<V>) {
+fn csr<V: Copy + Default>(
+    n: usize,
+    pairs: impl Iterator<Item = (u32, V)> + Clone,
+) -> (Vec<u32>, Vec<V>) {
     let mut start = vec![0u32; n + 1];
     for (r, _) in pairs.clone() {
         start[r as usize + 1] += 1;
@@ -252,7 +269,8 @@ pub fn source_mesh(scene: &MeshScene) -> Result<(mesh::Mesh, usize)> {
             BuiltinShape::Square => mesh::shapes::delaunay_square(b.size, r, b.grading, b.seed),
             BuiltinShape::Disc => mesh::shapes::delaunay_disc(b.size, r, b.seed),
             BuiltinShape::Cylinder => {
-                let rows = ((r as f32 * h / (std::f32::consts::TAU * b.size)).round() as u32 + 1).max(2);
+                let rows =
+                    ((r as f32 * h / (std::f32::consts::TAU * b.size)).round() as u32 + 1).max(2);
                 mesh::shapes::cylinder(b.size, h, r, rows)
             }
             BuiltinShape::Grid => {
@@ -294,7 +312,10 @@ pub fn source_mesh(scene: &MeshScene) -> Result<(mesh::Mesh, usize)> {
         },
     };
     let split = loaded.polygons_split;
-    Ok((loaded.meshes.into_iter().nth(pick).expect("index checked"), split))
+    Ok((
+        loaded.meshes.into_iter().nth(pick).expect("index checked"),
+        split,
+    ))
 }
 
 impl MeshCloth {
@@ -332,8 +353,17 @@ impl MeshCloth {
         let origin = c.translate;
         let o = DVec3::from(origin);
         let place = |p: [f32; 3]| rot * (DVec3::from(p.map(f64::from)) * scale);
-        let local: Vec<Vec3> = rep.mesh.positions.iter().map(|&p| place(p).as_vec3()).collect();
-        let rest_world: Vec<[f64; 3]> = input.positions.iter().map(|&p| (o + place(p)).to_array()).collect();
+        let local: Vec<Vec3> = rep
+            .mesh
+            .positions
+            .iter()
+            .map(|&p| place(p).as_vec3())
+            .collect();
+        let rest_world: Vec<[f64; 3]> = input
+            .positions
+            .iter()
+            .map(|&p| (o + place(p)).to_array())
+            .collect();
         let n = local.len();
         let tris = rep.mesh.triangles.clone();
 
@@ -356,7 +386,11 @@ impl MeshCloth {
         for (k, t) in tris.iter().enumerate() {
             for s in 0..3 {
                 let (a, b) = (t[s], t[(s + 1) % 3]);
-                half.push((((a.min(b) as u64) << 32) | a.max(b) as u64, k as u32, s as u32));
+                half.push((
+                    ((a.min(b) as u64) << 32) | a.max(b) as u64,
+                    k as u32,
+                    s as u32,
+                ));
             }
         }
         half.sort_unstable();
@@ -365,7 +399,11 @@ impl MeshCloth {
         for run in half.chunk_by(|x, y| x.0 == y.0) {
             let (i, j) = ((run[0].0 >> 32) as u32, run[0].0 as u32);
             let rest = (local[i as usize] - local[j as usize]).length();
-            let a_e: f32 = run.iter().map(|&(_, t, _)| area(&tris[t as usize])).sum::<f32>() / 3.0;
+            let a_e: f32 = run
+                .iter()
+                .map(|&(_, t, _)| area(&tris[t as usize]))
+                .sum::<f32>()
+                / 3.0;
             edges.push(Edge {
                 i,
                 j,
@@ -376,7 +414,11 @@ impl MeshCloth {
                 let (ta, sa) = (tris[run[0].1 as usize], run[0].2 as usize);
                 let tb = tris[run[1].1 as usize];
                 let (e0, e1, wa) = (ta[sa], ta[(sa + 1) % 3], ta[(sa + 2) % 3]);
-                let wb = tb.iter().copied().find(|&v| v != e0 && v != e1).expect("a triangle");
+                let wb = tb
+                    .iter()
+                    .copied()
+                    .find(|&v| v != e0 && v != e1)
+                    .expect("a triangle");
                 let v = [e0, e1, wa, wb];
                 let Some((theta, _)) = dihedral(v.map(|k| local[k as usize])) else {
                     continue;
@@ -415,9 +457,10 @@ impl MeshCloth {
             }
             for (i, x) in local.iter().enumerate() {
                 let w = o + x.as_dvec3();
-                let in_box = p.in_box.as_ref().is_some_and(|b| {
-                    (0..3).all(|k| w[k] >= b.min[k] && w[k] <= b.max[k])
-                });
+                let in_box = p
+                    .in_box
+                    .as_ref()
+                    .is_some_and(|b| (0..3).all(|k| w[k] >= b.min[k] && w[k] <= b.max[k]));
                 let in_sphere = p
                     .sphere
                     .as_ref()
@@ -455,7 +498,11 @@ impl MeshCloth {
                 [p.x, p.y, p.z, 0.0]
             })
             .collect();
-        let colliders = scene.colliders.iter().map(crate::model::host_collider).collect();
+        let colliders = scene
+            .colliders
+            .iter()
+            .map(crate::model::host_collider)
+            .collect();
         Ok(MeshCloth {
             origin,
             pos,

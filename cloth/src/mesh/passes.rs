@@ -201,12 +201,7 @@ pub fn jacobi(
 
 /// Collisions (in place): each free particle pushed out of every collider to the thickness,
 /// with Coulomb friction on its motion since `prev` (the grid cloth's `collide_point`).
-pub fn collide(
-    p: &MeshParams,
-    colliders: &[GpuCollider],
-    prev: &[[f32; 4]],
-    pos: &mut [[f32; 4]],
-) {
+pub fn collide(p: &MeshParams, colliders: &[GpuCollider], prev: &[[f32; 4]], pos: &mut [[f32; 4]]) {
     for i in 0..pos.len() {
         let q = pos[i];
         if q[3] == 0.0 {

@@ -205,7 +205,11 @@ impl MeshScene {
     /// A built-in scene by name; `None` where there is none of that name.
     pub fn builtin(name: &str) -> Option<Result<MeshScene>> {
         let (_, src) = BUILTINS.iter().find(|(n, _)| *n == name)?;
-        Some(MeshScene::from_toml_named(src, &format!("builtin:{name}"), None))
+        Some(MeshScene::from_toml_named(
+            src,
+            &format!("builtin:{name}"),
+            None,
+        ))
     }
 
     /// Whether a scene text is a mesh cloth's: its `[cloth]` table names a `mesh` or a
@@ -361,7 +365,13 @@ impl MeshScene {
         range("solver.omega", s.omega as f64, 0.0, 1.999_999, true)?;
         let p = &self.physics;
         for (k, g) in p.gravity.iter().enumerate() {
-            range(&format!("physics.gravity[{k}]"), g.abs() as f64, 0.0, 1e4, false)?;
+            range(
+                &format!("physics.gravity[{k}]"),
+                g.abs() as f64,
+                0.0,
+                1e4,
+                false,
+            )?;
         }
         range("physics.damping", p.damping as f64, 0.0, 1000.0, false)?;
         range(
@@ -379,7 +389,13 @@ impl MeshScene {
                 );
             }
             if let Some(s) = &pin.sphere {
-                range(&format!("pins[{i}].sphere.radius"), s.radius, 0.0, 1e7, true)?;
+                range(
+                    &format!("pins[{i}].sphere.radius"),
+                    s.radius,
+                    0.0,
+                    1e7,
+                    true,
+                )?;
             }
             if let Some(b) = &pin.in_box {
                 if (0..3).any(|k| !(b.min[k] <= b.max[k])) {
@@ -396,14 +412,12 @@ impl MeshScene {
                 range(&format!("pins[{i}].release_time"), t, 0.0, 1e9, false)?;
             }
         }
-        crate::scene::check_colliders(&self.colliders).map_err(|(key, message)| {
-            Error::Scene {
-                source_name: self.name.clone(),
-                line: None,
-                column: None,
-                key,
-                message,
-            }
+        crate::scene::check_colliders(&self.colliders).map_err(|(key, message)| Error::Scene {
+            source_name: self.name.clone(),
+            line: None,
+            column: None,
+            key,
+            message,
         })?;
         Ok(())
     }

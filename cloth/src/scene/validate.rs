@@ -330,7 +330,9 @@ impl Scene {
 
 /// The collider checks alone, for scenes that share the grid cloth's `[[colliders]]` (the mesh
 /// cloth's): the failing key and what is wrong.
-pub(crate) fn check_colliders(colliders: &[ColliderSpec]) -> std::result::Result<(), (String, String)> {
+pub(crate) fn check_colliders(
+    colliders: &[ColliderSpec],
+) -> std::result::Result<(), (String, String)> {
     for (i, col) in colliders.iter().enumerate() {
         check_collider(i, col).map_err(|inv| (key_string(&inv.path), inv.message))?;
     }
@@ -338,7 +340,10 @@ pub(crate) fn check_colliders(colliders: &[ColliderSpec]) -> std::result::Result
 }
 
 /// The path check of pin entry `i` (`pins[i].path`), for the mesh cloth's pins.
-pub(crate) fn check_pin_path(i: usize, path: &[Keyframe]) -> std::result::Result<(), (String, String)> {
+pub(crate) fn check_pin_path(
+    i: usize,
+    path: &[Keyframe],
+) -> std::result::Result<(), (String, String)> {
     let at = [Seg::Key("pins"), Seg::Index(i), Seg::Key("path")];
     check_path(&at, path).map_err(|inv| (key_string(&inv.path), inv.message))
 }

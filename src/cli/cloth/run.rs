@@ -19,6 +19,8 @@ use crate::cli::error::CliResult;
 use crate::cli::files::prepare_out_dir;
 use crate::cli::progress;
 
+mod mesh;
+
 /// Mesh file format, as on the command line.
 #[derive(Debug, Clone, Copy, ValueEnum)]
 enum FormatArg {
@@ -31,10 +33,12 @@ enum FormatArg {
 /// Arguments of a run.
 #[derive(Args)]
 pub struct RunArgs {
-    /// A scene file (TOML); the built-in `drape` when neither it nor --scene is given.
+    /// A scene file (TOML), of a grid cloth or of a mesh cloth (its `[cloth]` names a `mesh`
+    /// file or a `builtin` mesh); the built-in `drape` when neither it nor --scene is given.
     #[arg(value_name = "SCENE.toml")]
     scene_file: Option<PathBuf>,
-    /// A built-in scene: drape, hang, curtain, flag, tear, fold, layers or pile.
+    /// A built-in scene: drape, hang, curtain, flag, tear, fold, layers or pile; or the mesh
+    /// cloth scene tablecloth.
     #[arg(long, value_name = "NAME", conflicts_with = "scene_file")]
     scene: Option<String>,
     /// Frames to run (at the scene's dt, 1/60 s in the built-ins).
@@ -198,6 +202,9 @@ const MAX_BATCH: u64 = 60;
 /// Runs `gpgpu cloth`.
 pub fn run(a: RunArgs) -> CliResult {
     let started = Instant::now();
+    if let Some(s) = mesh::mesh_scene(&a)? {
+        return mesh::run(a, s);
+    }
     let out = a.out.clone().ok_or("--out DIR is required")?;
     let mut scene = match (&a.scene_file, &a.scene) {
         (Some(p), _) => Scene::from_file(p)?,
