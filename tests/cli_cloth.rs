@@ -562,3 +562,92 @@ fn a_sweep_run_equal_to_the_reference_has_zero_error() {
     assert!(rms[0] > 1e-6, "{csv}");
     assert_eq!(rms[1], 0.0, "{csv}");
 }
+
+#[test]
+fn a_mesh_cloth_scene_writes_frames_in_the_files_topology() {
+    let d = TempDir::new("mesh");
+    // Two quads with a UV seam down the middle: 8 file vertices, 6 particles once welded.
+    std::fs::write(
+        d.path("sheet.obj"),
+        "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 1 0 0\nv 2 0 0\nv 2 1 0\nv 1 1 0\n\
+         vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n\
+         f 1/1 2/2 3/3 4/4\nf 5/5 6/6 7/7 8/8\n",
+    )
+    .unwrap();
+    let scene = d.path("sheet.toml");
+    std::fs::write(
+        &scene,
+        "name = \"sheet\"\n[cloth]\nmesh = \"sheet.obj\"\nscale = 0.5\n[[pins]]\nvertices = [3, 6]\n",
+    )
+    .unwrap();
+    let out = d.path("out");
+    let args = [
+        "cloth",
+        p(&scene),
+        "--frames",
+        "5",
+        "--every",
+        "2",
+        "--cpu",
+        "--out",
+        p(&out),
+    ];
+    let stdout = ok(&gpgpu(&args));
+    assert_eq!(
+        files_with_ext(&out, ".obj"),
+        ["frame_00002.obj", "frame_00004.obj", "frame_00005.obj"]
+    );
+    let obj = std::fs::read_to_string(out.join("frame_00005.obj")).unwrap();
+    let count = |prefix: &str| obj.lines().filter(|l| l.starts_with(prefix)).count();
+    assert_eq!(
+        (count("v "), count("vn "), count("vt "), count("f ")),
+        (8, 8, 8, 4)
+    );
+    let stats = std::fs::read_to_string(out.join("stats.csv")).unwrap();
+    assert_eq!(stats.lines().count(), 6, "{stats}");
+    assert!(
+        stdout.contains("6 particles") && stdout.contains("welded 2"),
+        "{stdout}"
+    );
+    assert!(stdout.contains("colours"), "{stdout}");
+    assert_eq!(png(&out.join("last.png")).dimensions(), (960, 720));
+    // The scene written beside the output still finds its mesh.
+    let written = std::fs::read_to_string(out.join("scene.toml")).unwrap();
+    let again = d.path("again");
+    std::fs::write(d.path("copy.toml"), &written).unwrap();
+    let copy = d.path("copy.toml");
+    ok(&gpgpu(&[
+        "cloth",
+        p(&copy),
+        "--frames",
+        "1",
+        "--cpu",
+        "--out",
+        p(&again),
+    ]));
+    // Grid-only flags are refused with the reason.
+    fails_with(
+        &gpgpu(&[
+            "cloth",
+            p(&scene),
+            "--size",
+            "8x8",
+            "--cpu",
+            "--out",
+            p(&d.path("x")),
+        ]),
+        &["--size is for grid cloths"],
+    );
+    // A non-manifold mesh is an error naming the edge.
+    std::fs::write(
+        d.path("fin.obj"),
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 -1 0\nv 0 0 1\nf 1 2 3\nf 2 1 4\nf 1 2 5\n",
+    )
+    .unwrap();
+    std::fs::write(d.path("fin.toml"), "[cloth]\nmesh = \"fin.obj\"\n").unwrap();
+    let fin = d.path("fin.toml");
+    fails_with(
+        &gpgpu(&["cloth", p(&fin), "--cpu", "--out", p(&d.path("y"))]),
+        &["non-manifold", "file vertices 0 and 1"],
+    );
+}
