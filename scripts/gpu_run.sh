@@ -64,6 +64,10 @@
 #   edt-row       gpgpu bench --only edt,jfa --sizes 4096: the 4096^2 rows (exact, the jump-flooding
 #                 variants, each in one timing scope) without the peers, for a short call, and
 #                 1+jfa's passes one by one on the same card
+#   mesh-cloth    the mesh cloth's speed goals: gpgpu cloth on a 1M-vertex Delaunay disc, 30
+#                 substeps a 60 Hz frame, coloured and Jacobi (median GPU time per frame), the
+#                 grid cloth's bench at 1024^2 beside it, then loading and welding the run's
+#                 1M-vertex OBJ frame
 #
 # Every call also logs nvidia-smi's clocks, power and clock-event reasons every 200 ms (smi.csv).
 set -uo pipefail
@@ -365,8 +369,42 @@ for arg in "$@"; do
         done
         rm -f "$W"/*.npy
         ;;
+    mesh-cloth)
+        # A 1M-vertex irregular disc (577 rings: 1,000,519 particles), stretch and bending,
+        # 30 substeps of one iteration per 60 Hz frame, Gauss-Seidel and Jacobi: the summary's
+        # `gpu` line is the median GPU time per frame; beside it the grid cloth at 1024^2 (the
+        # cloth bench's rows). Then the last frame's 1M-vertex OBJ loaded and welded as a mesh
+        # cloth (the summary's `build` line times it).
+        # The runs write into a scratch folder of their own (a 1M-vertex frame is ~100 MB, too
+        # big to pack); their summaries are the steps' logs, their stats.csv copied.
+        S=$(mktemp -d)
+        for m in colored jacobi; do
+            cat >"$S/disc-$m.toml" <<EOF2
+name = "disc-1m"
+[cloth]
+builtin = { shape = "disc", size = 2.0, resolution = 577 }
+rotate = [-90, 0, 0]
+translate = [0, 2, 0]
+[solver]
+substeps = 30
+iterations = 1
+method = "$m"
+[[colliders]]
+shape = "sphere"
+center = [0, 1, 0]
+radius = 0.6
+EOF2
+            step "disc-$m" "$B" cloth "$S/disc-$m.toml" --frames 60 --every 60 \
+                --out "$S/disc-$m" --force
+            cp "$S/disc-$m/stats.csv" "$W/$job/disc-$m-stats.csv" 2>/dev/null
+        done
+        step grid "$B" bench --only cloth --sizes 1024 --out "$W/$job/grid" --force
+        printf '[cloth]\nmesh = "%s"\n' "$S/disc-colored/frame_00060.obj" >"$S/load.toml"
+        step load-weld "$B" cloth "$S/load.toml" --frames 1 --out "$S/load" --force
+        rm -rf "$S"
+        ;;
     *)
-        echo "unknown job $arg (sort, sdf, core, ab:F,G, bench-full, bench:F,G, render, reduce-sweep, reduce-repeat, scan-sweep, cloth-sweep, selfcol, edt-sweep, edt-passes, checks, mem, small-sum, ill-sum, edt2d-sweep)" >&2
+        echo "unknown job $arg (sort, sdf, core, ab:F,G, bench-full, bench:F,G, render, reduce-sweep, reduce-repeat, scan-sweep, cloth-sweep, selfcol, edt-sweep, edt-passes, checks, mem, small-sum, ill-sum, edt2d-sweep, mesh-cloth)" >&2
         exit 2
         ;;
     esac

@@ -240,7 +240,8 @@ fn long_run_stays_finite() {
     assert!(m.kinetic_energy.is_finite() && m.min_y > -1e-3, "{m:?}");
 }
 
-/// An irregular mesh of valence 3 to 12 and triangle areas varying 100x hangs stably.
+/// An irregular Delaunay mesh (interior valence 3 to 9) with triangle areas varying 100x swings
+/// stably.
 #[test]
 fn irregular_mesh_with_graded_areas_hangs_stably() {
     let m = mesh::shapes::delaunay_square(0.6, 12, 10.0, 5);
@@ -264,9 +265,21 @@ fn irregular_mesh_with_graded_areas_hangs_stably() {
     );
     assert!(ratio >= 100.0, "areas vary {ratio}x");
     assert!(
-        vmin >= 2 && vmax <= 12 && vmax >= 7,
+        vmin >= 2 && (7..=12).contains(&vmax),
         "valence {vmin}..{vmax}"
     );
+    // The interior vertices (off the border) have 3 or more neighbours.
+    let mut border = vec![false; m.positions.len()];
+    for (i, p) in m.positions.iter().enumerate() {
+        border[i] = p
+            .iter()
+            .take(2)
+            .any(|&c| c.abs() < 1e-6 || (c - 0.6).abs() < 1e-6);
+    }
+    let inner = (0..valence.len())
+        .filter(|&i| !border[i])
+        .map(|i| valence[i].len());
+    assert!(inner.clone().min().unwrap() >= 3);
     let s = scene(
         r#"
         [cloth]
@@ -336,6 +349,74 @@ fn sag_of_a_hanging_sheet_does_not_depend_on_the_resolution() {
         (fine - estimate).abs() < 0.1 * estimate,
         "fine {fine} m, estimate {estimate} m"
     );
+}
+
+/// A wheel of 12 spokes (a vertex of valence 12) whose rings grow 1.5x apart (triangle areas
+/// varying over 100x), from a file, held at one rim point: it swings stably on both solvers.
+#[test]
+fn a_vertex_of_valence_12_and_areas_varying_100x_swing_stably() {
+    let d = tmp("wheel");
+    let (spokes, rings) = (12usize, 8usize);
+    let mut obj = String::from("v 0 0 0\n");
+    for k in 1..=rings {
+        let r = 0.02 * 1.5f64.powi(k as i32 - 1);
+        for j in 0..spokes {
+            let a = std::f64::consts::TAU * (j as f64 + 0.5 * (k % 2) as f64) / spokes as f64;
+            obj.push_str(&format!("v {} 0 {}\n", r * a.cos(), -r * a.sin()));
+        }
+    }
+    let v = |k: usize, j: usize| 2 + (k - 1) * spokes + j % spokes;
+    for j in 0..spokes {
+        obj.push_str(&format!("f 1 {} {}\n", v(1, j), v(1, j + 1)));
+    }
+    for k in 1..rings {
+        for j in 0..spokes {
+            let (a, b) = (v(k, j), v(k, j + 1));
+            let (c, e) = (v(k + 1, j), v(k + 1, j + 1));
+            obj.push_str(&format!("f {a} {c} {e}\nf {a} {e} {b}\n"));
+        }
+    }
+    write(&d, "wheel.obj", &obj);
+    for method in ["colored", "jacobi"] {
+        let s = MeshScene::from_toml_named(
+            &format!(
+                "[cloth]\nmesh = \"wheel.obj\"\ntranslate = [0, 1, 0]\n[solver]\nmethod = \"{method}\"\n\
+                 substeps = 10\niterations = 2\n[[pins]]\nvertices = [{}]\n",
+                v(rings, 0) - 1
+            ),
+            "<test>",
+            Some(d.clone()),
+        )
+        .unwrap();
+        let c = MeshCloth::build(&s).unwrap();
+        let centre = c.topology.source[0] as usize;
+        assert_eq!(
+            c.constraints.edge_adj_start[centre + 1] - c.constraints.edge_adj_start[centre],
+            12
+        );
+        let areas: Vec<f64> = c
+            .triangles
+            .iter()
+            .map(|t| {
+                let [a, b, e] = t.map(|i| glam::Vec3::from_slice(&c.rest[i as usize][..3]));
+                0.5 * (b - a).cross(e - a).length() as f64
+            })
+            .collect();
+        let ratio = areas.iter().cloned().fold(0.0, f64::max)
+            / areas.iter().cloned().fold(f64::MAX, f64::min);
+        assert!(ratio > 100.0, "{ratio}");
+        let solver = run(&s, 60);
+        let m = cloth::mesh::metrics::measure(solver.cloth(), 60, 1.0);
+        // Stable: no more kinetic energy than the fall released (all the mass dropped as far
+        // as the lowest particle), and stretched by less than half even at the one-point pin.
+        let mass: f64 = c.mass.iter().map(|&m| m as f64).sum();
+        assert!(
+            m.kinetic_energy < mass * 9.81 * (1.0 - m.min_y),
+            "{method}: {m:?}"
+        );
+        assert!(m.max_strain < 0.5 && m.min_y < 0.8, "{method}: {m:?}");
+    }
+    std::fs::remove_dir_all(&d).ok();
 }
 
 /// Every colour is a set of constraints no two of which share a particle, and the Jacobi

@@ -25,6 +25,10 @@ pub trait MeshSolver {
     }
     /// The scene it runs.
     fn scene(&self) -> &MeshScene;
+    /// The GPU time of the last frame, where it ran on a GPU with timestamps.
+    fn gpu_time(&self) -> Option<std::time::Duration> {
+        None
+    }
 }
 
 /// The CPU twin.

@@ -109,6 +109,8 @@ pub struct MeshGpuSolver {
     frame: u64,
     /// Whether `cloth` holds the GPU's current state.
     synced: bool,
+    /// The last frame's GPU time, where the adapter has timestamps.
+    last_gpu_time: Option<std::time::Duration>,
 }
 
 /// A buffer of at least one element (wgpu binds no empty buffer).
@@ -241,6 +243,7 @@ impl MeshGpuSolver {
             inputs,
             frame: 0,
             synced: true,
+            last_gpu_time: None,
             cloth,
         })
     }
@@ -334,20 +337,6 @@ impl MeshGpuSolver {
         }
         Ok(())
     }
-
-    /// Runs one frame without reading it back (no metrics, no non-finite check) and returns
-    /// its GPU time where the adapter has timestamps: what a benchmark times.
-    pub fn run_frame_timed(&mut self) -> Result<Option<std::time::Duration>> {
-        self.write_inputs(self.time())?;
-        let mut rec = self.gpu.recorder();
-        rec.begin_scope("mesh frame")?;
-        self.record_frame(&mut rec)?;
-        rec.end_scope()?;
-        let t = rec.run()?;
-        self.frame += 1;
-        self.synced = false;
-        Ok(t.get("mesh frame"))
-    }
 }
 
 impl MeshSolver for MeshGpuSolver {
@@ -362,8 +351,10 @@ impl MeshSolver for MeshGpuSolver {
         let t = self.time();
         self.write_inputs(t)?;
         let mut rec = self.gpu.recorder();
+        rec.begin_scope("mesh frame")?;
         self.record_frame(&mut rec)?;
-        rec.run()?;
+        rec.end_scope()?;
+        self.last_gpu_time = rec.run()?.get("mesh frame");
         self.synced = false;
         self.read_back()?;
         let time = t + self.cloth.scene.solver.dt;
@@ -389,5 +380,9 @@ impl MeshSolver for MeshGpuSolver {
 
     fn scene(&self) -> &MeshScene {
         &self.cloth.scene
+    }
+
+    fn gpu_time(&self) -> Option<std::time::Duration> {
+        self.last_gpu_time
     }
 }

@@ -223,6 +223,15 @@ pub struct RepairCounts {
     pub polygons_split: usize,
 }
 
+/// How long [`MeshCloth::build`] took, by part.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BuildTimes {
+    /// Reading (or making) the mesh, then welding and repairing it.
+    pub load_weld: std::time::Duration,
+    /// Masses, constraints, hinges, colouring, adjacency and pins.
+    pub constraints: std::time::Duration,
+}
+
 /// A mesh cloth ready to step. Positions are f32 relative to `origin` (f64, world), as the
 /// grid cloth's ([`crate::model::Cloth`]).
 ///
@@ -246,6 +255,7 @@ pub struct MeshCloth {
     pub constraints: Constraints,
     pub topology: SourceTopology,
     pub repair: RepairCounts,
+    pub times: BuildTimes,
     pub scene: MeshScene,
     pub(crate) pins: Vec<PinGroup>,
     pub(crate) colliders: Vec<HostCollider>,
@@ -323,6 +333,7 @@ impl MeshCloth {
     /// more than two triangles is refused: a cloth's hinge has two sides.
     pub fn build(scene: &MeshScene) -> Result<MeshCloth> {
         scene.validate()?;
+        let started = std::time::Instant::now();
         let (input, polygons_split) = source_mesh(scene)?;
         let opts = mesh::RepairOptions {
             weld: match scene.cloth.weld {
@@ -344,6 +355,7 @@ impl MeshCloth {
                 file_vertex(b)
             )));
         }
+        let load_weld = started.elapsed();
         let c = &scene.cloth;
         let [rx, ry, rz] = c.rotate.map(|d| (d as f64).to_radians());
         let rot = glam::DMat3::from_rotation_z(rz)
@@ -527,6 +539,10 @@ impl MeshCloth {
                 isolated: rep.isolated,
                 boundary_edges: rep.boundary_edges,
                 polygons_split,
+            },
+            times: BuildTimes {
+                load_weld,
+                constraints: started.elapsed() - load_weld,
             },
             scene: scene.clone(),
             pins,

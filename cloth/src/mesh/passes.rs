@@ -98,7 +98,7 @@ pub fn bend_step(
 ) -> Option<(f32, [Vec3; 4])> {
     let (theta, g) = dihedral(x)?;
     let wsum: f32 = (0..4).map(|k| w[k] * g[k].length_squared()).sum();
-    if !(wsum > 0.0) {
+    if wsum.is_nan() || wsum <= 0.0 {
         return None;
     }
     let c = angle_diff(theta, b.rest);
@@ -139,6 +139,8 @@ pub fn bend_colour(
 /// (the grid cloth's [`correction`], mass-split) and its hinges from the previous iterate.
 /// `lambda_e` and `lambda_b` hold one multiplier per adjacency entry, so each end keeps its
 /// own copy (both copies take the same values).
+// `a` indexes the adjacency and its lambdas alike, as the WGSL loop does.
+#[allow(clippy::needless_range_loop)]
 pub fn jacobi(
     p: &MeshParams,
     c: &Constraints,

@@ -398,7 +398,7 @@ impl MeshScene {
                 )?;
             }
             if let Some(b) = &pin.in_box {
-                if (0..3).any(|k| !(b.min[k] <= b.max[k])) {
+                if (0..3).any(|k| b.min[k].partial_cmp(&b.max[k]).is_none_or(|o| o.is_gt())) {
                     return bad(
                         format!("pins[{i}].box"),
                         "`min` must not exceed `max` on any axis".into(),

@@ -111,6 +111,7 @@ pub(super) fn run(a: RunArgs, mut scene: MeshScene) -> CliResult {
     let mut last: Option<MeshFrameMetrics> = None;
     let (mut meshes, mut last_mesh) = (0u64, None);
     let mut stepping = Duration::ZERO;
+    let mut gpu_times = Vec::new();
     let mut stop = None;
     let pb = progress::bar(frames, "frames");
     while solver.frame() < frames {
@@ -121,6 +122,7 @@ pub(super) fn run(a: RunArgs, mut scene: MeshScene) -> CliResult {
         let t = Instant::now();
         let r = solver.step_frame();
         stepping += t.elapsed();
+        gpu_times.extend(solver.gpu_time());
         let m = match r {
             Ok(m) => m,
             Err(e) => {
@@ -221,6 +223,28 @@ pub(super) fn run(a: RunArgs, mut scene: MeshScene) -> CliResult {
             None => device,
         },
     );
+    line(
+        "build",
+        format!(
+            "mesh loaded (or made) and welded in {:.3} s; masses, constraints, colours and pins in {:.3} s",
+            cloth0.times.load_weld.as_secs_f64(),
+            cloth0.times.constraints.as_secs_f64()
+        ),
+    );
+    if !gpu_times.is_empty() {
+        gpu_times.sort();
+        let ms = |d: Duration| d.as_secs_f64() * 1e3;
+        line(
+            "gpu",
+            format!(
+                "median {:.3} ms/frame of GPU time (timestamps; min {:.3}, max {:.3}, {} frames)",
+                ms(gpu_times[gpu_times.len() / 2]),
+                ms(gpu_times[0]),
+                ms(gpu_times[gpu_times.len() - 1]),
+                gpu_times.len()
+            ),
+        );
+    }
     line("pictures", painter.describe());
     line("frames", format!("{f} of {frames} ({time:.2} s simulated)"));
     let per_frame = if f > 0 {
