@@ -76,6 +76,7 @@ impl MeshCpuSolver {
             &mut cl.pos,
             &mut cl.prev,
         );
+        // The GPU passes treat the first iteration's lambdas as 0 instead.
         self.lambda_e.fill(0.0);
         self.lambda_b.fill(0.0);
         let c = &cl.constraints;

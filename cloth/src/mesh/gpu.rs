@@ -25,8 +25,9 @@ gpgpu_core::host_struct! {
     pub struct RangeParams {
         pub first: u32,
         pub count: u32,
+        /// 1 in a substep's first iteration: its lambdas count as 0.
+        pub fresh: u32,
         pub pad0: u32,
-        pub pad1: u32,
     }
 }
 
@@ -98,8 +99,6 @@ pub struct MeshGpuSolver {
     pos: Buffer<[f32; 4]>,
     pos_out: Buffer<[f32; 4]>,
     prev: Buffer<[f32; 4]>,
-    lambda_e: Buffer<f32>,
-    lambda_b: Buffer<f32>,
     params: Slots,
     colliders: Slots,
     pins: Slots,
@@ -151,9 +150,9 @@ impl MeshGpuSolver {
         let bend_adj_start = Buffer::from_slice_labelled(gpu, "bend_adj_start", &c.bend_adj_start)?;
         let bend_adj = nonempty(gpu, "bend_adj", &c.bend_adj)?;
         let split = Buffer::from_slice_labelled(gpu, "split", &c.split)?;
-        let lambda_e =
+        let lambda_e: Buffer<f32> =
             Buffer::zeroed_labelled(gpu, "lambda_e", c.edge_adj.len().max(c.edges.len()).max(1))?;
-        let lambda_b =
+        let lambda_b: Buffer<f32> =
             Buffer::zeroed_labelled(gpu, "lambda_b", c.bend_adj.len().max(c.bends.len()).max(1))?;
 
         let l = gpu.limits();
@@ -176,23 +175,21 @@ impl MeshGpuSolver {
             align,
             substeps,
         )?;
-        // Slot 0: every particle; then each stretch colour, then each bending colour.
+        // Slot 0: every particle; then each stretch colour, then each bending colour; the
+        // same again for a substep's first iteration (`fresh`), so that no pass clears the
+        // lambdas.
         let mut items = vec![[0, cloth.len() as u32]];
         items.extend(c.edge_colours.iter().copied());
         items.extend(c.bend_colours.iter().copied());
-        let ranges = Slots::new(
-            gpu,
-            size_of::<RangeParams>() as u64,
-            align,
-            items.len() as u64,
-        )?;
-        let mut staging = ranges.staging(items.len());
-        for (k, r) in items.iter().enumerate() {
+        let slots = 2 * items.len();
+        let ranges = Slots::new(gpu, size_of::<RangeParams>() as u64, align, slots as u64)?;
+        let mut staging = ranges.staging(slots);
+        for (k, r) in items.iter().chain(&items).enumerate() {
             let rp = RangeParams {
                 first: r[0],
                 count: r[1],
+                fresh: (k >= items.len()) as u32,
                 pad0: 0,
-                pad1: 0,
             };
             ranges.put(&mut staging, k, bytemuck::bytes_of(&rp));
         }
@@ -233,8 +230,6 @@ impl MeshGpuSolver {
             pos,
             pos_out,
             prev,
-            lambda_e,
-            lambda_b,
             params,
             colliders,
             pins,
@@ -301,22 +296,23 @@ impl MeshGpuSolver {
         let n = self.cloth.len() as u32;
         let sc = &self.cloth.scene;
         let ne = c.edge_colours.len() as u64;
+        // The range slots of the first iteration follow the others'.
+        let first = 1 + ne + c.bend_colours.len() as u64;
         for s in 0..sc.solver.substeps as u64 {
             self.dispatch(rec, Pass::Integrate, s, 0, n)?;
-            rec.clear(&self.lambda_e);
-            rec.clear(&self.lambda_b);
-            for _ in 0..sc.solver.iterations {
+            for it in 0..sc.solver.iterations {
+                let base = if it == 0 { first } else { 0 };
                 match sc.solver.method {
                     SolverMethod::Colored => {
                         for (k, r) in c.edge_colours.iter().enumerate() {
-                            self.dispatch(rec, Pass::Stretch, s, 1 + k as u64, r[1])?;
+                            self.dispatch(rec, Pass::Stretch, s, base + 1 + k as u64, r[1])?;
                         }
                         for (k, r) in c.bend_colours.iter().enumerate() {
-                            self.dispatch(rec, Pass::Bend, s, 1 + ne + k as u64, r[1])?;
+                            self.dispatch(rec, Pass::Bend, s, base + 1 + ne + k as u64, r[1])?;
                         }
                     }
                     SolverMethod::Jacobi => {
-                        self.dispatch(rec, Pass::Jacobi, s, 0, n)?;
+                        self.dispatch(rec, Pass::Jacobi, s, base, n)?;
                         rec.copy(&self.pos_out, &self.pos)?;
                     }
                 }

@@ -17,7 +17,8 @@
 //! # Ok::<(), cloth::Error>(())
 //! ```
 //!
-//! Pass order per substep (h = dt / substeps): `integrate` (Verlet, pins), lambdas zeroed,
+//! Pass order per substep (h = dt / substeps): `integrate` (Verlet, pins), lambdas zeroed (on
+//! the GPU: read as 0 in the first iteration),
 //! `iterations` times the constraints (Gauss-Seidel: each stretch colour, then each bending
 //! colour, a pass each; Jacobi: one gathering pass `pos -> pos_out`, copied back), then
 //! `collide` where there are colliders. The CPU twin runs the same passes ([`passes`]).

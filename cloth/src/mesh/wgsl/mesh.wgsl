@@ -13,8 +13,9 @@ struct MeshParams {
 
 struct Edge { i: u32, j: u32, rest: f32, compliance: f32 }
 struct Bend { v: vec4<u32>, rest: f32, compliance: f32, pad0: f32, pad1: f32 }
-// The items of one dispatch: a colour's constraints, or all particles.
-struct Range { first: u32, count: u32, pad0: u32, pad1: u32 }
+// The items of one dispatch: a colour's constraints, or all particles; `fresh` is 1 in a
+// substep's first iteration, whose lambdas count as 0 (so no pass clears them).
+struct Range { first: u32, count: u32, fresh: u32, pad0: u32 }
 
 @group(0) @binding(0) var<storage, read_write> pos: array<vec4<f32>>;
 @group(0) @binding(1) var<storage, read_write> pos_out: array<vec4<f32>>;
@@ -78,11 +79,12 @@ fn stretch_colour(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups
     let r = 1.0 / sqrt(d2);
     let alpha = e.compliance * p.inv_h2;
     let c = d2 * r - e.rest;
-    let s = (c + alpha * lambda_e[k]) / (wsum + alpha);
+    let lam = select(lambda_e[k], 0.0, sel.fresh == 1u);
+    let s = (c + alpha * lam) / (wsum + alpha);
     let n = d * r;
     pos[e.i] = vec4<f32>(pi.xyz + n * (pi.w * s), pi.w);
     pos[e.j] = vec4<f32>(pj.xyz - n * (pj.w * s), pj.w);
-    lambda_e[k] = lambda_e[k] - s;
+    lambda_e[k] = lam - s;
 }
 
 // The dihedral angle of the hinge (e0, e1, a, b) and its gradients (cloth::mesh::bending):
@@ -145,12 +147,13 @@ fn bend_colour(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) n
     let wsum = w.x * dot(h.g0, h.g0) + w.y * dot(h.g1, h.g1) + w.z * dot(h.ga, h.ga)
         + w.w * dot(h.gb, h.gb);
     if !(wsum > 0.0) { return; }
-    let dl = bend_dl(h, w, b, b.compliance * p.inv_h2, lambda_b[k], 1.0);
+    let lam = select(lambda_b[k], 0.0, sel.fresh == 1u);
+    let dl = bend_dl(h, w, b, b.compliance * p.inv_h2, lam, 1.0);
     pos[b.v.x] = vec4<f32>(p0.xyz + h.g0 * (p0.w * dl), p0.w);
     pos[b.v.y] = vec4<f32>(p1.xyz + h.g1 * (p1.w * dl), p1.w);
     pos[b.v.z] = vec4<f32>(pa.xyz + h.ga * (pa.w * dl), pa.w);
     pos[b.v.w] = vec4<f32>(pb.xyz + h.gb * (pb.w * dl), pb.w);
-    lambda_b[k] = lambda_b[k] + dl;
+    lambda_b[k] = lam + dl;
 }
 
 // The grid cloth's XPBD correction (step.wgsl's `correction`, PBD and stretch-limit paths
@@ -184,9 +187,10 @@ fn jacobi(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: v
         let jk = edge_adj[a];
         let pj = pos[jk.x];
         let e = edges[jk.y];
+        let lam = select(lambda_e[a], 0.0, sel.fresh == 1u);
         let r = correction(pi.xyz, wi, ki * wi, pj.xyz, split[jk.x] * pj.w, e.rest,
-                           e.compliance * p.inv_h2, lambda_e[a], p.omega);
-        lambda_e[a] = lambda_e[a] + r.w;
+                           e.compliance * p.inv_h2, lam, p.omega);
+        lambda_e[a] = lam + r.w;
         sum += r.xyz;
     }
     for (var a = bend_adj_start[i]; a < bend_adj_start[i + 1u]; a++) {
@@ -204,8 +208,9 @@ fn jacobi(@builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: v
         let wsum = w.x * dot(h.g0, h.g0) + w.y * dot(h.g1, h.g1) + w.z * dot(h.ga, h.ga)
             + w.w * dot(h.gb, h.gb);
         if !(wsum > 0.0) { continue; }
-        let dl = bend_dl(h, w, b, b.compliance * p.inv_h2, lambda_b[a], p.omega);
-        lambda_b[a] = lambda_b[a] + dl;
+        let lam = select(lambda_b[a], 0.0, sel.fresh == 1u);
+        let dl = bend_dl(h, w, b, b.compliance * p.inv_h2, lam, p.omega);
+        lambda_b[a] = lam + dl;
         var g = h.g0;
         if role == 1u { g = h.g1; } else if role == 2u { g = h.ga; } else if role == 3u { g = h.gb; }
         sum += g * (wi * dl);
