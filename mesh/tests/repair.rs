@@ -205,3 +205,61 @@ fn a_million_vertex_weld_is_linear() {
     assert_eq!(r.mesh.positions.len(), g.positions.len());
     assert_eq!(r.duplicate, g.triangles.len());
 }
+
+/// The generated cloth meshes are clean open surfaces: valid, nothing for repair to weld or
+/// drop, no non-manifold edge, the expected border, and wound the way their docs say.
+#[test]
+fn generated_cloth_meshes_are_clean_and_wound_as_documented() {
+    use mesh::shapes::{cylinder, delaunay_disc, delaunay_square};
+    let normal = |m: &mesh::Mesh, t: &[u32; 3]| {
+        let [a, b, c] = m.corners(t);
+        (b - a).cross(c - a)
+    };
+    for (m, border) in [
+        (delaunay_square(1.0, 9, 1.0, 1), 4 * 8),
+        (delaunay_square(1.0, 12, 10.0, 5), 4 * 11),
+        (delaunay_disc(0.5, 6, 3), 6 * 6),
+        (cylinder(0.3, 1.0, 16, 5), 2 * 16),
+    ] {
+        let r = mesh::repair(&m, &mesh::RepairOptions::default()).unwrap();
+        assert_eq!(
+            (
+                r.welded,
+                r.degenerate,
+                r.duplicate,
+                r.isolated,
+                r.non_manifold_edges
+            ),
+            (0, 0, 0, 0, 0),
+            "{}",
+            m.name
+        );
+        assert_eq!(r.boundary_edges, border, "{}", m.name);
+        assert_eq!(m.uvs.as_ref().map(|u| u.len()), Some(m.positions.len()));
+        for t in &m.triangles {
+            let n = normal(&m, t);
+            if m.name == "cylinder" {
+                let c = m.corners(t).iter().fold(glam::Vec3::ZERO, |s, &p| s + p) / 3.0;
+                assert!(n.dot(glam::Vec3::new(c.x, 0.0, c.z)) > 0.0, "inward");
+            } else {
+                assert!(n.z > 0.0, "{}: a triangle faces -z", m.name);
+            }
+        }
+    }
+    // The disc is round and the square's grading spreads its areas.
+    let d = delaunay_disc(0.5, 6, 3);
+    assert!((d.area() - std::f64::consts::PI * 0.25).abs() < 0.02);
+    let s = delaunay_square(1.0, 12, 10.0, 5);
+    let a: Vec<f32> = s
+        .triangles
+        .iter()
+        .map(|t| mesh::triangle_area(s.corners(t)))
+        .collect();
+    let (lo, hi) = a
+        .iter()
+        .fold((f32::MAX, 0.0f32), |(l, h), &x| (l.min(x), h.max(x)));
+    assert!(
+        hi / lo > 100.0 && (s.area() - 1.0).abs() < 1e-4,
+        "{lo} {hi}"
+    );
+}
