@@ -54,7 +54,7 @@ const BINDINGS: &[BindingSpec<'static>] = &[
 
 const DYNAMIC: &[&str] = &["p", "colliders", "pins", "sel"];
 
-/// The entry points, in [`Pass`] order.
+/// The entry points, one kernel each, in the order the solver builds them.
 pub const ENTRIES: [&str; 5] = [
     "integrate",
     "stretch_colour",
