@@ -611,6 +611,17 @@ fn a_mesh_cloth_scene_writes_frames_in_the_files_topology() {
     );
     assert!(stdout.contains("colours"), "{stdout}");
     assert_eq!(png(&out.join("last.png")).dimensions(), (960, 720));
+    // gpgpu render draws a mesh cloth's folder too.
+    let img = d.path("render.png");
+    ok(&gpgpu(&[
+        "render",
+        p(&out),
+        "--size",
+        "160x120",
+        "--out",
+        p(&img),
+    ]));
+    assert_eq!(png(&img).dimensions(), (160, 120));
     // The scene written beside the output still finds its mesh.
     let written = std::fs::read_to_string(out.join("scene.toml")).unwrap();
     let again = d.path("again");

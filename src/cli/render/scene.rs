@@ -5,6 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use clap::{Args, ValueEnum};
+use cloth::model::GpuCollider;
 use cloth::picture;
 use glam::Vec3;
 use gpgpu_core::Gpu;
@@ -187,7 +188,28 @@ fn load_cloth_dir(gpu: &Gpu, dir: &Path, frame: Option<u64>) -> CliResult<Loaded
         )
         .into());
     }
-    let scene = cloth::Scene::from_file(&toml)?;
+    let text = std::fs::read_to_string(&toml).map_err(|e| format!("{}: {e}", toml.display()))?;
+    // A grid cloth's folder or a mesh cloth's: the origin and the colliders at a time.
+    let (dt, o, colliders_at): (f64, [f64; 3], Box<dyn Fn(f64) -> Vec<GpuCollider>>) =
+        if cloth::mesh::MeshScene::is_mesh_scene(&text) {
+            let scene = cloth::mesh::MeshScene::from_file(&toml)?;
+            let cl = cloth::mesh::MeshCloth::build(&scene)?;
+            let h = cl.substep_len();
+            (
+                scene.solver.dt,
+                cl.origin,
+                Box::new(move |t| cl.colliders_at(t, h)),
+            )
+        } else {
+            let scene = cloth::Scene::from_file(&toml)?;
+            let cl = cloth::Cloth::build(&scene)?;
+            let h = cl.substep_len();
+            (
+                scene.solver.dt,
+                cl.origin,
+                Box::new(move |t| cl.colliders_at(t, h)),
+            )
+        };
     let frames = frame_files(dir)?;
     let (n, path) = match frame {
         Some(f) => frames
@@ -212,9 +234,7 @@ fn load_cloth_dir(gpu: &Gpu, dir: &Path, frame: Option<u64>) -> CliResult<Loaded
             .ok_or_else(|| format!("{}: no frame_NNNNN mesh in it", dir.display()))?,
     };
     let meshes = load_meshes(&path)?;
-    let cl = cloth::Cloth::build(&scene)?;
-    let t = n as f64 * scene.solver.dt;
-    let o = cl.origin;
+    let t = n as f64 * dt;
     let mut positions = Vec::new();
     let mut triangles = Vec::new();
     for m in &meshes {
@@ -237,7 +257,7 @@ fn load_cloth_dir(gpu: &Gpu, dir: &Path, frame: Option<u64>) -> CliResult<Loaded
         },
     )
     .map_err(|e| format!("{}: {e}", path.display()))?;
-    let colliders = cl.colliders_at(t, cl.substep_len());
+    let colliders = colliders_at(t);
     // The cloth as written and the colliders at its time.
     let (mut lo, mut hi) = cloth_draw.bounds;
     let (clo, chi) = collider_bounds(&colliders);
