@@ -1,7 +1,8 @@
 //! Verlet cloth after Zeller (2005): a particle grid, position Verlet, distance constraints on a
 //! fixed 12-neighbour stencil, collisions, pins and tearing. This crate holds the scene format,
 //! the built state, the CPU twin solver, metrics and export; the GPU solver mirrors the CPU one
-//! pass for pass and uploads [`Cloth`]'s buffers as they are.
+//! pass for pass and uploads [`Cloth`]'s buffers as they are. Any triangle mesh as cloth, in
+//! physical units, is [`mesh`](crate::mesh)'s (its own scene format, model, GPU solver and CPU twin).
 //!
 //! ```no_run
 //! let scene = cloth::Scene::builtin("drape")?;
