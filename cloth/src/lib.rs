@@ -2,7 +2,8 @@
 //! fixed 12-neighbour stencil, collisions, pins and tearing. This crate holds the scene format,
 //! the built state, the CPU twin solver, metrics and export; the GPU solver mirrors the CPU one
 //! pass for pass and uploads [`Cloth`]'s buffers as they are. Any triangle mesh as cloth, in
-//! physical units, is [`mesh`](crate::mesh)'s (its own scene format, model, GPU solver and CPU twin).
+//! physical units, is [`mesh`]'s (its own scene format, model, GPU solver and CPU
+//! twin).
 //!
 //! ```no_run
 //! let scene = cloth::Scene::builtin("drape")?;
