@@ -323,7 +323,7 @@ impl MeshScene {
             range(&format!("cloth.rotate[{k}]"), *v as f64, -1e4, 1e4, false)?;
         }
         for (k, v) in c.translate.iter().enumerate() {
-            range(&format!("cloth.translate[{k}]"), v.abs(), 0.0, 1e7, false)?;
+            range(&format!("cloth.translate[{k}]"), *v, -1e7, 1e7, false)?;
         }
         if let Some(w) = c.weld {
             range("cloth.weld", w as f64, 0.0, 1e6, false)?;
@@ -367,8 +367,8 @@ impl MeshScene {
         for (k, g) in p.gravity.iter().enumerate() {
             range(
                 &format!("physics.gravity[{k}]"),
-                g.abs() as f64,
-                0.0,
+                *g as f64,
+                -1e4,
                 1e4,
                 false,
             )?;
