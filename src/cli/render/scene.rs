@@ -179,6 +179,9 @@ pub fn load(gpu: &Gpu, a: &SourceArgs) -> CliResult<Loaded> {
     })
 }
 
+/// A cloth's colliders at a time, local to its origin.
+type CollidersAt = Box<dyn Fn(f64) -> Vec<GpuCollider>>;
+
 fn load_cloth_dir(gpu: &Gpu, dir: &Path, frame: Option<u64>) -> CliResult<Loaded> {
     let toml = dir.join("scene.toml");
     if !toml.is_file() {
@@ -190,7 +193,7 @@ fn load_cloth_dir(gpu: &Gpu, dir: &Path, frame: Option<u64>) -> CliResult<Loaded
     }
     let text = std::fs::read_to_string(&toml).map_err(|e| format!("{}: {e}", toml.display()))?;
     // A grid cloth's folder or a mesh cloth's: the origin and the colliders at a time.
-    let (dt, o, colliders_at): (f64, [f64; 3], Box<dyn Fn(f64) -> Vec<GpuCollider>>) =
+    let (dt, o, colliders_at): (f64, [f64; 3], CollidersAt) =
         if cloth::mesh::MeshScene::is_mesh_scene(&text) {
             let scene = cloth::mesh::MeshScene::from_file(&toml)?;
             let cl = cloth::mesh::MeshCloth::build(&scene)?;
