@@ -173,7 +173,9 @@ pub struct SphereRegion {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MeshPinSpec {
-    /// Indices into the file's vertices (0-based, as the file lists them).
+    /// Indices into the loaded mesh's vertices, 0-based: a PLY's, STL's or glTF's as the file
+    /// lists them, an OBJ's one per position/UV pair in the order the faces first use them
+    /// (the order of the written frames).
     #[serde(default)]
     pub vertices: Vec<u32>,
     #[serde(default, rename = "box", skip_serializing_if = "Option::is_none")]
