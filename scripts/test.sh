@@ -49,6 +49,7 @@ gl cloth/tests/mesh_collider.rs cloth
 gl cloth/tests/worlds.rs cloth
 gl cloth/tests/selfcol.rs cloth
 gl cloth/tests/picture.rs cloth
+gl cloth/tests/mesh_gpu.rs cloth
 gl distmap/tests/render.rs distmap
 gl distmap/tests/sdf.rs distmap
 gl raster/tests/render.rs raster

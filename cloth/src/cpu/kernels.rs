@@ -583,11 +583,24 @@ pub fn collide_point(
     x: Vec3,
     prev: Vec3,
 ) -> Vec3 {
+    collide_at(p.thickness, colliders, volumes, x, prev)
+}
+
+/// [`collide_point`] with the thickness given, for solvers without a [`SimParams`] (the mesh
+/// cloth's).
+#[inline]
+pub fn collide_at(
+    thickness: f32,
+    colliders: &[GpuCollider],
+    volumes: &[f32],
+    x: Vec3,
+    prev: Vec3,
+) -> Vec3 {
     let mut x = x;
     for c in colliders {
         let (sd, n) = collider_sdf(c, volumes, x);
-        if sd < p.thickness {
-            let pen = p.thickness - sd;
+        if sd < thickness {
+            let pen = thickness - sd;
             x += n * pen;
             if c.friction > 0.0 {
                 let rel = (x - prev) - collider_motion(c, x);

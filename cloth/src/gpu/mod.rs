@@ -23,11 +23,11 @@
 //! set of buffers ([`GpuWorlds`], [`crate::worlds`]), and this module records frames and reads
 //! their metrics back.
 
-mod buffers;
+pub(crate) mod buffers;
 mod kernels;
 mod plan;
 mod selfcol;
-mod shaders;
+pub(crate) mod shaders;
 mod tuning;
 mod worlds;
 

@@ -6,6 +6,7 @@
 use std::path::{Path, PathBuf};
 
 use clap::{Args, ValueEnum};
+use cloth::model::GpuCollider;
 use cloth::picture;
 use glam::Vec3;
 use gpgpu_core::Gpu;
@@ -179,6 +180,9 @@ pub fn load(gpu: &Gpu, a: &SourceArgs) -> CliResult<Loaded> {
     })
 }
 
+/// A cloth's colliders at a time, local to its origin.
+type CollidersAt = Box<dyn Fn(f64) -> Vec<GpuCollider>>;
+
 fn load_cloth_dir(gpu: &Gpu, dir: &Path, frame: Option<u64>) -> CliResult<Loaded> {
     let toml = dir.join("scene.toml");
     if !toml.is_file() {
@@ -188,17 +192,42 @@ fn load_cloth_dir(gpu: &Gpu, dir: &Path, frame: Option<u64>) -> CliResult<Loaded
         )
         .into());
     }
-    let scene = cloth::Scene::from_file(&toml)?;
+    let text = std::fs::read_to_string(&toml).map_err(|e| format!("{}: {e}", toml.display()))?;
+    // A grid cloth's folder or a mesh cloth's: the origin, the colliders at a time and their
+    // fields (baked on this GPU where they are not cached).
+    let (dt, o, colliders_at, volumes): (f64, [f64; 3], CollidersAt, Vec<_>) =
+        if cloth::mesh::MeshScene::is_mesh_scene(&text) {
+            let scene = cloth::mesh::MeshScene::from_file(&toml)?;
+            let cl = cloth::mesh::MeshCloth::build(&scene)?;
+            let h = cl.substep_len();
+            // A mesh cloth has no mesh colliders (its scene refuses them).
+            let volumes = Vec::new();
+            (
+                scene.solver.dt,
+                cl.origin,
+                Box::new(move |t| cl.colliders_at(t, h)),
+                volumes,
+            )
+        } else {
+            let scene = cloth::Scene::from_file(&toml)?;
+            let _fields = cloth::volume::prepare(&scene, Some(gpu))?;
+            let cl = cloth::Cloth::build(&scene)?;
+            let h = cl.substep_len();
+            let volumes = cl.collider_volumes();
+            (
+                scene.solver.dt,
+                cl.origin,
+                Box::new(move |t| cl.colliders_at(t, h)),
+                volumes,
+            )
+        };
     let ClothFrame {
         n,
         path,
         positions,
         triangles,
     } = cloth_frame(dir, frame)?;
-    let _fields = cloth::volume::prepare(&scene, Some(gpu))?;
-    let cl = cloth::Cloth::build(&scene)?;
-    let t = n as f64 * scene.solver.dt;
-    let o = cl.origin;
+    let t = n as f64 * dt;
     let positions: Vec<[f32; 3]> = (positions.iter())
         .map(|p| [0, 1, 2].map(|i| (p[i] - o[i]) as f32))
         .collect();
@@ -213,10 +242,9 @@ fn load_cloth_dir(gpu: &Gpu, dir: &Path, frame: Option<u64>) -> CliResult<Loaded
         },
     )
     .map_err(|e| format!("{}: {e}", path.display()))?;
-    let colliders = cl.colliders_at(t, cl.substep_len());
+    let colliders = colliders_at(t);
     // The cloth as written and the colliders at its time.
     let (mut lo, mut hi) = cloth_draw.bounds;
-    let volumes = cl.collider_volumes();
     let (clo, chi) = collider_bounds(&colliders, &volumes);
     lo = lo.min(clo);
     hi = hi.max(chi);
@@ -318,8 +346,9 @@ fn collider_bounds(
     volumes: &[Option<std::sync::Arc<cloth::volume::Volume>>],
 ) -> (Vec3, Vec3) {
     let (mut lo, mut hi) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
-    for (c, v) in colliders.iter().zip(volumes) {
-        if let Some((a, b)) = picture::collider_box(c, v.as_deref()) {
+    for (k, c) in colliders.iter().enumerate() {
+        let v = volumes.get(k).and_then(|v| v.as_deref());
+        if let Some((a, b)) = picture::collider_box(c, v) {
             lo = lo.min(a);
             hi = hi.max(b);
         }
