@@ -70,14 +70,22 @@ fn every_kernel_of_every_configuration_validates() {
         for substeps in 1..=4 {
             for iterations in 1..=3 {
                 for flags in 0..=u8::MAX as u32 {
-                    configs.push(KernelConfig {
-                        method,
-                        substeps,
-                        iterations,
-                        flags,
-                        tuning: Tuning::default(),
-                        selfcol: SelfPlan::default(),
-                    });
+                    // A lone cloth, and (for the flags a batch of worlds may have) several
+                    // worlds, whose per-world parameters are another path.
+                    for worlds in [false, true] {
+                        if worlds && flags & (flags::TEARING | flags::TURBULENCE) != 0 {
+                            continue;
+                        }
+                        configs.push(KernelConfig {
+                            method,
+                            substeps,
+                            iterations,
+                            flags,
+                            tuning: Tuning::default(),
+                            selfcol: SelfPlan::default(),
+                            worlds,
+                        });
+                    }
                 }
                 // Self-collision adds its own module's passes (the step module's switches do
                 // not read it, so its step specs are among those above).
@@ -95,6 +103,7 @@ fn every_kernel_of_every_configuration_validates() {
                             iterations,
                             rebuild: 2,
                         },
+                        worlds: false,
                     });
                 }
             }
@@ -173,6 +182,7 @@ fn every_tile_validates() {
                 flags: all,
                 tuning: Tuning { tile_w, tile_h },
                 selfcol: SelfPlan::default(),
+                worlds: false,
             })
         })
         .collect();

@@ -163,6 +163,9 @@ pub struct KernelConfig {
     pub tuning: Tuning,
     /// Self-collision's passes and rebuild interval (zeros when off).
     pub selfcol: SelfPlan,
+    /// Several worlds share the buffers ([`crate::GpuWorlds`]): the step reads each world's
+    /// parameters. Off, that path is compiled out and the substep's uniform is read as it is.
+    pub worlds: bool,
 }
 
 impl KernelConfig {
@@ -181,6 +184,7 @@ impl KernelConfig {
                     rebuild: sp.rebuild,
                 }
             }),
+            worlds: false,
         }
     }
 
@@ -255,6 +259,7 @@ impl KernelConfig {
             ("STRETCH", self.on(flags::STRETCH_LIMIT)),
             ("TETHERS", self.on(flags::TETHERS)),
             ("COLLIDERS", self.on(flags::COLLIDERS)),
+            ("WORLDS", Value::Bool(self.worlds)),
         ];
         match kind {
             PassKind::IntegrateJacobi => c.push((

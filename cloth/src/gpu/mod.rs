@@ -134,7 +134,8 @@ impl GpuSolver {
         cloth
             .check_buffers()
             .map_err(|e| gpgpu_core::Error::invalid(e.to_string()))?;
-        let cfg = KernelConfig::of(&cloth, tuning);
+        let mut cfg = KernelConfig::of(&cloth, tuning);
+        cfg.worlds = worlds.params.len() > 1;
         let plan = cfg.plan();
         let k = Kernels::build(gpu, &cfg, &plan)?;
         let cap = MAX_FRAMES_PER_SUBMIT;

@@ -14,6 +14,8 @@ override XPBD: bool = false;
 override STRETCH: bool = false;
 override TETHERS: bool = false;
 override COLLIDERS: bool = false;
+// Several worlds share the buffers: parameters are read per world (params_at).
+override WORLDS: bool = false;
 // integrate_jacobi also applies tethers and collisions (the substep's last pass then).
 override FUSE_CONSTRAIN: bool = false;
 // end_frame: the bindings (0 pos_in, 1 pos_out, 2 prev) that hold the first and the second
@@ -39,13 +41,13 @@ override NORM_PREV: u32 = 2u;
 
 // The parameters of the world that row y belongs to.
 fn params_of_row(y: u32) -> SimParams {
-    if p.world_count <= 1u { return p; }
+    if !WORLDS || p.world_count <= 1u { return p; }
     return worlds[y / p.world_rows];
 }
 
 // The parameters of particle i's world.
 fn params_at(i: u32) -> SimParams {
-    if p.world_count <= 1u { return p; }
+    if !WORLDS || p.world_count <= 1u { return p; }
     return worlds[i / (p.width * p.world_rows)];
 }
 
