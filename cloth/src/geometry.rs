@@ -72,12 +72,13 @@ pub fn collider_sdf(c: &GpuCollider, volumes: &[f32], x: Vec3) -> (f32, Vec3) {
     }
 }
 
-/// How far the collider's surface at `x` moved over the substep: a turning body (oriented box,
-/// mesh) moves each point differently (the body point at `x` now was at `R0^T R1 (x - c1) +
-/// c0`), the others by their `delta`.
+/// How far the collider's surface at `x` moved over the substep: where a collider of the scene
+/// `turning` ([`crate::model::flags::TURNING`]), a body (oriented box, mesh) moves each point
+/// differently (the body point at `x` now was at `R0^T R1 (x - c1) + c0`); the others, and
+/// every collider of a scene where none turns, by their `delta`.
 #[inline]
-pub fn collider_motion(c: &GpuCollider, x: Vec3) -> Vec3 {
-    if !matches!(c.kind, collider_kind::ORIENTED_BOX | collider_kind::MESH) {
+pub fn collider_motion(c: &GpuCollider, turning: bool, x: Vec3) -> Vec3 {
+    if !turning || !matches!(c.kind, collider_kind::ORIENTED_BOX | collider_kind::MESH) {
         return v3(c.delta);
     }
     let q = x - v3(c.center);

@@ -72,6 +72,10 @@ pub mod flags {
     pub const PINS: u32 = 128;
     /// Self-collision and collision between sheets ([`crate::selfcol`]).
     pub const SELF_COLLISION: u32 = 256;
+    /// At least one mesh collider ([`crate::volume`]): the field sampling is compiled in.
+    pub const MESH_COLLIDERS: u32 = 512;
+    /// A collider turns on its path: friction takes each surface point's own motion.
+    pub const TURNING: u32 = 1024;
 }
 
 /// Collider kinds in [`GpuCollider::kind`].
@@ -397,6 +401,12 @@ impl Cloth {
         }
         if !scene.colliders.is_empty() {
             flags |= flags::COLLIDERS;
+            if scene.colliders.iter().any(|c| c.shape == ShapeKind::Mesh) {
+                flags |= flags::MESH_COLLIDERS;
+            }
+            if (scene.colliders.iter()).any(|c| c.path.iter().any(|k| k.angle.is_some())) {
+                flags |= flags::TURNING;
+            }
         }
         if scene.tearing.is_some() {
             flags |= flags::TEARING;

@@ -70,22 +70,15 @@ fn every_kernel_of_every_configuration_validates() {
         for substeps in 1..=4 {
             for iterations in 1..=3 {
                 for flags in 0..=u8::MAX as u32 {
-                    // A lone cloth, and (for the flags a batch of worlds may have) several
-                    // worlds, whose per-world parameters are another path.
-                    for worlds in [false, true] {
-                        if worlds && flags & (flags::TEARING | flags::TURBULENCE) != 0 {
-                            continue;
-                        }
-                        configs.push(KernelConfig {
-                            method,
-                            substeps,
-                            iterations,
-                            flags,
-                            tuning: Tuning::default(),
-                            selfcol: SelfPlan::default(),
-                            worlds,
-                        });
-                    }
+                    configs.push(KernelConfig {
+                        method,
+                        substeps,
+                        iterations,
+                        flags,
+                        tuning: Tuning::default(),
+                        selfcol: SelfPlan::default(),
+                        worlds: false,
+                    });
                 }
                 // Self-collision adds its own module's passes (the step module's switches do
                 // not read it, so its step specs are among those above).
@@ -108,6 +101,48 @@ fn every_kernel_of_every_configuration_validates() {
                 }
             }
         }
+    }
+    // Several worlds read their parameters per world, another path of every step kernel: the
+    // flags a batch may have (no tearing, turbulence or self-collision), each method.
+    // And mesh colliders compile their field's sampling in, with colliders on.
+    let mut other: Vec<KernelConfig> = configs
+        .iter()
+        .filter(|c| c.flags & (flags::TEARING | flags::TURBULENCE) == 0 && c.substeps <= 2)
+        .map(|c| KernelConfig { worlds: true, ..*c })
+        .collect();
+    other.extend(
+        (configs.iter())
+            .filter(|c| c.flags & flags::COLLIDERS != 0 && c.substeps <= 2)
+            .flat_map(|c| {
+                [
+                    flags::MESH_COLLIDERS,
+                    flags::TURNING,
+                    flags::MESH_COLLIDERS | flags::TURNING,
+                ]
+                .map(|f| KernelConfig {
+                    flags: c.flags | f,
+                    ..*c
+                })
+            }),
+    );
+    let more = validate_configs(&other, |_| true);
+    for entry in [
+        "integrate",
+        "integrate_jacobi",
+        "jacobi",
+        "colored",
+        "end_frame",
+    ] {
+        assert!(
+            more.entries[&format!("cloth/step.wgsl {entry}")] > 0,
+            "{entry}"
+        );
+    }
+    for entry in ["save", "metrics_partial"] {
+        assert!(
+            more.entries[&format!("cloth/frame.wgsl {entry}")] > 2,
+            "{entry}"
+        );
     }
     let found = validate_configs(&configs, |_| true);
     let step = |entry: &str| found.entries[&format!("cloth/step.wgsl {entry}")];

@@ -72,10 +72,10 @@ fn batched_drapes_equal_each_drape_alone_bit_for_bit() {
 
 #[test]
 fn batched_drapes_on_mesh_colliders_equal_each_drape_alone() {
-    // Worlds on the analytic sphere and on mesh fields, two of them sharing one field (held
-    // once in the batch) and one on another: each reads its own field at its own offset.
+    // Worlds on mesh fields, three of them sharing one field (held once in the batch) and one
+    // on another: each reads its own field at its own offset.
     let mut v = drapes(SolverMethod::Jacobi, 1);
-    for (k, resolution) in [(1, 16), (2, 20), (3, 16)] {
+    for (k, resolution) in [(0, 16), (1, 16), (2, 20), (3, 16)] {
         let c = &mut v[k].colliders[0];
         c.shape = cloth::scene::ShapeKind::Mesh;
         c.radius = None;

@@ -583,16 +583,18 @@ pub fn collide_point(
     x: Vec3,
     prev: Vec3,
 ) -> Vec3 {
-    collide_at(p.thickness, colliders, volumes, x, prev)
+    let turning = p.flags & crate::model::flags::TURNING != 0;
+    collide_at(p.thickness, colliders, volumes, turning, x, prev)
 }
 
-/// [`collide_point`] with the thickness given, for solvers without a [`SimParams`] (the mesh
-/// cloth's).
+/// [`collide_point`] with the thickness (and whether a collider turns) given, for solvers
+/// without a [`SimParams`] (the mesh cloth's).
 #[inline]
 pub fn collide_at(
     thickness: f32,
     colliders: &[GpuCollider],
     volumes: &[f32],
+    turning: bool,
     x: Vec3,
     prev: Vec3,
 ) -> Vec3 {
@@ -603,7 +605,7 @@ pub fn collide_at(
             let pen = thickness - sd;
             x += n * pen;
             if c.friction > 0.0 {
-                let rel = (x - prev) - collider_motion(c, x);
+                let rel = (x - prev) - collider_motion(c, turning, x);
                 let tan = rel - n * rel.dot(n);
                 let tl = tan.length();
                 if tl > EPS_LEN {

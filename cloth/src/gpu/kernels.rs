@@ -259,6 +259,8 @@ impl KernelConfig {
             ("STRETCH", self.on(flags::STRETCH_LIMIT)),
             ("TETHERS", self.on(flags::TETHERS)),
             ("COLLIDERS", self.on(flags::COLLIDERS)),
+            ("MESH_COLLIDERS", self.on(flags::MESH_COLLIDERS)),
+            ("TURNING", self.on(flags::TURNING)),
             ("WORLDS", Value::Bool(self.worlds)),
         ];
         match kind {
@@ -277,10 +279,11 @@ impl KernelConfig {
         c
     }
 
-    fn frame_constants(&self) -> [(&'static str, Value); 2] {
+    fn frame_constants(&self) -> [(&'static str, Value); 3] {
         [
             ("WG", Value::U32(WG)),
             ("COLLIDERS", self.on(flags::COLLIDERS)),
+            ("MESH_COLLIDERS", self.on(flags::MESH_COLLIDERS)),
         ]
     }
 }

@@ -210,7 +210,7 @@ pub fn collide(p: &MeshParams, colliders: &[GpuCollider], prev: &[[f32; 4]], pos
             continue;
         }
         pos[i] = v4(
-            collide_at(p.thickness, colliders, &[], v3(q), v3(prev[i])),
+            collide_at(p.thickness, colliders, &[], false, v3(q), v3(prev[i])),
             q[3],
         );
     }

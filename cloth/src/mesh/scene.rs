@@ -431,6 +431,16 @@ impl MeshScene {
                     .into(),
             );
         }
+        if let Some(i) =
+            (self.colliders.iter()).position(|c| c.path.iter().any(|k| k.angle.is_some()))
+        {
+            return bad(
+                format!("colliders[{i}].path"),
+                "a mesh cloth's colliders do not turn yet (a grid cloth's do): give the path \
+                 offsets only"
+                    .into(),
+            );
+        }
         Ok(())
     }
 }

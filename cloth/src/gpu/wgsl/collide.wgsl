@@ -2,6 +2,12 @@
 // modules: the includer declares `volume_data` (the mesh colliders' fields) before it.
 #include "cloth/types.wgsl"
 
+// Some collider is a mesh: the field sampling is compiled in (it costs registers in every
+// kernel that tests colliders, used or not).
+override MESH_COLLIDERS: bool = false;
+// Some collider turns on its path: friction takes each surface point's own motion.
+override TURNING: bool = false;
+
 // A mesh collider's field at body point b: the trilinear interpolant (w) and the direction of
 // its gradient (xyz); beyond the voxel centres' box, the value at its nearest point plus the
 // distance to it. The host keeps every index within the field (at least 2 voxels an axis).
@@ -45,7 +51,7 @@ fn volume_sample(c: Collider, b: vec3<f32>) -> vec4<f32> {
 // How far the collider's surface at x moved over the substep: a turning body's differs from
 // point to point (the body point at x now was at R0^T R1 (x - c1) + c0), the others' is delta.
 fn collider_motion(c: Collider, x: vec3<f32>) -> vec3<f32> {
-    if c.kind != 4u && c.kind != 5u { return c.delta.xyz; }
+    if !TURNING || (c.kind != 4u && c.kind != 5u) { return c.delta.xyz; }
     let q = x - c.center.xyz;
     let b = vec3<f32>(dot(c.rot[0].xyz, q), dot(c.rot[1].xyz, q), dot(c.rot[2].xyz, q));
     let c0 = vec3<f32>(c.prev_rot[0].w, c.prev_rot[1].w, c.prev_rot[2].w);
@@ -79,6 +85,7 @@ fn collider_sdf(c: Collider, x: vec3<f32>) -> vec4<f32> {
             return vec4<f32>(r0 * r.x + r1 * r.y + r2 * r.z, r.w);
         }
         case 5u: {
+            if !MESH_COLLIDERS { return vec4<f32>(0.0, 1.0, 0.0, 3.0e38); }
             let q = x - c.center.xyz;
             let r0 = c.rot[0].xyz;
             let r1 = c.rot[1].xyz;

@@ -4,7 +4,8 @@
 #include "cloth/types.wgsl"
 
 // A mesh cloth takes no mesh colliders (its scene refuses them: this module has no storage
-// binding left within GL's 16), so the fields' data is an empty stand-in.
+// binding left within GL's 16), so the fields' data is an empty stand-in; its friction takes
+// every collider's motion as its `delta` (TURNING left off, as the CPU twin's passes do).
 var<private> volume_data: array<f32, 1>;
 #include "cloth/collide.wgsl"
 
