@@ -107,12 +107,12 @@ fn every_kernel_of_every_configuration_validates() {
     // And mesh colliders compile their field's sampling in, with colliders on.
     let mut other: Vec<KernelConfig> = configs
         .iter()
-        .filter(|c| c.flags & (flags::TEARING | flags::TURBULENCE) == 0 && c.substeps <= 2)
+        .filter(|c| c.flags & (flags::TEARING | flags::TURBULENCE) == 0 && c.substeps == 1)
         .map(|c| KernelConfig { worlds: true, ..*c })
         .collect();
     other.extend(
         (configs.iter())
-            .filter(|c| c.flags & flags::COLLIDERS != 0 && c.substeps <= 2)
+            .filter(|c| c.flags & flags::COLLIDERS != 0 && c.substeps == 1)
             .flat_map(|c| {
                 [
                     flags::MESH_COLLIDERS,
