@@ -141,8 +141,7 @@ impl SdfBaker {
         // The band's EDT without the envelopes' brute-force first try: the seeds are a shell
         // about the surface, and far from it a brute force costs a probe per voxel of distance.
         // Its envelopes live in global memory: a shell's lines hold few, far-apart sites, and
-        // workgroup memory sized for them leaves too few workgroups resident (BENCHMARKS.md,
-        // run 52).
+        // workgroup memory sized for them leaves too few workgroups resident.
         let edt = Edt::new(gpu)?;
         let tuning = kernels::edt::Tuning {
             brute: 0,

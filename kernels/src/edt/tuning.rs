@@ -46,9 +46,9 @@ pub struct Tuning {
     pub jfa_back: bool,
     /// The exact transform's envelope passes over a volume first try each element's sites up
     /// to this many positions away, and build envelopes only in workgroups where that does not
-    /// settle every element; 0: envelopes always. 32 by default: as fast as 128 on scattered
-    /// seeds, and 1.65x faster on a shell of seeds, where an element far from it costs a probe
-    /// per position of distance (BENCHMARKS.md, runs 44 and 45).
+    /// settle every element; 0: envelopes always. 32 by default: it settles scattered seeds as
+    /// a larger radius does, and on a shell of seeds, where an element far from it costs a
+    /// probe per position of distance, it gives up sooner.
     pub brute: u32,
     /// The same for 2D grids. 0 by default: on an H100 the brute force halved the time of
     /// 512x512x64 but slowed 2048^2 (BENCHMARKS.md has the figures).
