@@ -76,8 +76,7 @@ pub enum UsdShape {
     Mesh {
         center: [f64; 3],
         rotation: DQuat,
-        points: Vec<[f32; 3]>,
-        triangles: Vec<[u32; 3]>,
+        mesh: mesh::Mesh,
     },
 }
 
@@ -125,8 +124,7 @@ impl UsdCollider {
                 UsdShape::Mesh {
                     center: h.center,
                     rotation: turned(h.turn_axis, h.angle),
-                    points: m.positions.clone(),
-                    triangles: m.triangles.clone(),
+                    mesh: m.clone(),
                 }
             }
             kind => {
@@ -590,26 +588,16 @@ impl UsdAnimation {
                     props.push(Prop::varying("size", "double", f(2.0)));
                     props.push(Prop::varying("extent", "float3[]", extent([1.0; 3])));
                 }
-                UsdShape::Mesh {
-                    rotation,
-                    points,
-                    triangles,
-                    ..
-                } => {
+                UsdShape::Mesh { rotation, mesh, .. } => {
                     props.push(orient(*rotation));
                     order.push("xformOp:orient");
-                    let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
-                    for p in points {
-                        for k in 0..3 {
-                            lo[k] = lo[k].min(p[k]);
-                            hi[k] = hi[k].max(p[k]);
-                        }
-                    }
+                    let triangles = &mesh.triangles;
+                    let (lo, hi) = mesh.bounds().unwrap_or_default();
                     let vec3f = |v: &[[f32; 3]]| v.iter().map(|&p| p.into()).collect();
                     props.push(Prop::varying(
                         "points",
                         "point3f[]",
-                        Attr::Default(Value::Vec3fVec(vec3f(points))),
+                        Attr::Default(Value::Vec3fVec(vec3f(&mesh.positions))),
                     ));
                     props.push(Prop::varying(
                         "faceVertexCounts",

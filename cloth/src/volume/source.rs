@@ -103,19 +103,20 @@ pub fn resolve(
     let sign = c.sign.unwrap_or_default();
     // What the field is made from: a built-in's name, or a file's bytes (parsed only when the
     // field is not cached).
+    // A built-in mesh is made only where its field is not cached.
     let (source, builtin) = match name.strip_prefix(BUILTIN_PREFIX) {
         Some(b) => {
-            let m = builtin_mesh(b).ok_or_else(|| {
+            if !BUILTIN_MESHES.iter().any(|(n, _)| *n == b) {
                 let known: Vec<_> = BUILTIN_MESHES.iter().map(|(n, _)| *n).collect();
-                fail(
+                return Err(fail(
                     name,
                     format!(
                         "no built-in mesh `{b}`; built-in meshes: {}",
                         known.join(", ")
                     ),
-                )
-            })?;
-            (name.as_bytes().to_vec(), Some(m))
+                ));
+            }
+            (name.as_bytes().to_vec(), Some(b))
         }
         None => (
             std::fs::read(name).map_err(|e| fail(name, format!("cannot read it: {e}")))?,
@@ -123,8 +124,8 @@ pub fn resolve(
         ),
     };
     let mesh_of = || -> Result<Mesh, String> {
-        if let Some(m) = &builtin {
-            return Ok(m.clone());
+        if let Some(b) = builtin {
+            return builtin_mesh(b).ok_or_else(|| format!("no built-in mesh `{b}`"));
         }
         let path = Path::new(name);
         let format = mesh::load::Format::from_path(path).map_err(|e| e.to_string())?;
