@@ -101,9 +101,8 @@ pub fn resolve(
     let name = c.mesh.as_deref().unwrap_or_default();
     let resolution = c.resolution.unwrap_or(DEFAULT_RESOLUTION);
     let sign = c.sign.unwrap_or_default();
-    // What the field is made from: a built-in's name, or a file's bytes (parsed only when the
-    // field is not cached).
-    // A built-in mesh is made only where its field is not cached.
+    // What the field is made from: a built-in's name, or a file's bytes. The mesh itself is
+    // made or parsed only where the field is not held in memory.
     let (source, builtin) = match name.strip_prefix(BUILTIN_PREFIX) {
         Some(b) => {
             if !BUILTIN_MESHES.iter().any(|(n, _)| *n == b) {
